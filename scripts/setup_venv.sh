@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Create .venv in the repo root when missing, install the pinned dependencies and the project,
+# and export AMENT_PREFIX_PATH. Sourced by scripts/demo.sh and scripts/test.sh.
+set -euo pipefail
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+venv="$repo/.venv"
+python=${PYTHON:-$(command -v python3.11 || command -v python3)}
+if [ ! -x "$venv/bin/python" ]; then
+  echo "[setup] creating $venv with $python" >&2
+  "$python" -m venv "$venv"
+fi
+stamp="$venv/.requirements.sha"
+want=$(sha256sum "$repo/requirements.txt" | cut -d' ' -f1)
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  echo "[setup] installing pinned dependencies (about 30 s)" >&2
+  "$venv/bin/pip" install -q --disable-pip-version-check pip==26.3 setuptools==84.2.1 wheel==0.48.0
+  "$venv/bin/pip" install -q --disable-pip-version-check -r "$repo/requirements.txt"
+  echo "$want" > "$stamp"
+fi
+echo "[setup] installing toc_ros into $venv" >&2
+(cd "$repo" && "$venv/bin/pip" install -q --disable-pip-version-check --no-deps \
+   --no-build-isolation --force-reinstall . >/dev/null)
+rm -rf "$repo/build" "$repo"/*.egg-info
+# The ROS wheels do not set this; ament_index_python and ros2 run need it.
+export AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+export PATH="$venv/bin:$PATH"

@@ -1,0 +1,1 @@
+"""The offline command-line tool `toc-ros` over the core."""

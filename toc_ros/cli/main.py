@@ -1,0 +1,67 @@
+"""`toc-ros`: one command with a subcommand per job (path, plan, simulate, ...).
+
+Each subcommand lives in its own module exposing `register(subparsers)`, which adds its
+parser and sets `func(args) -> int`. Errors from the core (`TocError`) become a one-line
+reason on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+from .. import __version__
+from ..core.errors import TocError
+
+# subcommand modules, in the order `--help` lists them
+SUBCOMMANDS = ["path_cmd"]
+
+
+def add_common(parser: argparse.ArgumentParser, json_flag: bool = True) -> None:
+    """Options every subcommand takes."""
+    parser.add_argument("--config", metavar="FILE", default=None,
+                        help="YAML config (default: the installed config/dda.yaml)")
+    if json_flag:
+        parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def print_json(obj) -> None:
+    json.dump(obj, sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="toc-ros",
+        description="Time-optimal control along specified paths (Shiller, Chang & Wong 1996): "
+                    "offline planning, simulation and experiments.")
+    parser.add_argument("--version", action="version", version=f"toc-ros {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMANDS:
+        importlib.import_module(f"{__package__}.{name}").register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except TocError as exc:
+        print(f"toc-ros {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"toc-ros {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"toc-ros {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

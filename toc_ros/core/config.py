@@ -1,0 +1,292 @@
+"""Configuration: frozen dataclasses loaded from YAML and validated in one place.
+
+Each section is a frozen dataclass whose fields carry their checks in the field metadata
+(`spec(...)`): unit, description, bounds, choices, vector length. `build(cls, data, where)`
+turns a YAML mapping into the dataclass and raises `ConfigError` naming the dotted field,
+the value received and what was expected. Unknown keys are refused (they are usually typos).
+
+The same metadata is what the ROS nodes use to declare their parameters with descriptions
+and ranges, so a field is described once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import types
+import typing
+from dataclasses import MISSING, dataclass, field
+from pathlib import Path
+
+import yaml
+
+from .errors import ConfigError
+
+# --------------------------------------------------------------------------------------
+# field specification and the generic builder
+
+
+def spec(default=MISSING, *, doc: str, unit: str = "", lo=None, hi=None, lo_open: bool = False,
+         choices=None, length: int | None = None, source: str = "ours"):
+    """A dataclass field with validation metadata.
+
+    lo/hi bound a number (or every element of a vector); `lo_open` makes the lower bound
+    strict; `length` fixes a vector's length; `source` says where the default comes from
+    ("paper" or "ours").
+    """
+    meta = dict(doc=doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, choices=choices,
+                length=length, source=source)
+    if isinstance(default, (list, dict)):
+        raise TypeError("use a tuple for vector defaults")
+    return field(default=default, metadata=meta)
+
+
+def _fail(where: str, value, expected: str):
+    raise ConfigError(f"{where}: expected {expected}, got {value!r}")
+
+
+def _check_number(where: str, value, meta, kind=float):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(where, value, "a number" if kind is float else "an integer")
+    if kind is int and not isinstance(value, int):
+        _fail(where, value, "an integer")
+    if not math.isfinite(value):
+        _fail(where, value, "a finite number")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is not None:
+        if meta.get("lo_open") and not value > lo:
+            _fail(where, value, f"a number > {lo}")
+        if not meta.get("lo_open") and not value >= lo:
+            _fail(where, value, f"a number >= {lo}")
+    if hi is not None and not value <= hi:
+        _fail(where, value, f"a number <= {hi}")
+    return kind(value)
+
+
+def _convert(where: str, value, tp, meta):
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):  # only "X | None" is used
+        if value is None:
+            return None
+        (inner,) = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _convert(where, value, inner, meta)
+    if dataclasses.is_dataclass(tp):
+        return build(tp, value, where)
+    if tp is float:
+        return _check_number(where, value, meta, float)
+    if tp is int:
+        return _check_number(where, value, meta, int)
+    if tp is bool:
+        if not isinstance(value, bool):
+            _fail(where, value, "true or false")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            _fail(where, value, "a string")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            _fail(where, value, "one of " + ", ".join(repr(c) for c in choices))
+        return value
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            _fail(where, value, "a list")
+        length = meta.get("length")
+        if length is not None and len(value) != length:
+            _fail(where, value, f"a list of {length} items")
+        item_tp = args[0]
+        item_meta = meta if not dataclasses.is_dataclass(item_tp) else {}
+        return tuple(_convert(f"{where}[{i}]", v, item_tp, item_meta) for i, v in enumerate(value))
+    raise TypeError(f"unsupported config type {tp!r} at {where}")
+
+
+def build(cls, data, where: str = ""):
+    """Build the frozen dataclass `cls` from a mapping, validating every field."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        _fail(where or cls.__name__, data, "a mapping")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            raise ConfigError(f"{_join(where, key)}: unknown field (known: {', '.join(sorted(names))})")
+    values = {}
+    for f in dataclasses.fields(cls):
+        name = _join(where, f.name)
+        if f.name in data:
+            values[f.name] = _convert(name, data[f.name], hints[f.name], f.metadata)
+        elif f.default is not MISSING:
+            values[f.name] = f.default
+        elif f.default_factory is not MISSING:
+            values[f.name] = f.default_factory()
+        else:
+            raise ConfigError(f"{name}: missing field ({f.metadata.get('doc', '')})")
+    obj = cls(**values)
+    check = getattr(obj, "validate", None)
+    if check is not None:
+        check(where)
+    return obj
+
+
+def _join(where: str, key) -> str:
+    return f"{where}.{key}" if where else str(key)
+
+
+def to_dict(obj):
+    """Plain-data (YAML/JSON-ready) form of a config dataclass."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+# --------------------------------------------------------------------------------------
+# sections
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """One rigid link of the five-bar, measured from its proximal joint."""
+
+    length: float = spec(doc="joint-to-joint length", unit="m", lo=0.0, lo_open=True)
+    mass: float = spec(doc="mass", unit="kg", lo=0.0, lo_open=True)
+    com: float = spec(doc="distance of the centre of mass from the proximal joint, along the link",
+                      unit="m")
+    inertia: float = spec(doc="moment of inertia about the centre of mass", unit="kg m^2", lo=0.0)
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """Planar five-bar: motor 1 at (-d/2, 0), motor 2 at (+d/2, 0); links in order
+    proximal 1, proximal 2, distal 1 (elbow 1 to tip), distal 2 (elbow 2 to tip)."""
+
+    base_separation: float = spec(doc="distance between the two motor axes (0: coaxial)", unit="m",
+                                  lo=0.0)
+    links: tuple[LinkConfig, ...] = spec(doc="proximal 1, proximal 2, distal 1, distal 2", length=4)
+    rotor_inertia: tuple[float, ...] = spec(doc="rotor inertia of motors 1 and 2", unit="kg m^2",
+                                            lo=0.0, length=2)
+    payload_mass: float = spec(0.0, doc="point mass at the tip", unit="kg", lo=0.0)
+    gravity: tuple[float, ...] = spec((0.0, 0.0), doc="gravity in the arm plane (0: horizontal arm)",
+                                      unit="m/s^2", length=2)
+    assembly_mode: str = spec("elbow_out", doc="closed-chain assembly mode (side of the tip relative"
+                              " to the line elbow 1 -> elbow 2)", choices=("elbow_out", "elbow_in"))
+    working_mode: tuple[int, ...] = spec((1, -1), doc="IK branch of each chain: +1 elbow "
+                                         "counter-clockwise of base->tip, -1 clockwise", length=2)
+    joint_names: tuple[str, ...] = spec(("joint1", "joint2"), doc="names of the two motor joints",
+                                        length=2)
+
+    def validate(self, where):
+        for i, link in enumerate(self.links):
+            if not 0.0 <= link.com <= link.length:
+                raise ConfigError(f"{_join(where, 'links')}[{i}].com: expected a number in "
+                                  f"[0, length={link.length}], got {link.com!r}")
+        for i, m in enumerate(self.working_mode):
+            if m not in (1, -1):
+                raise ConfigError(f"{_join(where, 'working_mode')}[{i}]: expected +1 or -1, got {m!r}")
+        if len(set(self.joint_names)) != 2:
+            raise ConfigError(f"{_join(where, 'joint_names')}: expected two distinct names, "
+                              f"got {list(self.joint_names)!r}")
+
+
+@dataclass(frozen=True)
+class PathConfig:
+    """Tip path: waypoints joined by a C2 cubic spline, parametrised by arc length."""
+
+    waypoints: tuple[tuple[float, ...], ...] = spec(doc="tip waypoints [[x, y], ...]", unit="m")
+    min_singularity_margin: float = spec(0.15, doc="smallest allowed angle from a singular "
+                                         "configuration along the path", unit="rad", lo=0.0)
+    check_samples: int = spec(2001, doc="samples used to check the path against the workspace",
+                              lo=10)
+
+    def validate(self, where):
+        if len(self.waypoints) < 2:
+            raise ConfigError(f"{_join(where, 'waypoints')}: expected at least 2 points, "
+                              f"got {len(self.waypoints)}")
+        for i, p in enumerate(self.waypoints):
+            if len(p) != 2:
+                raise ConfigError(f"{_join(where, 'waypoints')}[{i}]: expected [x, y], got {list(p)!r}")
+
+
+@dataclass(frozen=True)
+class LimitsConfig:
+    """Box torque limits T_min <= T <= T_max per motor."""
+
+    torque_max: tuple[float, ...] = spec((10.0, 10.0), doc="upper torque limit per motor",
+                                         unit="N m", length=2, source="paper")
+    torque_min: tuple[float, ...] = spec((-10.0, -10.0), doc="lower torque limit per motor",
+                                         unit="N m", length=2, source="paper")
+
+    def validate(self, where):
+        for i, (lo, hi) in enumerate(zip(self.torque_min, self.torque_max)):
+            if not lo < hi:
+                raise ConfigError(f"{_join(where, 'torque_min')}[{i}]: expected < torque_max[{i}]"
+                                  f"={hi}, got {lo!r}")
+
+
+@dataclass(frozen=True)
+class DirectionFriction:
+    """One line T_f = offset + slope * velocity, valid for one sign of the velocity."""
+
+    offset: float = spec(doc="torque at zero speed (sign included)", unit="N m", source="paper")
+    slope: float = spec(doc="torque per unit speed", unit="N m s/rad", lo=0.0, source="paper")
+
+
+@dataclass(frozen=True)
+class MotorFriction:
+    positive: DirectionFriction = spec(doc="line for positive joint velocity")
+    negative: DirectionFriction = spec(doc="line for negative joint velocity")
+
+
+@dataclass(frozen=True)
+class FrictionConfig:
+    """The paper's empirical friction lines (eq. 19-20), one pair per motor."""
+
+    motors: tuple[MotorFriction, ...] = spec(doc="friction lines of motors 1 and 2", length=2)
+
+
+@dataclass(frozen=True)
+class Config:
+    arm: ArmConfig = spec(doc="five-bar arm model")
+    path: PathConfig = spec(doc="tip path")
+    limits: LimitsConfig = spec(LimitsConfig(), doc="torque limits")
+    friction: FrictionConfig | None = spec(None, doc="joint friction model (eq. 19-20)")
+
+
+# --------------------------------------------------------------------------------------
+# loading
+
+
+def default_config_path() -> Path:
+    """The packaged default config (`config/dda.yaml`), installed or in the source tree."""
+    here = Path(__file__).resolve().parent
+    candidates = [
+        here.parent.parent / "config" / "dda.yaml",  # source tree
+        Path(sys.prefix) / "share" / "toc_ros" / "config" / "dda.yaml",  # installed (ament share)
+    ]
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise ConfigError("default config: config/dda.yaml not found in the source tree or the "
+                      "ament share directory")
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Load and validate a YAML config file (default: the packaged `config/dda.yaml`)."""
+    path = Path(path) if path is not None else default_config_path()
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"config file {str(path)!r}: cannot read ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({exc})") from None
+    return config_from_dict(data)
+
+
+def config_from_dict(data) -> Config:
+    """Validate a plain mapping (as read from YAML) into a `Config`."""
+    return build(Config, data)

@@ -1,0 +1,1 @@
+"""Figures (matplotlib, Agg backend); kept out of the core."""
