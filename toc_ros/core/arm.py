@@ -193,8 +193,8 @@ class FiveBarArm:
         w, wd angular rates and accelerations (..., 4).
         """
         theta = np.asarray(theta, float)
-        qd = np.asarray(qd, float)
-        qdd = np.asarray(qdd, float)
+        qd = np.broadcast_to(np.asarray(qd, float), theta.shape)
+        qdd = np.broadcast_to(np.asarray(qdd, float), theta.shape)
         st = self.state(theta)
         e1d, e2d, p1, p2, tipd = self._velocities(theta, st, qd)
         u1, u2 = _u(theta[..., 0]), _u(theta[..., 1])

@@ -168,7 +168,7 @@ class TipPath:
         except KinematicsError as exc:
             raise PathError(f"path cannot be followed: {exc}") from None
         if np.any(sing < self.config.min_singularity_margin):
-            i = int(np.argmax(sing < self.config.min_singularity_margin))
+            i = int(np.argmin(sing))  # report the closest approach
             raise PathError(
                 f"path comes within {sing[i]:.3f} rad of a singular configuration at s={s[i]:.4f} m "
                 f"(tip {tips[i].round(4).tolist()} m, near waypoint {self.nearest_waypoint(s[i])}); "
