@@ -40,3 +40,24 @@ friction:                        # [paper] eq. 19-20, T_f = offset + slope * dth
       negative: {offset: -1.3, slope: 1.94}
     - positive: {offset: 1.4, slope: 3.0}
       negative: {offset: -2.0, slope: 2.718}
+
+controller:                      # host PC position loop (paper Fig 4)
+  mode: velocity                 # [paper] velocity servo mode; torque mode avoided for safety
+  period: 0.001                  # s [paper] 1 ms sampling
+  kp: [150.0, 150.0]             # 1/s [ours] position gain K_p (see docs/control.md for the sweep)
+  kv: [0.2, 0.2]                 # - [ours] derivative gain K_v
+  command_limit: [15.08, 15.08]  # rad/s [paper] driver velocity rating 2.4 rev/s
+  torque_kp: [3000.0, 3000.0]    # N m/rad [ours] torque-mode variant
+  torque_kv: [60.0, 60.0]        # N m s/rad [ours]
+  torque_limit: [30.0, 30.0]     # N m [paper] motor peak torque rating
+  derivative_filter: 0.0         # s [ours] 0: plain backward difference of sampled errors
+
+preshaper:                       # trajectory preshaping stages (paper §3); [ours] switches
+  friction_compensation: true    # eq. 21, with the friction section above
+  feedforward: true              # eq. 15
+  invert_controller: true        # eq. 13-14, 16 on the discrete PD
+  velocity_estimate: difference  # [ours] use the driver's own velocity estimate on the nominal
+  torque_hold: interval          # [ours] hold the interval-mean torque (switches between samples)
+
+runner:
+  settle_time: 0.3               # s [ours] simulated after the motion ends

@@ -248,11 +248,63 @@ class FrictionConfig:
 
 
 @dataclass(frozen=True)
+class ControllerConfig:
+    """Discrete PD position loop on the host (paper Fig 4), one gain per joint."""
+
+    mode: str = spec("velocity", doc="output: velocity command E_dc to the driver's velocity servo "
+                     "(the paper's) or torque command", choices=("velocity", "torque"), source="paper")
+    period: float = spec(1e-3, doc="sample period of the position loop", unit="s", lo=0.0,
+                         lo_open=True, source="paper")
+    kp: tuple[float, ...] = spec((150.0, 150.0), doc="velocity mode: position gain K_p (rad/s of "
+                                 "command per rad of error)", unit="1/s", lo=0.0, lo_open=True, length=2)
+    kv: tuple[float, ...] = spec((0.2, 0.2), doc="velocity mode: derivative gain K_v (rad/s of command "
+                                 "per rad/s of error rate)", unit="-", lo=0.0, length=2)
+    command_limit: tuple[float, ...] = spec((15.08, 15.08), doc="velocity command limit (driver "
+                                            "rating 2.4 rev/s)", unit="rad/s", lo=0.0, lo_open=True,
+                                            length=2, source="paper")
+    torque_kp: tuple[float, ...] = spec((3000.0, 3000.0), doc="torque mode: position gain",
+                                        unit="N m/rad", lo=0.0, lo_open=True, length=2)
+    torque_kv: tuple[float, ...] = spec((60.0, 60.0), doc="torque mode: derivative gain",
+                                        unit="N m s/rad", lo=0.0, length=2)
+    torque_limit: tuple[float, ...] = spec((30.0, 30.0), doc="torque mode: command limit (motor "
+                                           "rating)", unit="N m", lo=0.0, lo_open=True, length=2,
+                                           source="paper")
+    derivative_filter: float = spec(0.0, doc="time constant of the first-order filter on the sampled "
+                                    "derivative (0: plain backward difference)", unit="s", lo=0.0)
+
+
+@dataclass(frozen=True)
+class PreshaperConfig:
+    """Trajectory preshaping stages (paper §3, eq. 13-16, 21-22), each switchable."""
+
+    friction_compensation: bool = spec(True, doc="stage 1: T_d = u_d + T_f(dtheta_d) (eq. 21)")
+    feedforward: bool = spec(True, doc="stage 2: v = K_fv w_d + T_d / (K_va K_t) (eq. 15), velocity mode")
+    invert_controller: bool = spec(True, doc="stage 3: y = theta_d + z with PD(z) = v, the discrete "
+                                   "difference equation inverted (eq. 13-14, 16)")
+    velocity_estimate: str = spec("difference", doc="velocity w_d in eq. 15: the driver's estimate on "
+                                  "the nominal (encoder difference over T, driver filter) or the "
+                                  "nominal dtheta_d", choices=("difference", "nominal"))
+    torque_hold: str = spec("interval", doc="torque held over each period: its mean over the interval "
+                            "(switch instants recovered from the samples) or the sample value",
+                            choices=("interval", "sample"))
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """Offline closed-loop run."""
+
+    settle_time: float = spec(0.3, doc="time simulated after the end of the motion", unit="s", lo=0.0)
+
+
+@dataclass(frozen=True)
 class Config:
     arm: ArmConfig = spec(doc="five-bar arm model")
     path: PathConfig = spec(doc="tip path")
     limits: LimitsConfig = spec(LimitsConfig(), doc="torque limits")
     friction: FrictionConfig | None = spec(None, doc="joint friction model (eq. 19-20)")
+    controller: ControllerConfig = spec(ControllerConfig(), doc="PD position loop")
+    preshaper: PreshaperConfig = spec(PreshaperConfig(), doc="trajectory preshaping")
+    runner: RunnerConfig = spec(RunnerConfig(), doc="offline closed-loop run")
 
 
 # --------------------------------------------------------------------------------------
