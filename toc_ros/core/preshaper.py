@@ -1,0 +1,229 @@
+"""Trajectory preshaping (paper §3, eq. 13-16, 21-22): the reference an unmodified PD tracks.
+
+From a nominal trajectory (θ_d, θ̇_d, u_d) the preshaper builds, per joint and sample k:
+
+1. friction compensation (eq. 21):  T_d = u_d + T_f(θ̇_d)          (stage `friction_compensation`)
+2. velocity-mode feedforward (eq. 15): v = K_fv ω̂_d + T_d / (K_va K_t)   (stage `feedforward`);
+   off: v = T_d / (K_va K_t), i.e. the driver is taken for a pure current amplifier.
+   In torque mode the controller output is the torque command itself: v = T_d.
+3. inverse of the controller (eq. 13-14, 16): the correction z for which the discrete PD, fed
+   z, outputs exactly v (`controller.invert_pd`), and y = θ_d + z   (stage `invert_controller`);
+   off: y = θ_d.
+
+With the arm on the nominal (encoder p_k = θ_d,k) the PD's error is then z_k and its output
+v_k, so the driver forms K_va (v_k − K_fv ω̂_k) = T_d / K_t: the nominal torque. Two details
+make this exact at the sample level rather than only in continuous time:
+
+- ω̂_d is the velocity the *driver* estimates on the nominal (`velocity_estimate`):
+  "difference" = (θ_d,k − θ_d,k−1)/T through the driver's velocity filter, as the driver
+  computes it from the encoder; "nominal" = θ̇_d(t_k) as eq. 15 is written.
+- the driver holds its current for a whole period, while time-optimal torques switch between
+  samples (`torque_hold`): "sample" holds T_d(t_k); "interval" holds the mean of T_d over
+  [t_k, t_k+1), which gives the interval the nominal impulse. The switch instant inside an
+  interval is recovered from the sampled velocities: Δθ̇ = T ((1 − w) θ̈_k + w θ̈_k+1).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import lfilter
+
+from .controller import PDGains, _check_mode, invert_pd
+from .errors import ConfigError, InputError
+from .friction import LinearFriction
+from .trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+
+def _pair(where: str, value) -> np.ndarray:
+    v = np.broadcast_to(np.asarray(value, float), (2,)).copy()
+    if not np.all(np.isfinite(v)):
+        raise ConfigError(f"{where}: expected finite numbers, got {v.tolist()}")
+    return v
+
+
+@dataclass(frozen=True)
+class DriverGains:
+    """What the preshaper assumes about the driver's velocity loop, arrays (2,).
+
+    velocity_loop_gain : K_va, A s/rad (current per rad/s of velocity error)
+    velocity_feedback_gain : K_fv, - (weight of the velocity estimate)
+    torque_constant : K_t, N m/A
+    velocity_filter : time constant of the driver's first-order velocity-estimate filter, s
+    """
+
+    velocity_loop_gain: np.ndarray
+    velocity_feedback_gain: np.ndarray
+    torque_constant: np.ndarray
+    velocity_filter: float = 0.0
+
+    def __post_init__(self):
+        for name in ("velocity_loop_gain", "velocity_feedback_gain", "torque_constant"):
+            object.__setattr__(self, name, _pair(f"driver gains.{name}", getattr(self, name)))
+        if not np.all(self.velocity_loop_gain * self.torque_constant > 0):
+            raise ConfigError("driver gains: expected K_va K_t > 0, got "
+                              f"{(self.velocity_loop_gain * self.torque_constant).tolist()}")
+
+    @classmethod
+    def from_config(cls, config) -> DriverGains:
+        """From a full `Config` (sections `driver` and `motor`, written by the plant)."""
+        drv, mot = config.driver, config.motor
+        return cls(drv.velocity_loop_gain, drv.velocity_feedback_gain, mot.torque_constant,
+                   float(getattr(drv, "velocity_filter", 0.0)))
+
+    @property
+    def torque_gain(self) -> np.ndarray:
+        """K_va K_t, N m s/rad: torque per rad/s of velocity command."""
+        return self.velocity_loop_gain * self.torque_constant
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A preshaped reference, sampled at the controller period; arrays (n, 2) unless noted.
+
+    t : (n,) s
+    y : reference positions fed to the PD, rad
+    theta_d, theta_dot_d : the nominal (extended at rest by the settle time), rad, rad/s
+    u_d : nominal rigid-body torque, N m
+    T_d : desired motor torque held over each period (friction-compensated when on), N m
+    v : controller output that y asks for (velocity mode rad/s, torque mode N m)
+    mode : "velocity" or "torque"
+    motion_time : s, end of the nominal motion (later samples hold the end point)
+    meta : stages used, count of samples whose v exceeds the command limit
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    theta_d: np.ndarray
+    theta_dot_d: np.ndarray
+    u_d: np.ndarray
+    T_d: np.ndarray
+    v: np.ndarray
+    mode: str
+    motion_time: float
+    meta: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def extend_at_rest(traj: Trajectory, duration: float) -> Trajectory:
+    """The trajectory followed by `duration` s at rest at its end point (zero torque)."""
+    period = traj.sample_period
+    extra = int(round(duration / period))
+    if extra <= 0:
+        return traj
+    t = np.concatenate([traj.t, traj.t[-1] + period * np.arange(1, extra + 1)])
+
+    def hold(a, zero=False):
+        tail = np.zeros((extra,) + a.shape[1:]) if zero else np.repeat(a[-1:], extra, axis=0)
+        return np.concatenate([a, tail])
+
+    meta = dict(traj.meta)
+    if "rigid_torque" in meta:
+        meta["rigid_torque"] = hold(np.asarray(meta["rigid_torque"], float), zero=True)
+    return Trajectory(t, hold(traj.theta), hold(traj.theta_dot, True), hold(traj.theta_ddot, True),
+                      hold(traj.torque, True), joint_names=traj.joint_names, meta=meta)
+
+
+def _switch_weights(theta_dot, theta_ddot, period) -> np.ndarray:
+    """Fraction w_k (n,) of each interval [t_k, t_k+1) spent at the values of sample k+1.
+
+    From Δθ̇ = T ((1 − w) θ̈_k + w θ̈_k+1), solved on the joint with the largest jump in θ̈;
+    where the acceleration is smooth (jump below 1% of the largest) w = 1/2, the trapezoid
+    rule. The last sample gets w = 0.
+    """
+    n = len(theta_dot)
+    w = np.full(n, 0.5)
+    w[-1] = 0.0
+    jump = np.diff(theta_ddot, axis=0)  # (n-1, 2)
+    mean_acc = np.diff(theta_dot, axis=0) / period
+    j = np.argmax(np.abs(jump), axis=1)
+    rows = np.arange(n - 1)
+    dj = jump[rows, j]
+    big = np.abs(dj) > 0.01 * max(np.abs(jump).max(), 1e-12)
+    frac = (mean_acc[rows, j] - theta_ddot[:-1][rows, j]) / np.where(big, dj, 1.0)
+    w[:-1] = np.where(big, np.clip(frac, 0.0, 1.0), 0.5)
+    return w
+
+
+class Preshaper:
+    """Pure map Trajectory -> Reference for one controller and driver.
+
+    Parameters
+    ----------
+    config : PreshaperConfig
+        Stage switches and the discretisation choices (module docstring).
+    driver : DriverGains
+        Velocity-loop gains the feedforward compensates (velocity mode only).
+    gains : PDGains
+        The PD being inverted (must be the gains the controller runs with).
+    period : float
+        Controller period T, s; the trajectory must be sampled at it.
+    friction : LinearFriction or None
+        Friction model for stage 1 (None: the stage adds nothing).
+    mode : {"velocity", "torque"}
+    """
+
+    def __init__(self, config, driver: DriverGains | None, gains: PDGains, period: float,
+                 friction: LinearFriction | None = None, mode: str = "velocity"):
+        self.config = config
+        self.mode = _check_mode(mode)
+        if self.mode == "velocity" and driver is None:
+            raise ConfigError("preshaper: velocity mode needs the driver gains (K_va, K_fv, K_t)")
+        self.driver = driver
+        self.gains = gains
+        self.period = float(period)
+        self.friction = friction
+
+    def shape(self, traj: Trajectory, settle_time: float = 0.0) -> Reference:
+        """Preshape `traj` (sampled at the controller period), extended `settle_time` s at rest."""
+        cfg, period = self.config, self.period
+        if abs(traj.sample_period - period) > 1e-9 * period or abs(traj.t[0]) > 1e-12:
+            raise InputError(f"preshaper: trajectory sampled every {traj.sample_period:.6g} s from "
+                             f"t = {traj.t[0]:.6g} s; expected every {period:.6g} s (the controller "
+                             "period) from t = 0")
+        motion_time = traj.duration
+        traj = extend_at_rest(traj, settle_time)
+        u_d = np.asarray(traj.meta.get("rigid_torque", traj.torque), float)
+        T_d = u_d.copy()
+        if cfg.friction_compensation and self.friction is not None:
+            T_d = T_d + self.friction.torque(traj.theta_dot)
+        if cfg.torque_hold == "interval":
+            w = _switch_weights(traj.theta_dot, traj.theta_ddot, period)[:, None]
+            T_d = (1.0 - w) * T_d + w * np.concatenate([T_d[1:], T_d[-1:]])
+        if self.mode == "velocity":
+            v = T_d / self.driver.torque_gain
+            if cfg.feedforward:
+                v = v + self.driver.velocity_feedback_gain * self._driver_velocity(traj)
+        else:
+            v = T_d
+        if cfg.invert_controller:
+            y = traj.theta + invert_pd(self.gains, period, v)
+        else:
+            y = traj.theta.copy()
+        beyond = int(np.count_nonzero(np.any(np.abs(v) > self.gains.limit, axis=1)))
+        if beyond and cfg.invert_controller:
+            log.warning("preshaper: %d samples ask for a command beyond the controller limit %s",
+                        beyond, self.gains.limit.tolist())
+        meta = {"friction_compensation": bool(cfg.friction_compensation and self.friction is not None),
+                "feedforward": bool(cfg.feedforward and self.mode == "velocity"),
+                "invert_controller": bool(cfg.invert_controller), "torque_hold": cfg.torque_hold,
+                "velocity_estimate": cfg.velocity_estimate, "samples_beyond_limit": beyond}
+        return Reference(traj.t, y, traj.theta, traj.theta_dot, u_d, T_d, v, self.mode, motion_time, meta)
+
+    def _driver_velocity(self, traj: Trajectory) -> np.ndarray:
+        """The velocity estimate the driver forms on the nominal trajectory."""
+        if self.config.velocity_estimate == "nominal":
+            return traj.theta_dot
+        th = traj.theta
+        diff = np.diff(th, axis=0, prepend=th[:1]) / self.period
+        tau = self.driver.velocity_filter
+        if tau <= 0.0:
+            return diff
+        b = self.period / (tau + self.period)  # backward-Euler first-order low-pass
+        return lfilter([b], [1.0, -(1.0 - b)], diff, axis=0)

@@ -1,0 +1,215 @@
+"""Deterministic offline closed loop: reference -> PD controller <-> plant, one tick per period.
+
+At tick k (t_k = k T) the controller reads the encoder position of the plant's measurement
+at t_k and the reference y_k, and its command is held by the plant over [t_k, t_k+1); the
+plant returns the measurement at t_k+1. Nothing depends on wall time or random state, so two
+runs with the same inputs give identical arrays.
+
+`simulate` is the whole offline pipeline behind `toc-ros simulate`: plan (or the equivalent
+trapezoid), preshape according to the mode, run, and keep everything for the metrics.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .controller import PDController, PDGains
+from .errors import ConfigError
+from .friction import LinearFriction
+from .preshaper import DriverGains, Preshaper, Reference
+from .trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+# simulate modes: which preshaper stages each one runs (paper §6.1, §6.2, §6.3)
+MODES = {
+    "pd": dict(friction_compensation=False, feedforward=False, invert_controller=False),
+    "preshape": dict(friction_compensation=False, feedforward=True, invert_controller=True),
+    "preshape-friction": dict(friction_compensation=True, feedforward=True, invert_controller=True),
+    "trapezoid": dict(friction_compensation=False, feedforward=False, invert_controller=False),
+}
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Time series of one closed-loop run.
+
+    Sample arrays have n + 1 rows (t_0 .. t_n); interval arrays n rows, row k covering
+    [t_k, t_k+1). Joint arrays have 2 columns.
+
+    t : (n+1,) s
+    theta, theta_dot : true joint state, rad, rad/s (for metrics; the controller never sees it)
+    position, velocity : encoder position and driver velocity estimate, rad, rad/s
+    reference : (n+1, 2) reference y fed to the PD at each tick, rad
+    tip : (n+1, 2) true tip position, m (None when run without a model)
+    command : (n, 2) controller output (velocity mode rad/s, torque mode N m)
+    torque : (n, 2) actual motor torque averaged over the interval, N m
+    saturated : (n, 2) bool, controller or driver limit active
+    motion_time : s, end of the nominal motion
+    meta : mode, plant level, refused commands, wall time of the loop
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    reference: np.ndarray
+    tip: np.ndarray
+    command: np.ndarray
+    torque: np.ndarray
+    saturated: np.ndarray
+    motion_time: float
+    meta: dict = field(default_factory=dict)
+
+
+def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, plant, controller,
+                    settle_time: float = 0.0) -> RunResult:
+    """Run the loop over the reference, then `settle_time` s more holding its last value.
+
+    Parameters
+    ----------
+    model : Model (for the tip positions) or None (no tip positions)
+    trajectory : the nominal (only its duration is used when given; the reference carries
+        the nominal samples)
+    reference : Reference from `Preshaper.shape`
+    plant : object with `period`, `reset(theta) -> Measurement`, `step(command) -> Measurement`
+    controller : PDController (reset here, so a used one may be passed)
+    settle_time : s
+    """
+    period = float(plant.period)
+    if abs(period - controller.period) > 1e-12:
+        raise ConfigError(f"runner: plant period {period} s differs from the controller period "
+                          f"{controller.period} s")
+    if len(reference) > 1 and abs(reference.t[1] - reference.t[0] - period) > 1e-9 * period:
+        raise ConfigError(f"runner: reference sampled every {reference.t[1] - reference.t[0]:.6g} s, "
+                          f"the plant period is {period:.6g} s")
+    n = len(reference) + int(round(settle_time / period))
+    y = np.concatenate([reference.y, np.repeat(reference.y[-1:], n + 1 - len(reference), axis=0)])
+    theta = np.empty((n + 1, 2))
+    theta_dot, position, velocity = np.empty_like(theta), np.empty_like(theta), np.empty_like(theta)
+    command, torque = np.empty((n, 2)), np.empty((n, 2))
+    saturated = np.zeros((n, 2), bool)
+    t = np.empty(n + 1)
+
+    wall = time.perf_counter()
+    m = plant.reset(reference.theta_d[0])
+    controller.reset()
+    for k in range(n + 1):
+        t[k] = m.t
+        theta[k], theta_dot[k] = m.theta, m.theta_dot
+        position[k], velocity[k] = m.position, m.velocity
+        if k == n:
+            break
+        u = controller.update(y[k], m.position)
+        command[k] = u
+        m = plant.step(u)
+        torque[k] = m.torque
+        saturated[k] = np.asarray(m.saturated, bool) | controller.saturated
+    wall = time.perf_counter() - wall
+
+    motion_time = trajectory.duration if trajectory is not None else reference.motion_time
+    meta = {"mode": controller.mode, "refused_commands": int(getattr(m, "refused", 0)),
+            "loop_wall_time_s": wall, "simulated_time_s": n * period}
+    tip = model.arm.forward_kinematics(theta) if model is not None else None
+    return RunResult(t, theta, theta_dot, position, velocity, y, tip, command, torque, saturated,
+                     motion_time, meta)
+
+
+# --------------------------------------------------------------------------------------
+# the whole pipeline
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Everything one `simulate` call produced."""
+
+    mode: str
+    plant_level: str
+    torque_limit: float | None
+    trajectory: Trajectory
+    reference: Reference
+    run: RunResult
+    plan_motion_time: float
+    meta: dict = field(default_factory=dict)
+
+
+def nominal_trajectory(model, mode: str, torque_limit: float | None = None,
+                       motion_time: float | None = None, period: float = 1e-3,
+                       trapezoid_accel: float = 8.0) -> tuple[Trajectory, float]:
+    """The time-optimal plan at ±torque_limit (default: the config limits), or for mode
+    "trapezoid" the equivalent trapezoid at `motion_time` (default: the optimal time).
+
+    Returns the trajectory and the optimal motion time.
+    """
+    from .planner import equivalent_trapezoid, plan
+
+    limits = model.config.limits
+    if torque_limit is not None:
+        if not (np.isfinite(torque_limit) and torque_limit > 0):
+            raise ConfigError(f"torque_limit: expected a positive torque in N m, got {torque_limit!r}")
+        limits = replace(limits, torque_max=(torque_limit,) * 2, torque_min=(-torque_limit,) * 2)
+    if mode != "trapezoid" and motion_time is not None:
+        raise ConfigError("motion_time: only the trapezoid mode takes a motion time (the optimal "
+                          "plan's time follows from the torque limits)")
+    result = plan(model, limits=limits, sample_period=period)
+    if mode != "trapezoid":
+        return result.trajectory, float(result.motion_time)
+    if motion_time is not None and not (np.isfinite(motion_time) and motion_time > 0):
+        raise ConfigError(f"motion_time: expected a positive time in s, got {motion_time!r}")
+    traj = equivalent_trapezoid(model, motion_time or float(result.motion_time), accel=trapezoid_accel,
+                                sample_period=period)
+    return traj, float(result.motion_time)
+
+
+def make_controller(model, drive: str | None = None) -> PDController:
+    cfg = model.config.controller
+    return PDController.from_config(cfg, drive or cfg.mode)
+
+
+def make_preshaper(model, mode: str, drive: str | None = None,
+                   friction: LinearFriction | None = None) -> Preshaper:
+    """The preshaper for a simulate mode; `friction` overrides the config's lines."""
+    if mode not in MODES:
+        raise ConfigError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
+    cfg = model.config
+    drive = drive or cfg.controller.mode
+    if friction is None and cfg.friction is not None:
+        friction = LinearFriction.from_config(cfg.friction)
+    driver = DriverGains.from_config(cfg) if drive == "velocity" else None
+    return Preshaper(replace(cfg.preshaper, **MODES[mode]), driver,
+                     PDGains.from_config(cfg.controller, drive), cfg.controller.period, friction, drive)
+
+
+def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
+             torque_limit: float | None = None, motion_time: float | None = None,
+             settle_time: float | None = None, friction: LinearFriction | None = None,
+             drive: str | None = None, plant_config=None, trajectory: Trajectory | None = None,
+             trapezoid_accel: float = 8.0) -> Simulation:
+    """Plan -> preshape (per `mode`) -> closed loop on the plant at `plant_level`.
+
+    `plant_config` replaces `model.config` for the plant only (e.g. encoder quantisation
+    off); `trajectory` skips planning.
+    """
+    from .plant import Plant
+
+    if mode not in MODES:
+        raise ConfigError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
+    cfg = model.config
+    drive = drive or cfg.controller.mode
+    period = cfg.controller.period
+    settle = cfg.runner.settle_time if settle_time is None else float(settle_time)
+    if trajectory is None:
+        trajectory, t_opt = nominal_trajectory(model, mode, torque_limit, motion_time, period,
+                                               trapezoid_accel)
+    else:
+        t_opt = trajectory.duration
+    reference = make_preshaper(model, mode, drive, friction).shape(trajectory, settle)
+    plant = Plant(model, plant_config or cfg, plant_level, drive)
+    run = run_closed_loop(model, trajectory, reference, plant, make_controller(model, drive))
+    run.meta["plant"] = plant_level
+    return Simulation(mode, plant_level, torque_limit, trajectory, reference, run, t_opt)
