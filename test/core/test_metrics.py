@@ -1,0 +1,100 @@
+"""Metrics: tracking vs geometric error on constructed motions with known answers; torque delay
+and saturation bookkeeping."""
+
+import json
+
+import numpy as np
+import pytest
+
+from toc_ros.core.metrics import evaluate, nominal_at, tip_errors, torque_lag
+from toc_ros.core.model import load_model
+from toc_ros.core.runner import RunResult
+from toc_ros.core.trajectory import Trajectory
+
+T = 1e-3
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+def smooth_s(model, t, duration=1.0):
+    tau = np.clip(t / duration, 0.0, 1.0)
+    return model.path.length * (3 * tau**2 - 2 * tau**3)
+
+
+def nominal(model, duration=1.0):
+    t = np.arange(int(round(duration / T)) + 1) * T
+    s = smooth_s(model, t, duration)
+    theta = model.path.joint(s)
+    z = np.zeros_like(theta)
+    return Trajectory(t, theta, z, z, z, s=s)
+
+
+def run_of(t, theta, torque=None, saturated=None, motion_time=1.0):
+    n = len(t) - 1
+    torque = np.zeros((n, 2)) if torque is None else torque
+    saturated = np.zeros((n, 2), bool) if saturated is None else saturated
+    return RunResult(t, theta, np.zeros_like(theta), theta, np.zeros_like(theta), theta, None,
+                     np.zeros((n, 2)), torque, saturated, motion_time)
+
+
+def test_lag_along_the_path_is_tracking_error_but_not_geometric_error(model):
+    traj = nominal(model)
+    lag = 0.004  # s
+    s_late = smooth_s(model, traj.t - lag)
+    track, geom = tip_errors(model, model.path.joint(s_late), traj.theta)
+    # the tip is on the path, behind by the arc length Δs = s(t) - s(t - lag); the error is the
+    # chord, shorter than the arc by at most κ² Δs³ / 24
+    arc = traj.s - s_late
+    kappa = np.abs(model.path.curvature(np.linspace(0, model.path.length, 2001))).max()
+    assert np.all(track <= arc + 1e-12)
+    assert np.all(arc - track <= 1.05 * kappa**2 * arc**3 / 24 + 1e-12)
+    assert track.max() > 5e-3
+    assert geom.max() < 1e-8
+
+
+def test_offset_normal_to_the_path_is_both_errors(model):
+    traj = nominal(model)
+    d = 0.4e-3  # m, to the left of the motion
+    _, dp, _ = model.path.tip_derivatives(traj.s)
+    normal = np.stack([-dp[:, 1], dp[:, 0]], axis=1)
+    theta = model.arm.inverse_kinematics(model.path.tip(traj.s) + d * normal)
+    track, geom = tip_errors(model, theta, traj.theta)
+    np.testing.assert_allclose(track, d, rtol=1e-9)
+    # the closest point of a curve of radius R >> d is the foot of the normal: distance d
+    np.testing.assert_allclose(geom, d, rtol=1e-6)
+
+
+def test_torque_lag_recovers_a_known_delay():
+    rng = np.random.default_rng(3)
+    target = np.repeat(rng.choice([-10.0, 10.0], size=(40, 2)), 25, axis=0)  # switching torques
+    actual = np.vstack([np.zeros((7, 2)), target[:-7]]) + 0.3 * rng.normal(size=target.shape)
+    np.testing.assert_allclose(torque_lag(actual, target, T), [7e-3, 7e-3])
+
+
+def test_evaluate_uses_the_motion_window_and_counts_saturation(model):
+    traj = nominal(model)
+    n_run = len(traj) + 300  # 0.3 s of settling after the motion
+    t = np.arange(n_run + 1) * T
+    theta_d = nominal_at(traj, t)
+    theta = theta_d.copy()
+    theta[:, 0] += 1e-3  # 1 mrad on joint 1 throughout
+    theta[len(traj):, 0] += 0.1  # a large error after the motion must not count in the means
+    torque = np.zeros((n_run, 2))
+    torque[:, 1] = 15.0
+    saturated = np.zeros((n_run, 2), bool)
+    saturated[100:350, 0] = True  # 250 of the 1000 intervals of the motion
+    saturated[len(traj) + 10:, 1] = True  # after the motion: not counted
+    out = evaluate(model, traj, run_of(t, theta, torque, saturated))
+    expected, _ = tip_errors(model, theta[: len(traj)], traj.theta)
+    assert out["mean_tracking_error_mm"] == pytest.approx(1e3 * expected.mean(), rel=1e-12)
+    assert out["mean_joint_error_mrad"] == pytest.approx([1.0, 0.0], abs=1e-9)
+    assert out["motion_time_s"] == pytest.approx(1.0)
+    assert out["saturated_fraction"] == pytest.approx(250 / 1000)
+    assert out["saturated_time_s"] == pytest.approx([0.25, 0.0])
+    assert out["max_abs_motor_torque_nm"] == pytest.approx([0.0, 15.0])
+    assert out["rms_torque_difference_nm"] == pytest.approx([0.0, 15.0])
+    assert out["final_tracking_error_mm"] > 10.0
+    json.dumps(out, allow_nan=False)  # plain, finite data
