@@ -53,7 +53,8 @@ class DriverGains:
     velocity_loop_gain : K_va, A s/rad (current per rad/s of velocity error)
     velocity_feedback_gain : K_fv, - (weight of the velocity estimate)
     torque_constant : K_t, N m/A
-    velocity_filter : time constant of the driver's first-order velocity-estimate filter, s
+    velocity_filter : time constant τ of the driver's velocity-estimate filter, s
+        (ω̂ += α (raw − ω̂) each period, α = 1 − exp(−T/τ); 0: no filter)
     """
 
     velocity_loop_gain: np.ndarray
@@ -225,5 +226,5 @@ class Preshaper:
         tau = self.driver.velocity_filter
         if tau <= 0.0:
             return diff
-        b = self.period / (tau + self.period)  # backward-Euler first-order low-pass
-        return lfilter([b], [1.0, -(1.0 - b)], diff, axis=0)
+        alpha = 1.0 - np.exp(-self.period / tau)  # the driver's exponential smoothing
+        return lfilter([alpha], [1.0, -(1.0 - alpha)], diff, axis=0)
