@@ -61,3 +61,43 @@ preshaper:                       # trajectory preshaping stages (paper §3); [ou
 
 runner:
   settle_time: 0.3               # s [ours] simulated after the motion ends
+
+motor:                           # Yokogawa DYNASERV direct-drive motors (paper eq. 17-18)
+  torque_constant: [5.0, 5.0]    # N m/A [ours] K_t; in SI also the back-EMF constant K_b (V s/rad)
+  resistance: [3.0, 3.0]         # ohm [ours] per phase
+  inductance: [0.003, 0.003]     # H [ours] per phase; L/R = 1 ms
+  rotor_teeth: [100, 100]        # [ours] N: electrical angle N theta
+  flux_harmonic: [0.03, 0.04]    # [ours] fifth-harmonic share of the flux (ripple at 6 N theta)
+  peak_torque: [30.0, 30.0]      # N m [paper] rated peak torque
+  peak_speed: [15.0796, 15.0796] # rad/s [paper] 2.4 rev/s
+
+driver:                          # Dynaserv driver (paper Fig 4)
+  velocity_loop_gain: [12.0, 12.0]     # A s/rad [ours] K_va: i = K_va (E_dc - K_fv dtheta_est)
+  velocity_feedback_gain: [1.0, 1.0]   # [ours] K_fv
+  velocity_filter: 0.0           # s [ours] 0: plain count difference over the loop period
+  loop_period: 0.001             # s [paper] driver's internal sampling 1 kHz
+  current_limit: [6.0, 6.0]      # A [ours] = peak torque / K_t
+  bus_voltage: 200.0             # V [ours]
+  pwm_frequency: 10000.0         # Hz [ours] PWM carrier and current-loop sampling
+  pwm: averaged                  # [ours] averaged over each PWM period (or: switching)
+  current_loop_bandwidth: 1000.0 # Hz [ours] PI current loop
+  dead_time: 2.0e-6              # s [ours] inverter dead time (voltage modulation error)
+  current_gain_asymmetry: [0.02, -0.015]  # [ours] gain 1 +- a by current direction
+
+encoder:
+  counts_per_rev: 655360         # [paper] native counts (driver's velocity estimate)
+  divider: 10                    # [paper] 65,536 counts/rev to the host
+
+plant:                           # simulated plant (docs/plant.md)
+  level: full                    # [ours] ideal | friction | full
+  mode: velocity                 # [paper] velocity servo mode
+  substeps: 1                    # [ours] full level: integration steps per PWM period
+  friction_substeps: 10          # [ours] friction level: integration steps per control period
+  friction:                      # [ours] true joint friction (full level); calibrated so that
+    # `toc-ros identify-friction` returns eq. 19-20 (magnitudes; sign follows the motion)
+    - positive: {breakaway: 2.0, coulomb: 1.6, viscous: 2.2}
+      negative: {breakaway: 1.7, coulomb: 1.3, viscous: 1.9}
+      stribeck_velocity: 0.05    # rad/s [ours]
+    - positive: {breakaway: 1.8, coulomb: 1.4, viscous: 3.0}
+      negative: {breakaway: 2.4, coulomb: 2.0, viscous: 2.7}
+      stribeck_velocity: 0.05    # rad/s [ours]

@@ -297,6 +297,119 @@ class RunnerConfig:
 
 
 @dataclass(frozen=True)
+class MotorConfig:
+    """Yokogawa DYNASERV direct-drive motors (paper eq. 17-18), one value per motor.
+
+    In SI the back-EMF constant K_b (V s/rad) and the torque constant K_t (N m/A) are one
+    quantity, so only K_t is given; the driver commutates so that T = K_t i at steady state.
+    """
+
+    torque_constant: tuple[float, ...] = spec((5.0, 5.0), doc="torque constant K_t (= back-EMF "
+                                              "constant K_b in V s/rad)", unit="N m/A", lo=0.0,
+                                              lo_open=True, length=2)
+    resistance: tuple[float, ...] = spec((3.0, 3.0), doc="winding resistance R per phase",
+                                         unit="ohm", lo=0.0, lo_open=True, length=2)
+    inductance: tuple[float, ...] = spec((3.0e-3, 3.0e-3), doc="winding inductance L per phase "
+                                         "(L/R is the electrical time constant)", unit="H", lo=0.0,
+                                         lo_open=True, length=2)
+    rotor_teeth: tuple[int, ...] = spec((100, 100), doc="number of rotor teeth N (electrical angle "
+                                        "N theta)", lo=1, length=2)
+    flux_harmonic: tuple[float, ...] = spec((0.03, 0.04), doc="fifth-harmonic share of the flux "
+                                            "distribution (torque ripple at 6 N theta)", lo=-0.5,
+                                            hi=0.5, length=2)
+    peak_torque: tuple[float, ...] = spec((30.0, 30.0), doc="rated peak torque", unit="N m", lo=0.0,
+                                          lo_open=True, length=2, source="paper")
+    peak_speed: tuple[float, ...] = spec((15.0796, 15.0796), doc="rated peak speed (2.4 rev/s)",
+                                         unit="rad/s", lo=0.0, lo_open=True, length=2, source="paper")
+
+
+@dataclass(frozen=True)
+class DriverConfig:
+    """Dynaserv driver: velocity servo loop, current loop, PWM three-phase inverter."""
+
+    velocity_loop_gain: tuple[float, ...] = spec((12.0, 12.0), doc="velocity loop gain K_va: "
+                                                 "i = K_va (E_dc - K_fv dtheta_est)", unit="A s/rad",
+                                                 lo=0.0, lo_open=True, length=2)
+    velocity_feedback_gain: tuple[float, ...] = spec((1.0, 1.0), doc="velocity feedback gain K_fv",
+                                                     unit="-", lo=0.0, length=2)
+    velocity_filter: float = spec(0.0, doc="time constant of the first-order filter on the count-"
+                                  "difference velocity estimate (0: none)", unit="s", lo=0.0)
+    loop_period: float = spec(1e-3, doc="sample period of the driver's velocity loop", unit="s",
+                              lo=0.0, lo_open=True, source="paper")
+    current_limit: tuple[float, ...] = spec((6.0, 6.0), doc="current command limit (peak torque / "
+                                            "K_t)", unit="A", lo=0.0, lo_open=True, length=2)
+    bus_voltage: float = spec(200.0, doc="DC bus voltage of the inverter", unit="V", lo=0.0,
+                              lo_open=True)
+    pwm_frequency: float = spec(10000.0, doc="PWM carrier and current-loop sampling frequency",
+                                unit="Hz", lo=0.0, lo_open=True)
+    pwm: str = spec("averaged", doc="inverter model: voltages averaged over each PWM period, or "
+                    "simulated switch by switch", choices=("averaged", "switching"))
+    current_loop_bandwidth: float = spec(1000.0, doc="bandwidth of the PI current loop (zero on the "
+                                         "winding pole)", unit="Hz", lo=0.0, lo_open=True)
+    dead_time: float = spec(2.0e-6, doc="inverter dead time per switching edge (voltage modulation "
+                            "error)", unit="s", lo=0.0)
+    current_gain_asymmetry: tuple[float, ...] = spec((0.02, -0.015), doc="current amplifier gain "
+                                                     "is 1 + a for positive and 1 - a for negative "
+                                                     "current commands (direction asymmetry)",
+                                                     unit="-", lo=-0.5, hi=0.5, length=2)
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    """Rotary encoders: native counts, divided down for the host (paper §4)."""
+
+    counts_per_rev: int = spec(655360, doc="native encoder counts per revolution (the driver's "
+                               "velocity estimate uses these)", lo=1, source="paper")
+    divider: int = spec(10, doc="divider to the host's 16-bit position", lo=1, source="paper")
+
+
+@dataclass(frozen=True)
+class StictionDirection:
+    """True friction of one joint in one direction (magnitudes; the sign follows the motion)."""
+
+    breakaway: float = spec(doc="static friction: torque needed to start moving", unit="N m", lo=0.0)
+    coulomb: float = spec(doc="kinetic (Coulomb) friction", unit="N m", lo=0.0)
+    viscous: float = spec(doc="viscous coefficient", unit="N m s/rad", lo=0.0)
+
+    def validate(self, where):
+        if self.breakaway < self.coulomb:
+            raise ConfigError(f"{_join(where, 'breakaway')}: expected >= coulomb={self.coulomb}, "
+                              f"got {self.breakaway!r}")
+
+
+@dataclass(frozen=True)
+class JointFrictionConfig:
+    """The plant's true joint friction: stiction, Stribeck fall-off, Coulomb, viscous."""
+
+    positive: StictionDirection = spec(doc="for positive joint velocity")
+    negative: StictionDirection = spec(doc="for negative joint velocity")
+    stribeck_velocity: float = spec(0.05, doc="speed over which friction falls from break-away to "
+                                    "Coulomb", unit="rad/s", lo=0.0, lo_open=True)
+
+
+_TRUE_FRICTION = (
+    JointFrictionConfig(StictionDirection(2.0, 1.6, 2.2), StictionDirection(1.7, 1.3, 1.9)),
+    JointFrictionConfig(StictionDirection(1.8, 1.4, 3.0), StictionDirection(2.4, 2.0, 2.7)),
+)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Simulated plant: level of detail, integration, the true joint friction."""
+
+    level: str = spec("full", doc="ideal: torque = command; friction: ideal + eq. 19-20 as the true "
+                      "friction; full: motor electrics, PWM driver, ripple, stiction",
+                      choices=("ideal", "friction", "full"))
+    mode: str = spec("velocity", doc="driver mode: velocity servo (the paper's) or torque",
+                     choices=("velocity", "torque"), source="paper")
+    substeps: int = spec(1, doc="full level: integration steps per PWM period", lo=1)
+    friction_substeps: int = spec(10, doc="friction level: integration steps per control period",
+                                  lo=1)
+    friction: tuple[JointFrictionConfig, ...] = spec(_TRUE_FRICTION, doc="true friction of joints 1 "
+                                                     "and 2 (full level)", length=2)
+
+
+@dataclass(frozen=True)
 class Config:
     arm: ArmConfig = spec(doc="five-bar arm model")
     path: PathConfig = spec(doc="tip path")
@@ -305,6 +418,10 @@ class Config:
     controller: ControllerConfig = spec(ControllerConfig(), doc="PD position loop")
     preshaper: PreshaperConfig = spec(PreshaperConfig(), doc="trajectory preshaping")
     runner: RunnerConfig = spec(RunnerConfig(), doc="offline closed-loop run")
+    motor: MotorConfig = spec(MotorConfig(), doc="direct-drive motors")
+    driver: DriverConfig = spec(DriverConfig(), doc="Dynaserv drivers")
+    encoder: EncoderConfig = spec(EncoderConfig(), doc="joint encoders")
+    plant: PlantConfig = spec(PlantConfig(), doc="simulated plant")
 
 
 # --------------------------------------------------------------------------------------

@@ -1,0 +1,182 @@
+"""The Dynaserv driver: command limits, velocity servo loop, current loop and PWM inverter.
+
+Per joint, once per loop period (1 kHz, paper §4):
+
+    velocity mode:  i = K_va (E_dc − K_fv θ̇_est)     E_dc clamped to the rated speed
+    torque mode:    i = T / K_t                       T clamped to the rated torque
+
+then i is clamped to the current limit, and set to zero while the joint is over its rated
+speed in the direction of i (the driver's over-speed protection). Every clamp is reported
+as saturation. θ̇_est is the native encoder count difference over the loop period.
+
+At the `full` plant level `CurrentDrive` turns i into phase voltages: commutation from the
+encoder angle, a PI current loop in the stationary (αβ) frame sampled at the PWM frequency,
+and a three-phase inverter with a bus-voltage limit (min-max common mode, i.e. space-vector
+range) and dead time. The inverter is simulated either averaged over each PWM period (the
+default) or switch by switch; `docs/plant.md` shows the two agree at the 1 ms scale.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .config import DriverConfig, MotorConfig
+from .encoder import Encoder, VelocityEstimator
+from .motor import Motor
+
+_SQ3 = math.sqrt(3.0)
+
+
+class Driver:
+    """Command limits and the velocity servo loop of both joints' drivers.
+
+    Parameters
+    ----------
+    driver, motor : DriverConfig, MotorConfig
+    encoder : Encoder
+    mode : "velocity" or "torque"
+    """
+
+    def __init__(self, driver: DriverConfig, motor: MotorConfig, encoder: Encoder, mode: str):
+        self.config = driver
+        self.mode = mode
+        self.kva = driver.velocity_loop_gain
+        self.kfv = driver.velocity_feedback_gain
+        self.kt = motor.torque_constant
+        self.i_max = driver.current_limit
+        self.t_max = motor.peak_torque
+        self.w_max = motor.peak_speed
+        self.estimators = [VelocityEstimator(encoder, driver.loop_period, driver.velocity_filter)
+                           for _ in range(2)]
+
+    def reset(self, theta, theta_dot) -> list[float]:
+        """Start the velocity estimators; returns the estimates (rad/s)."""
+        return [e.reset(th, w) for e, th, w in zip(self.estimators, theta, theta_dot)]
+
+    def sample(self, theta) -> list[float]:
+        """New encoder sample at the loop instant; returns the velocity estimates (rad/s)."""
+        return [e.update(th) for e, th in zip(self.estimators, theta)]
+
+    @property
+    def velocity(self) -> list[float]:
+        return [e.value for e in self.estimators]
+
+    def current_command(self, command) -> tuple[list[float], list[bool]]:
+        """Current command (A) per joint for this loop period, and the saturation flags.
+
+        `command` is E_dc (rad/s) in velocity mode, the torque command (N m) in torque mode.
+        """
+        out, sat = [0.0, 0.0], [False, False]
+        for j in range(2):
+            c = command[j]
+            w = self.estimators[j].value
+            if self.mode == "velocity":
+                lim = self.w_max[j]
+                if abs(c) > lim:
+                    c, sat[j] = math.copysign(lim, c), True
+                i = self.kva[j] * (c - self.kfv[j] * w)
+            else:
+                lim = self.t_max[j]
+                if abs(c) > lim:
+                    c, sat[j] = math.copysign(lim, c), True
+                i = c / self.kt[j]
+            if abs(w) > self.w_max[j] and i * w > 0.0:
+                i, sat[j] = 0.0, True
+            if abs(i) > self.i_max[j]:
+                i, sat[j] = math.copysign(self.i_max[j], i), True
+            out[j] = i
+        return out, sat
+
+
+class CurrentDrive:
+    """Current loop and PWM inverter of one joint's driver, feeding one `Motor`.
+
+    The commanded current i becomes the αβ phase-current reference
+    i* = −(2/3) g(i) (sin x̂, −cos x̂) with x̂ = N θ_enc, so that a sinusoidal motor gives
+    T = K_t i (eq. 18); g(i) = (1 ± a) i is the amplifier's direction asymmetry. A PI
+    controller (zero on the winding pole, gain 2π f_c L) sampled at the start of each PWM
+    period sets the voltage held over the period.
+    """
+
+    def __init__(self, driver: DriverConfig, motor: Motor, asymmetry: float, encoder: Encoder):
+        self.motor = motor
+        self.encoder = encoder
+        self.asym = asymmetry
+        self.vdc = driver.bus_voltage
+        self.t_pwm = 1.0 / driver.pwm_frequency
+        self.kp = 2.0 * math.pi * driver.current_loop_bandwidth * motor.L
+        self.ki = self.kp * motor.R / motor.L
+        self.v_dead = driver.dead_time / self.t_pwm * self.vdc  # mean voltage lost per leg
+        self.switching = driver.pwm == "switching"
+        self.reset()
+
+    def reset(self) -> None:
+        self.za = self.zb = 0.0  # PI integrator states (V)
+
+    def reference(self, i_cmd: float, theta_enc: float) -> tuple[float, float]:
+        """αβ phase-current reference (A) for current command `i_cmd` at encoder angle."""
+        g = i_cmd * (1.0 + self.asym if i_cmd >= 0.0 else 1.0 - self.asym)
+        x = self.motor.N * theta_enc
+        k = -2.0 / 3.0 * g
+        return k * math.sin(x), -k * math.cos(x)
+
+    def voltages(self, ra: float, rb: float, ia: float, ib: float):
+        """One PWM period: PI voltage command, bus limit, dead time.
+
+        Returns the mean αβ phase voltages over the period (V), the three mean leg voltages
+        (V, centred on V_dc/2, dead time included) and whether the bus limited.
+        """
+        ea, eb = ra - ia, rb - ib
+        va = self.kp * ea + self.za + self.ki * self.t_pwm * ea
+        vb = self.kp * eb + self.zb + self.ki * self.t_pwm * eb
+        # phase voltages, min-max common mode (space-vector range): legs within ±V_dc/2
+        ua, ub, uc = va, -0.5 * va + 0.5 * _SQ3 * vb, -0.5 * va - 0.5 * _SQ3 * vb
+        hi, lo = max(ua, ub, uc), min(ua, ub, uc)
+        span = hi - lo
+        limited = span > self.vdc
+        if limited:  # scale the voltage vector back onto the hexagon, keep its direction
+            k = self.vdc / span
+            va, vb, ua, ub, uc, hi, lo = va * k, vb * k, ua * k, ub * k, uc * k, hi * k, lo * k
+        else:  # conditional integration (anti-windup): integrate only when not limited
+            self.za += self.ki * self.t_pwm * ea
+            self.zb += self.ki * self.t_pwm * eb
+        cm = -0.5 * (hi + lo)
+        ua, ub, uc = ua + cm, ub + cm, uc + cm
+        # dead time: each leg loses t_d/T_pwm of V_dc against its phase current
+        ic_a, ic_b = ia, -0.5 * ia + 0.5 * _SQ3 * ib
+        ic_c = -ic_a - ic_b
+        dv = self.v_dead
+        da = ua - math.copysign(dv, ic_a) if ic_a else ua
+        db = ub - math.copysign(dv, ic_b) if ic_b else ub
+        dc = uc - math.copysign(dv, ic_c) if ic_c else uc
+        return (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3, (da, db, dc), limited
+
+    def switching_intervals(self, legs) -> list[tuple[float, float, float]]:
+        """Centre-aligned PWM of one period for mean leg voltages `legs` (V, ±V_dc/2):
+        the sub-intervals (duration s, v_α V, v_β V) with each leg at +V_dc/2 or −V_dc/2."""
+        half = 0.5 * self.vdc
+        t = self.t_pwm
+        on = [min(max(0.5 + u / self.vdc, 0.0), 1.0) * t for u in legs]  # high time per leg
+        edges = sorted({0.5 * (t - d) for d in on} | {0.5 * (t + d) for d in on} | {0.0, t})
+        out = []
+        for t0, t1 in zip(edges[:-1], edges[1:]):
+            if t1 - t0 <= 0.0:
+                continue
+            mid = 0.5 * (t0 + t1)
+            u = [half if abs(mid - 0.5 * t) < 0.5 * d else -half for d in on]
+            out.append((t1 - t0, (2.0 / 3.0) * (u[0] - 0.5 * u[1] - 0.5 * u[2]), (u[1] - u[2]) / _SQ3))
+        return out
+
+
+def check_timing(driver: DriverConfig, period: float) -> int:
+    """PWM periods per control period; raises ConfigError unless it is a whole number."""
+    from .errors import ConfigError
+
+    n = period * driver.pwm_frequency
+    if abs(n - round(n)) > 1e-9 * max(n, 1.0) or round(n) < 1:
+        raise ConfigError(f"driver.pwm_frequency: expected a whole number of PWM periods per "
+                          f"control period {period} s, got {driver.pwm_frequency!r} Hz")
+    if abs(driver.loop_period - period) > 1e-12:
+        raise ConfigError(f"driver.loop_period: expected the plant's control period {period} s, "
+                          f"got {driver.loop_period!r}")
+    return int(round(n))

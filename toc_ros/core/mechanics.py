@@ -1,0 +1,189 @@
+"""The arm's rigid-body motion under motor and friction torques, with a stick/slip switch.
+
+    M(θ) θ̈ + h(θ, θ̇) + G(θ) = τ_motor − T_f
+
+One call advances one control period in n equal internal steps h = T/n, the motor torque
+held constant over each step. Each step is an explicit midpoint (RK2) step. M, h and G come
+from `ScalarArm` snapshots at the start of the period and at the predicted end, linearly
+interpolated to each step's midpoint (the arm's terms change by O(|θ̇| T) over a period).
+
+Stick/slip (no chattering at zero speed): a joint at rest stays at rest while the torque
+needed to hold it there lies within its break-away band [−S⁻, S⁺]; otherwise it breaks
+away in the direction of that torque. A moving joint keeps its direction through the step;
+if its velocity would change sign, it stops at the zero crossing (position advanced by the
+part of the step before it) and is at rest for the next step's check. With one joint at
+rest the other moves against the inertia M_ii (the held joint's row gives its stiction).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from .arm import FiveBarArm
+from .arm_scalar import ScalarArm
+from .joint_friction import JointFriction
+
+log = logging.getLogger(__name__)
+
+_PREDICTION_TOL = 1e-6  # rad: re-evaluate the end snapshot when the prediction was off by more
+
+
+class ArmIntegrator:
+    """Mechanical state of the two joints and its integration.
+
+    Parameters
+    ----------
+    arm : FiveBarArm
+    friction : JointFriction or None
+        True joint friction; None or all-zero: frictionless (no stick/slip).
+
+    Attributes
+    ----------
+    theta, theta_dot : list of float
+        Joint angles (rad) and rates (rad/s).
+    direction : list of int
+        +1/−1 while a joint moves, 0 while it sticks.
+    motor_work, friction_work : float
+        ∫ τ_motor·θ̇ dt and ∫ T_f·θ̇ dt since reset (J), for energy checks.
+    """
+
+    def __init__(self, arm: FiveBarArm, friction: JointFriction | None = None):
+        self.fast = ScalarArm(arm)
+        self.friction = None if friction is None or friction.is_zero else friction
+
+    def reset(self, theta, theta_dot) -> None:
+        self.theta = [float(theta[0]), float(theta[1])]
+        self.theta_dot = [float(theta_dot[0]), float(theta_dot[1])]
+        self.direction = [(w > 0) - (w < 0) for w in self.theta_dot]
+        if self.friction is None:
+            self.direction = [1, 1]
+        self.accel = [0.0, 0.0]
+        self.motor_work = 0.0
+        self.friction_work = 0.0
+        self._s0 = self.fast.snapshot(*self.theta).as_tuple()
+
+    # ------------------------------------------------------------------ stick/slip
+
+    def _break_check(self, F1, F2, m11, m12, m22):
+        """Directions for the step: joints at rest (direction 0) break away or stay."""
+        fr = self.friction
+        d = self.direction
+        d1, d2 = d
+        w1, w2 = self.theta_dot
+        if d1 == 0 and d2 == 0:
+            n1 = 1 if F1 > fr.breakaway_pos[0] else (-1 if F1 < -fr.breakaway_neg[0] else 0)
+            n2 = 1 if F2 > fr.breakaway_pos[1] else (-1 if F2 < -fr.breakaway_neg[1] else 0)
+            if n1 and not n2:  # joint 1 slides: does the reaction still hold joint 2?
+                a1 = (F1 - fr.kinetic(0, 0.0, n1)) / m11
+                req = F2 - m12 * a1
+                n2 = 1 if req > fr.breakaway_pos[1] else (-1 if req < -fr.breakaway_neg[1] else 0)
+            elif n2 and not n1:
+                a2 = (F2 - fr.kinetic(1, 0.0, n2)) / m22
+                req = F1 - m12 * a2
+                n1 = 1 if req > fr.breakaway_pos[0] else (-1 if req < -fr.breakaway_neg[0] else 0)
+            d[0], d[1] = n1, n2
+        elif d1 == 0:
+            a2 = (F2 - fr.kinetic(1, w2, d2)) / m22
+            req = F1 - m12 * a2
+            d[0] = 1 if req > fr.breakaway_pos[0] else (-1 if req < -fr.breakaway_neg[0] else 0)
+        elif d2 == 0:
+            a1 = (F1 - fr.kinetic(0, w1, d1)) / m11
+            req = F2 - m12 * a1
+            d[1] = 1 if req > fr.breakaway_pos[1] else (-1 if req < -fr.breakaway_neg[1] else 0)
+
+    # ------------------------------------------------------------------ integration
+
+    def advance(self, torques, period: float) -> None:
+        """Advance one control period.
+
+        Parameters
+        ----------
+        torques : sequence of (τ1, τ2)
+            Motor torque (N m) held over each of the n internal steps.
+        period : float
+            Control period T (s); the internal step is T / n.
+        """
+        n = len(torques)
+        h = period / n
+        th1, th2 = self.theta
+        w1, w2 = self.theta_dot
+        a1, a2 = self.accel
+        pred1 = th1 + period * (w1 + 0.5 * period * a1)
+        pred2 = th2 + period * (w2 + 0.5 * period * a2)
+        s0 = self._s0
+        s1 = self.fast.snapshot(pred1, pred2).as_tuple()
+        ds = [b - a for a, b in zip(s0, s1)]
+        fr = self.friction
+        d = self.direction
+        kin = fr.kinetic if fr is not None else None
+        motor_work = friction_work = 0.0
+        for k in range(n):
+            lam = (k + 0.5) / n
+            m11, m12, m22, p1, p2, q1, q2, r1, r2, g1, g2 = (a + lam * b for a, b in zip(s0, ds))
+            det = m11 * m22 - m12 * m12
+            t1, t2 = torques[k]
+            F1 = t1 - g1 - (p1 * w1 * w1 + q1 * w1 * w2 + r1 * w2 * w2)
+            F2 = t2 - g2 - (p2 * w1 * w1 + q2 * w1 * w2 + r2 * w2 * w2)
+            if fr is None:
+                b1 = (m22 * F1 - m12 * F2) / det
+                b2 = (m11 * F2 - m12 * F1) / det
+                v1, v2 = w1 + 0.5 * h * b1, w2 + 0.5 * h * b2
+                F1 = t1 - g1 - (p1 * v1 * v1 + q1 * v1 * v2 + r1 * v2 * v2)
+                F2 = t2 - g2 - (p2 * v1 * v1 + q2 * v1 * v2 + r2 * v2 * v2)
+                a1 = (m22 * F1 - m12 * F2) / det
+                a2 = (m11 * F2 - m12 * F1) / det
+                n1, n2 = w1 + h * a1, w2 + h * a2
+                motor_work += h * (t1 * v1 + t2 * v2)
+                th1 += 0.5 * h * (w1 + n1)
+                th2 += 0.5 * h * (w2 + n2)
+                w1, w2 = n1, n2
+                continue
+            if d[0] == 0 or d[1] == 0:
+                self.theta_dot = [w1, w2]
+                self._break_check(F1, F2, m11, m12, m22)
+            d1, d2 = d
+            # stage 1 accelerations with the joints' modes fixed for the step
+            b1, b2 = _accel(F1, F2, kin, w1, w2, d1, d2, m11, m12, m22, det)
+            v1, v2 = w1 + 0.5 * h * b1, w2 + 0.5 * h * b2
+            F1 = t1 - g1 - (p1 * v1 * v1 + q1 * v1 * v2 + r1 * v2 * v2)
+            F2 = t2 - g2 - (p2 * v1 * v1 + q2 * v1 * v2 + r2 * v2 * v2)
+            a1, a2 = _accel(F1, F2, kin, v1, v2, d1, d2, m11, m12, m22, det)
+            n1, n2 = w1 + h * a1, w2 + h * a2
+            motor_work += h * (t1 * v1 + t2 * v2)
+            if d1:
+                friction_work += h * kin(0, v1, d1) * v1
+            if d2:
+                friction_work += h * kin(1, v2, d2) * v2
+            # stops: a velocity that would change sign ends at zero, part-way through the step
+            if d1 and d1 * n1 <= 0.0:
+                th1 += 0.5 * h * w1 * (w1 / (w1 - n1) if w1 != n1 else 0.0)
+                n1, d[0] = 0.0, 0
+            else:
+                th1 += 0.5 * h * (w1 + n1)
+            if d2 and d2 * n2 <= 0.0:
+                th2 += 0.5 * h * w2 * (w2 / (w2 - n2) if w2 != n2 else 0.0)
+                n2, d[1] = 0.0, 0
+            else:
+                th2 += 0.5 * h * (w2 + n2)
+            w1, w2 = n1, n2
+        self.theta = [th1, th2]
+        self.theta_dot = [w1, w2]
+        self.accel = [a1, a2]
+        self.motor_work += motor_work
+        self.friction_work += friction_work
+        if abs(th1 - pred1) > _PREDICTION_TOL or abs(th2 - pred2) > _PREDICTION_TOL:
+            s1 = self.fast.snapshot(th1, th2).as_tuple()
+        self._s0 = s1
+
+
+def _accel(F1, F2, kin, w1, w2, d1, d2, m11, m12, m22, det):
+    """Joint accelerations for applied forces F (friction excluded) with modes d (0: held)."""
+    if d1 and d2:
+        F1 -= kin(0, w1, d1)
+        F2 -= kin(1, w2, d2)
+        return (m22 * F1 - m12 * F2) / det, (m11 * F2 - m12 * F1) / det
+    if d1:
+        return (F1 - kin(0, w1, d1)) / m11, 0.0
+    if d2:
+        return 0.0, (F2 - kin(1, w2, d2)) / m22
+    return 0.0, 0.0

@@ -1,0 +1,245 @@
+"""The simulated plant: two Dynaserv drivers, two Yokogawa motors, the encoders, the arm.
+
+Levels (`plant.level`):
+
+- ``ideal``: the motor torque is exactly K_t times the driver's current command; rigid
+  arm, no friction.
+- ``friction``: ideal plus the paper's eq. 19-20 lines (config `friction`, else the
+  paper's) as the TRUE joint friction; at zero speed a joint sticks while the torque on it
+  lies between the two line offsets (break-away = offsets), so v = 0 never chatters.
+- ``full``: motor electrics (eq. 17-18, flux harmonic), PI current loop, PWM inverter with
+  bus limit and dead time, direction asymmetry, and the true friction with stiction
+  (config `plant.friction`).
+
+All levels share the driver (limits, velocity servo loop) and the encoders. Every step
+holds the command for one control period (1 ms).
+
+Examples
+--------
+>>> from toc_ros.core.model import load_model
+>>> model = load_model()
+>>> plant = Plant(model, level="ideal", mode="torque")
+>>> m = plant.reset(model.path.joint([0.0])[0])
+>>> m = plant.step([1.0, 0.0])
+>>> round(m.t, 6), m.torque.tolist()
+(0.001, [1.0, 0.0])
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Config
+from .driver import CurrentDrive, Driver, check_timing
+from .encoder import Encoder
+from .errors import ConfigError, InputError
+from .friction import LinearFriction
+from .joint_friction import JointFriction
+from .mechanics import ArmIntegrator
+from .motor import Motor
+
+LEVELS = ("ideal", "friction", "full")
+MODES = ("velocity", "torque")
+
+
+@dataclass(slots=True)
+class Measurement:
+    """What the plant reports after a step (arrays of shape (2,), SI units).
+
+    t: time (s); position: encoder position the host reads (quantised, rad); velocity: the
+    driver's velocity estimate (rad/s); torque: actual motor torque averaged over the period
+    (N m); theta, theta_dot: true state (for metrics only); saturated: a driver or bus limit
+    acted on the joint this period; refused: non-finite commands refused so far.
+    """
+
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    torque: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    saturated: np.ndarray
+    refused: int
+
+
+class Plant:
+    """The plant of both joints.
+
+    Parameters
+    ----------
+    model : Model
+        Arm (and path) from `load_model`.
+    config : Config, optional
+        Full configuration (default: `model.config`); its motor, driver, encoder, plant and
+        friction sections are used.
+    level : "ideal", "friction" or "full", optional
+        Default: `config.plant.level`.
+    mode : "velocity" or "torque", optional
+        Driver mode; default `config.plant.mode`.
+    """
+
+    def __init__(self, model, config: Config | None = None, level: str | None = None,
+                 mode: str | None = None):
+        cfg = config if config is not None else model.config
+        level = cfg.plant.level if level is None else level
+        mode = cfg.plant.mode if mode is None else mode
+        if level not in LEVELS:
+            raise ConfigError(f"plant.level: expected one of {', '.join(LEVELS)}, got {level!r}")
+        if mode not in MODES:
+            raise ConfigError(f"plant.mode: expected one of {', '.join(MODES)}, got {mode!r}")
+        self.model = model
+        self.config = cfg
+        self.level = level
+        self.mode = mode
+        self.period = cfg.driver.loop_period
+        self.encoder = Encoder(cfg.encoder)
+        self.driver = Driver(cfg.driver, cfg.motor, self.encoder, mode)
+        self.kt = cfg.motor.torque_constant
+        if level == "ideal":
+            friction, n = None, 1
+        elif level == "friction":
+            lines = LinearFriction.from_config(cfg.friction) if cfg.friction else LinearFriction.paper()
+            friction, n = JointFriction.from_linear(lines), cfg.plant.friction_substeps
+        else:
+            friction = JointFriction.from_config(cfg.plant.friction)
+            self.n_pwm = check_timing(cfg.driver, self.period)
+            self.substeps = cfg.plant.substeps
+            n = self.n_pwm * self.substeps
+            mc = cfg.motor
+            self.motors = [Motor(mc.torque_constant[j], mc.resistance[j], mc.inductance[j],
+                                 mc.rotor_teeth[j], mc.flux_harmonic[j]) for j in range(2)]
+            self.drives = [CurrentDrive(cfg.driver, self.motors[j],
+                                        cfg.driver.current_gain_asymmetry[j], self.encoder)
+                           for j in range(2)]
+        self.friction = friction
+        self.internal_steps = n
+        self.mech = ArmIntegrator(model.arm, friction)
+        self._started = False
+
+    # ------------------------------------------------------------------ public
+
+    def reset(self, theta, theta_dot=(0.0, 0.0)) -> Measurement:
+        """Place the arm at θ (rad) moving at θ̇ (rad/s), time 0, currents zero."""
+        theta = self._vector(theta, "theta")
+        theta_dot = self._vector(theta_dot, "theta_dot")
+        self.mech.reset(theta, theta_dot)
+        self.driver.reset(theta, theta_dot)
+        self.t = 0.0
+        self.refused = 0
+        self._last = [0.0, 0.0]
+        self._torque = [0.0, 0.0]
+        self.energy_in = 0.0
+        self.copper = 0.0
+        if self.level == "full":
+            self.currents = [[0.0, 0.0], [0.0, 0.0]]
+            for d in self.drives:
+                d.reset()
+        self._started = True
+        return self._measure([False, False])
+
+    def step(self, command) -> Measurement:
+        """Advance one control period holding `command` (rad/s in velocity mode, N m in
+        torque mode, one value per joint). A non-finite command is refused: the last valid
+        command is held and `refused` counts it."""
+        if not self._started:
+            raise InputError("plant.step: call reset(theta) first")
+        try:
+            c0, c1 = command
+            c0, c1 = float(c0), float(c1)
+        except (TypeError, ValueError):
+            raise InputError(f"plant.step: command: expected two numbers, got {command!r}") from None
+        if math.isfinite(c0) and math.isfinite(c1):
+            self._last = [c0, c1]
+        else:
+            self.refused += 1
+        i_cmd, sat = self.driver.current_command(self._last)
+        if self.level == "full":
+            torques = self._electrical(i_cmd, sat)
+        else:
+            tau = (self.kt[0] * i_cmd[0], self.kt[1] * i_cmd[1])
+            torques = [tau] * self.internal_steps
+            self._torque = list(tau)
+        self.mech.advance(torques, self.period)
+        self.t += self.period
+        self.driver.sample(self.mech.theta)
+        return self._measure(sat)
+
+    def energy(self) -> dict:
+        """Energy bookkeeping since reset (J): electrical input, copper losses, magnetic
+        energy now, motor work and friction work on the joints (full level: all; other
+        levels: the mechanical terms)."""
+        mag = sum(m.magnetic_energy(*i) for m, i in zip(self.motors, self.currents)) \
+            if self.level == "full" else 0.0
+        return {"electrical_in": self.energy_in, "copper": self.copper, "magnetic": mag,
+                "motor_work": self.mech.motor_work, "friction_work": self.mech.friction_work}
+
+    # ------------------------------------------------------------------ internals
+
+    @staticmethod
+    def _vector(v, name) -> tuple[float, float]:
+        a = np.asarray(v, float)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise InputError(f"plant.reset: {name}: expected two finite numbers, got {v!r}")
+        return float(a[0]), float(a[1])
+
+    def _measure(self, sat) -> Measurement:
+        th, w = self.mech.theta, self.mech.theta_dot
+        pos = self.encoder.host_position
+        return Measurement(self.t, np.array((pos(th[0]), pos(th[1]))), np.array(self.driver.velocity),
+                           np.array(self._torque), np.array(th), np.array(w), np.array(sat),
+                           self.refused)
+
+    def _electrical(self, i_cmd, sat) -> list[list[float]]:
+        """Currents and torques of both motors over one control period (full level).
+
+        The rotor path over the period is the mechanics' prediction θ0 + ω0 t + a t²/2
+        (the mechanical time scale is far longer than a PWM period); the torques it returns
+        are held over the mechanics' internal steps.
+        """
+        mech = self.mech
+        n_pwm, k = self.n_pwm, self.substeps
+        t_pwm = self.period / n_pwm
+        h = t_pwm / k
+        torques = [[0.0, 0.0] for _ in range(n_pwm * k)]
+        native = self.encoder.native_step
+        for j in range(2):
+            drive, motor = self.drives[j], self.motors[j]
+            th0 = mech.theta[j]
+            w0, a = (mech.theta_dot[j], mech.accel[j]) if mech.direction[j] else (0.0, 0.0)
+            ia, ib = self.currents[j]
+            total = 0.0
+            for p in range(n_pwm):
+                t0 = p * t_pwm
+                th_s = th0 + t0 * (w0 + 0.5 * a * t0)
+                enc = math.floor(th_s / native + 0.5) * native
+                ra, rb = drive.reference(i_cmd[j], enc)
+                va, vb, legs, limited = drive.voltages(ra, rb, ia, ib)
+                sat[j] = sat[j] or limited
+                if drive.switching:
+                    tm = t0 + 0.5 * t_pwm
+                    th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
+                    tq = 0.0
+                    for dt, ua, ub in drive.switching_intervals(legs):
+                        ia, ib, t_i, e_in, cu = motor.step(ia, ib, ua, ub, th_m, w_m, dt)
+                        tq += t_i * dt
+                        self.energy_in += e_in
+                        self.copper += cu
+                    tq /= t_pwm
+                    for s in range(k):
+                        torques[p * k + s][j] = tq
+                    total += tq * k
+                    continue
+                for s in range(k):
+                    tm = t0 + (s + 0.5) * h
+                    th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
+                    ia, ib, tq, e_in, cu = motor.step(ia, ib, va, vb, th_m, w_m, h)
+                    torques[p * k + s][j] = tq
+                    total += tq
+                    self.energy_in += e_in
+                    self.copper += cu
+            self.currents[j] = [ia, ib]
+            self._torque[j] = total / (n_pwm * k)
+        return torques
