@@ -131,3 +131,22 @@ def closed_form_loop(y, theta0, inertia, kp, kv, period=1e-3, mode="velocity", k
     e = y - x[:-1, 0]
     u = kp * e + kv * (e - x[:-1, 3]) / T
     return x[:, 0], u
+
+
+def along_path(model, accel=3.0, period=1e-3, fraction=1.0):
+    """Bang-bang tip motion along the model's path over `fraction` of its length: tip
+    acceleration +accel then -accel (m/s^2), rest to rest; the switch and the end fall between
+    samples in general. θ, θ̇, θ̈ from the path's f, f′, f″; torque by inverse dynamics."""
+    length = fraction * model.path.length
+    half = np.sqrt(length / accel)
+    n = int(np.ceil(2 * half / period)) + 1
+    t = np.arange(n) * period
+    rest = np.clip(2 * half - t, 0.0, None)
+    s = np.where(t < half, 0.5 * accel * t**2, length - 0.5 * accel * rest**2)
+    sd = np.where(t < half, accel * t, accel * rest)
+    sdd = np.where(t < half, accel, np.where(rest > 0, -accel, 0.0))
+    ps = model.path.sample(s)
+    thd = ps.dtheta * sd[:, None]
+    thdd = ps.dtheta * sdd[:, None] + ps.ddtheta * sd[:, None] ** 2
+    return Trajectory(t, ps.theta, thd, thdd, model.arm.inverse_dynamics(ps.theta, thd, thdd),
+                      s=s, s_dot=sd, s_ddot=sdd)

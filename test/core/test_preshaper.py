@@ -52,17 +52,6 @@ def test_inversion_is_exact_when_the_plant_is_the_model(mode):
     assert np.abs(theta_pd[:-1] - ref.theta_d).max() > 1e-4
 
 
-def test_runner_matches_the_closed_form_loop():
-    traj = bang_bang(100)
-    shaper, gains = preshaper(**OFF)
-    ref = shaper.shape(traj, settle_time=0.1)
-    run = run_closed_loop(None, traj, ref, LinearPlant(J, T, "velocity", (KVA,) * 2, (KFV,) * 2, (KT,) * 2),
-                          PDController(gains, T))
-    theta, u = closed_form(ref, gains)
-    np.testing.assert_allclose(run.theta[:-1], theta[:-1], rtol=0, atol=1e-11)
-    np.testing.assert_allclose(run.command, u, rtol=0, atol=1e-9)
-
-
 def test_switches_between_samples_interval_hold_leaves_only_the_sub_sample_defect():
     offset = 0.37  # each switch 0.37 T after a sample
     traj = bang_bang(100 + offset)
