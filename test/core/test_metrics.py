@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from toc_ros.core.metrics import evaluate, nominal_at, tip_errors, torque_lag
+from toc_ros.core.metrics import applied_torque, evaluate, nominal_at, tip_errors, torque_lag
 from toc_ros.core.model import load_model
 from toc_ros.core.runner import RunResult
 from toc_ros.core.trajectory import Trajectory
@@ -98,3 +98,25 @@ def test_evaluate_uses_the_motion_window_and_counts_saturation(model):
     assert out["rms_torque_difference_nm"] == pytest.approx([0.0, 15.0])
     assert out["final_tracking_error_mm"] > 10.0
     json.dumps(out, allow_nan=False)  # plain, finite data
+
+
+def test_applied_torque_is_the_inverse_dynamics_of_the_motion(model):
+    # on a smooth motion the interval's momentum-change torque is the mean of the end samples'
+    # inverse dynamics, to O(T²) of the torque's second derivative; at the spline's knots the
+    # torque has a kink (the path's curvature derivative jumps) and the agreement is O(T)
+    t = np.arange(1001) * T
+    s = smooth_s(model, t)
+    sd = np.gradient(s, T)
+    ps = model.path.sample(s)
+    tau_sd = 6 * model.path.length * (t - t**2)  # exact ṡ of the smooth profile
+    theta_dot = ps.dtheta * tau_sd[:, None]
+    applied = applied_torque(model, ps.theta, theta_dot, T)
+    sdd = 6 * model.path.length * (1 - 2 * t)
+    exact = model.arm.inverse_dynamics(ps.theta, theta_dot,
+                                       ps.dtheta * sdd[:, None] + ps.ddtheta * tau_sd[:, None] ** 2)
+    mean = 0.5 * (exact[1:] + exact[:-1])
+    assert np.abs(exact).max() > 5.0
+    near_knot = np.any(np.abs(s[:-1, None] - model.path.knots_s[None, :]) < 0.01, axis=1)
+    np.testing.assert_allclose(applied[~near_knot], mean[~near_knot], rtol=0, atol=1e-3)
+    np.testing.assert_allclose(applied[near_knot], mean[near_knot], rtol=0, atol=0.05)
+    assert np.abs(sd - tau_sd)[1:-1].max() < 1e-4  # (the profile is what it claims)

@@ -5,13 +5,18 @@
 - geometric error: distance from the actual tip to the nominal path curve (the closest point
   of the curve, not the same-time point), over the same samples;
 - joint errors |θ_i(t) − θ_d,i(t)| per joint (the paper's "tracking error 1, 2");
-- torques per joint: the target (nominal, friction-compensated when the preshaper added it),
-  the actual motor torque, their difference (RMS, overshoot beyond the target's peak, and the
-  delay that best aligns the two);
+- torques per joint, two comparisons:
+  * the motor torque (what the plant's motors produced) against the torque the loop was asked
+    for, T_d (the nominal u_d, plus the friction model when the preshaper compensated it):
+    RMS and largest difference;
+  * the applied torque, i.e. the rigid-body inverse dynamics of the actual motion (what the
+    paper plots as "actual torque", Figs 14, 18, 20: motor torque minus what friction took),
+    against the nominal u_d: the largest values, the overshoot beyond the nominal's peak and
+    the delay that best aligns the two (the paper's "trailing");
 - saturation: the fraction of control periods, and the time, with a limit active.
 
-Everything is computed from arrays (`tip_errors`, `torque_metrics`), so a streaming evaluator
-can use the same functions; `evaluate` applies them to a `RunResult`.
+Everything is computed from arrays (`tip_errors`, `applied_torque`, `torque_metrics`), so a
+streaming evaluator can use the same functions; `evaluate` applies them to a `RunResult`.
 """
 
 from __future__ import annotations
@@ -49,21 +54,45 @@ def torque_lag(actual, target, period: float, max_lag: float = MAX_LAG_S) -> np.
     return out
 
 
-def torque_metrics(actual, target, saturated, period: float) -> dict:
-    """Per-joint torque comparison and saturation over the interval arrays (n, 2)."""
-    actual, target = np.asarray(actual, float), np.asarray(target, float)
+def applied_torque(model, theta, theta_dot, period: float) -> np.ndarray:
+    """Rigid-body torque (n, 2) that produced the motion over each interval of the samples
+    theta, theta_dot (n+1, 2): inverse dynamics at the interval's midpoint with the mean
+    acceleration (θ̇_k+1 − θ̇_k)/T, i.e. the torque whose impulse changed the momentum."""
+    theta, theta_dot = np.asarray(theta, float), np.asarray(theta_dot, float)
+    mid, vmid = 0.5 * (theta[1:] + theta[:-1]), 0.5 * (theta_dot[1:] + theta_dot[:-1])
+    return model.arm.inverse_dynamics(mid, vmid, np.diff(theta_dot, axis=0) / period)
+
+
+def torque_metrics(motor, target, applied, nominal, saturated, period: float) -> dict:
+    """Per-joint torque comparisons and saturation over interval arrays (n, 2), N m.
+
+    motor vs target (T_d): what the motors gave against what the loop asked for;
+    applied (rigid-body torque of the actual motion) vs nominal (u_d): the paper's comparison.
+    """
+    motor, target, applied, nominal = (np.asarray(a, float) for a in (motor, target, applied, nominal))
     saturated = np.asarray(saturated, bool)
-    diff = actual - target
+    diff = motor - target
     return {
-        "max_abs_motor_torque_nm": np.abs(actual).max(axis=0).tolist(),
-        "max_abs_nominal_torque_nm": np.abs(target).max(axis=0).tolist(),
+        "max_abs_motor_torque_nm": np.abs(motor).max(axis=0).tolist(),
+        "max_abs_target_torque_nm": np.abs(target).max(axis=0).tolist(),
         "rms_torque_difference_nm": np.sqrt(np.mean(diff**2, axis=0)).tolist(),
         "max_abs_torque_difference_nm": np.abs(diff).max(axis=0).tolist(),
-        "torque_overshoot_nm": (np.abs(actual).max(axis=0) - np.abs(target).max(axis=0)).tolist(),
-        "torque_lag_ms": (1e3 * torque_lag(actual, target, period)).tolist(),
+        "max_abs_nominal_torque_nm": np.abs(nominal).max(axis=0).tolist(),
+        "max_abs_applied_torque_nm": np.abs(applied).max(axis=0).tolist(),
+        "applied_torque_overshoot_nm": (np.abs(applied).max(axis=0) - np.abs(nominal).max(axis=0)).tolist(),
+        "rms_applied_torque_difference_nm": np.sqrt(np.mean((applied - nominal) ** 2, axis=0)).tolist(),
+        "torque_lag_ms": (1e3 * torque_lag(applied, nominal, period)).tolist(),
         "saturated_fraction": float(np.mean(np.any(saturated, axis=1))) if len(saturated) else 0.0,
         "saturated_time_s": (saturated.sum(axis=0) * period).tolist(),
     }
+
+
+def _per_interval(samples, n: int) -> np.ndarray:
+    """Sample array padded with zeros (rest, zero torque) or cut to n rows."""
+    out = np.zeros((n,) + samples.shape[1:])
+    m = min(n, len(samples))
+    out[:m] = samples[:m]
+    return out
 
 
 def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
@@ -71,7 +100,7 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
 
     Errors are taken over the motion, 0 <= t <= t_f (the paper's "along the path"); the final
     error is the one at the end of the run (after settling). The torque target is the
-    reference's T_d when given (what the preshaper asked the motors for), else the nominal u_d.
+    reference's T_d when given (what the preshaper asked the motors for), else the nominal.
 
     Returns a dict of plain floats and lists (JSON-ready), lengths in mm, torques in N m.
     """
@@ -82,14 +111,10 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
     track, geom = tip_errors(model, run.theta[k], theta_d[k])
     joint = np.abs(run.theta[k] - theta_d[k])
     ki = run.t[:-1] < t_f - 1e-9 * max(1.0, t_f)  # intervals [t_k, t_k+1) within the motion
-    if reference is not None:
-        n_ref = len(reference.T_d)
-        idx = np.minimum(np.arange(len(run.torque)), n_ref - 1)
-        target = np.where((np.arange(len(run.torque)) < n_ref)[:, None], reference.T_d[idx], 0.0)
-    else:
-        idx = np.minimum(np.arange(len(run.torque)), len(trajectory.t) - 1)
-        target = np.where((np.arange(len(run.torque)) < len(trajectory.t))[:, None],
-                          trajectory.torque[idx], 0.0)
+    n = len(run.torque)
+    nominal = _per_interval(np.asarray(trajectory.meta.get("rigid_torque", trajectory.torque), float), n)
+    target = _per_interval(reference.T_d, n) if reference is not None else _per_interval(trajectory.torque, n)
+    applied = applied_torque(model, run.theta, run.theta_dot, period)
     final_track, _ = tip_errors(model, run.theta[-1:], theta_d[-1:])
     out = {
         "mean_tracking_error_mm": 1e3 * float(track.mean()),
@@ -102,7 +127,8 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
         "motion_time_s": float(t_f),
         "simulated_time_s": float(run.t[-1] - run.t[0]),
     }
-    out.update(torque_metrics(run.torque[ki], target[ki], run.saturated[ki], period))
+    out.update(torque_metrics(run.torque[ki], target[ki], applied[ki], nominal[ki], run.saturated[ki],
+                              period))
     return out
 
 
