@@ -1,0 +1,169 @@
+"""Time-optimal motion along a specified path under box torque limits (paper §2, §6.3).
+
+`plan(model, ...)` returns a `PlanResult`: the rest-to-rest trajectory sampled at 1 kHz, the
+motion time and the phase-plane data. Two methods:
+
+- ``"ni"``: phase-plane numerical integration (the paper's method; `integrate.py`), exact
+  at dynamic singularities and with the friction lines of eq. 19-20 inside the constraint;
+- ``"toppra"``: toppra's reachability analysis on the same grid, the cross-check
+  (`toppra_backend.py`; it cannot take viscous friction).
+
+`trapezoid` and `equivalent_trapezoid` build the paper's trapezoidal tip-speed profile
+(`trapezoid.py`).
+
+Examples
+--------
+>>> from toc_ros.core.model import load_model
+>>> result = plan(load_model(), grid_points=500)
+>>> round(result.motion_time, 2)
+1.17
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from .bounds import hold_check, limit_arrays, make_bounds
+from .grid import path_grid
+from .integrate import integrate, pieces
+from .phase_plane import SwitchingPoint, mvc_control, switching_points
+from .sampling import build_trajectory, sample_phase, time_law
+from .trapezoid import TrapezoidInfo, equivalent_trapezoid, trapezoid
+
+__all__ = ["plan", "PlanResult", "PhaseData", "SwitchingPoint", "trapezoid", "equivalent_trapezoid",
+           "TrapezoidInfo", "METHODS"]
+
+log = logging.getLogger(__name__)
+METHODS = ("ni", "toppra")
+
+
+@dataclass(frozen=True)
+class PhaseData:
+    """The phase plane of a plan, at the N + 1 grid nodes.
+
+    s : (N+1,) m; s_dot : (N+1,) m/s, the optimal ṡ(s); s_dot_mvc : (N+1,) m/s, the velocity
+    limit curve (inf where nothing limits ṡ); t : (N+1,) s, the time law at the nodes;
+    switching_points : the MVC's switching points with their kind; switches : the control
+    switches of the optimal profile, (s, "alpha->beta" | "beta->alpha").
+    """
+
+    s: np.ndarray
+    s_dot: np.ndarray
+    s_dot_mvc: np.ndarray
+    t: np.ndarray
+    switching_points: tuple[SwitchingPoint, ...] = ()
+    switches: tuple[tuple[float, str], ...] = ()
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A time-optimal plan: the sampled trajectory plus how it was obtained."""
+
+    trajectory: object
+    motion_time: float
+    phase: PhaseData
+    method: str
+    grid_points: int
+    solve_time_s: float
+    meta: dict = field(default_factory=dict)
+
+
+def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, friction=None,
+         sample_period: float = 1e-3) -> PlanResult:
+    """Minimum-time rest-to-rest motion of `model.arm` along `model.path`.
+
+    Parameters
+    ----------
+    model : Model (or any object with `.arm.path_coefficients(θ, f′, f″) -> (a, b, c)`,
+        `.path.sample(s)` and `.path.length`)
+    limits : LimitsConfig-like, torque_min / torque_max per joint (N m); default
+        `model.config.limits`
+    method : "ni" (phase-plane integration) or "toppra"
+    grid_points : N, the number of grid intervals along the path (N + 1 nodes)
+    friction : LinearFriction or None. Given, the plan keeps the total motor torque
+        u_d + T_f(θ̇) within the limits; `trajectory.torque` is then u_d + T_f and
+        `trajectory.meta["rigid_torque"]` holds u_d.
+    sample_period : s, the trajectory's clock (1e-3: 1 kHz)
+
+    Returns
+    -------
+    PlanResult; `solve_time_s` covers limits to sampled trajectory, `meta["grid_time_s"]`
+    the one-off evaluation of the path dynamics on the grid (0 when cached).
+
+    Raises
+    ------
+    InputError for bad arguments (limits not finite, zero or of the wrong sign, grid too
+    coarse, unknown method); PlanningError where the limits cannot hold or move the arm
+    (naming s and the joint).
+    """
+    t0 = time.perf_counter()
+    if method not in METHODS:
+        raise InputError(f"planner.method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if not (isinstance(sample_period, (int, float)) and math.isfinite(sample_period)
+            and 0.0 < sample_period <= 0.1):
+        raise InputError(f"planner.sample_period: expected a number in (0, 0.1] s, got {sample_period!r}")
+    if limits is None:
+        limits = model.config.limits
+    cached = _is_cached(model, grid_points)
+    grid = path_grid(model, grid_points)
+    tmin, tmax = limit_arrays(limits, grid.a.shape[1])
+    hold_check(grid.s, grid.c, tmin, tmax)
+    bounds = make_bounds(grid.s, grid.a, grid.b, grid.c, tmin, tmax, friction, grid.dtheta)
+    x_mvc = bounds.mvc()
+    if method == "ni":
+        u_mvc = mvc_control(bounds, x_mvc)
+        profile = integrate(bounds, grid.h, x_mvc, u_mvc)
+        cols = pieces(profile, grid.s, grid.h)
+        x_nodes = profile.x
+        sw = switching_points(bounds, x_mvc, u_mvc, x_nodes, tmin, tmax, friction, grid.dtheta,
+                              grid.piece_nodes[1:-1])
+        switches = tuple(profile.switches)
+        extra = {"junctions": len(profile.junctions)}
+    else:
+        from .toppra_backend import solve_toppra
+
+        x_nodes, cols = solve_toppra(model, grid, tmin, tmax, friction)
+        sw, switches, extra = [], (), {}
+    t_start, _ = time_law(cols)
+    motion_time = float(t_start[-1])
+    t, s, sd, sdd = sample_phase(cols, t_start, sample_period, grid.length)
+    meta = {"method": method, "grid_points": grid.n_intervals, "motion_time_s": motion_time,
+            "torque_min": tmin.tolist(), "torque_max": tmax.tolist(),
+            "friction_aware": friction is not None}
+    traj = build_trajectory(model, grid, t, s, sd, sdd, friction, meta)
+    t_nodes = _node_times(cols, t_start, grid.s)
+    phase = PhaseData(grid.s, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,
+                      tuple(sw), switches)
+    solve = time.perf_counter() - t0
+    grid_time = 0.0 if cached else grid.eval_time_s
+    result_meta = {"grid_time_s": grid_time, "pieces": len(cols[0]), **extra}
+    log.debug("plan %s N=%d: T=%.5f s in %.2f ms", method, grid.n_intervals, motion_time, solve * 1e3)
+    return PlanResult(traj, motion_time, phase, method, grid.n_intervals, solve - grid_time, result_meta)
+
+
+def _is_cached(model, grid_points) -> bool:
+    from . import grid as _g
+
+    try:
+        per_path = _g._cache.get(model.path)
+    except TypeError:
+        return False
+    return bool(per_path) and (id(model.arm), grid_points) in per_path
+
+
+def _node_times(cols, t_start, s_nodes):
+    """Time at each grid node from the piece start times (pieces start at nodes or inside)."""
+    s0 = cols[0]
+    idx = np.searchsorted(s0, s_nodes, side="left")
+    idx = np.clip(idx, 0, len(s0))
+    t = np.empty(len(s_nodes))
+    inner = idx < len(s0)
+    t[~inner] = t_start[-1]
+    t[inner] = t_start[idx[inner]]
+    return t

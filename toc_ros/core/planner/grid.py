@@ -1,0 +1,197 @@
+"""The path and its dynamics on a uniform grid in s: what the planner needs that does not
+depend on the torque limits, evaluated once per (model, grid) and cached.
+
+For N grid intervals the grid has N + 1 nodes (toppra's convention). The nodes include the
+path's spline knots, where f‴ jumps (the path is C2): each spline piece gets a share of the
+N intervals in proportion to its length and is divided uniformly, so no grid cell straddles
+a knot and the integration keeps its second order there. At each node: θ = f(s), f′, f″
+(from `model.path.sample`) and the coefficients of the torque along the path
+τ = a s̈ + b ṡ² + c (from `model.arm.path_coefficients`).
+
+Between the nodes θ is a quintic Hermite interpolant of (θ, f′, f″) at both ends (below
+1e-9 rad from the path on the default path at N = 1000), and f′, f″, a, b, c are cubic
+Hermite interpolants: this is how the 1 kHz samples are evaluated without a second pass
+through the path's inverse kinematics.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, PathError
+
+MIN_GRID = 10
+MAX_GRID = 1_000_000
+# a grid step must resolve each spline piece of the path with this many intervals
+MIN_INTERVALS_PER_PIECE = 8
+
+
+@dataclass(frozen=True)
+class PathGrid:
+    """Path and dynamics at the N + 1 grid nodes (arrays (N+1,) or (N+1, n))."""
+
+    s: np.ndarray
+    h: np.ndarray  # (N,) cell lengths
+    theta: np.ndarray
+    dtheta: np.ndarray
+    ddtheta: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    piece_nodes: np.ndarray  # node indices of the spline knots (0 and N included)
+    eval_time_s: float
+
+    @property
+    def n_intervals(self) -> int:
+        return len(self.s) - 1
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def locate(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """Cell index k (s_k <= s <= s_k+1) and local coordinate w = (s - s_k)/h_k in [0, 1]."""
+        s = np.asarray(s, float)
+        k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.n_intervals - 1)
+        return k, np.clip((s - self.s[k]) / self.h[k], 0.0, 1.0)
+
+    def joint(self, s):
+        """θ, f′, f″ at arc lengths s (m, shape (m,)).
+
+        θ: quintic Hermite through (θ, f′, f″) at the cell ends; f′: cubic Hermite through
+        (f′, f″); f″: cubic Hermite with second-order slopes. Each is interpolated from its
+        own node values rather than differentiated, so the small inconsistency between the
+        path's θ and its f′ (its arc length is tabulated) is not amplified by 1/h.
+        """
+        k, w = self.locate(s)
+        h = self.h[k][:, None]
+        p0, p1 = self.theta[k], self.theta[k + 1]
+        v0, v1 = self.dtheta[k] * h, self.dtheta[k + 1] * h
+        a0, a1 = self.ddtheta[k] * h * h, self.ddtheta[k + 1] * h * h
+        # quintic in w through (p, v, a) at w = 0 and w = 1 (derivatives in w)
+        d = p1 - p0
+        c3 = 10 * d - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
+        c4 = -15 * d + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
+        c5 = 6 * d - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
+        w1 = w[:, None]
+        theta = p0 + w1 * (v0 + w1 * (0.5 * a0 + w1 * (c3 + w1 * (c4 + w1 * c5))))
+        basis = _hermite_basis(w1, h)
+        dth = _hermite(basis, k, self.dtheta, self.ddtheta[:-1], self.ddtheta[1:])
+        ddth = _hermite(basis, k, self.ddtheta, *self._slopes()[3])
+        return theta, dth, ddth
+
+    def coefficients(self, s):
+        """a, b, c at arc lengths s by cubic Hermite interpolation between the nodes."""
+        k, w = self.locate(s)
+        basis = _hermite_basis(w[:, None], self.h[k][:, None])
+        return tuple(_hermite(basis, k, y, *dy) for y, dy in zip((self.a, self.b, self.c), self._slopes()))
+
+    def _slopes(self):
+        """d/ds of a, b, c, f″ at both ends of each cell, second-order within each spline piece
+        (one-sided at the knots, where the slopes jump): (left, right) pairs, each (N, n)."""
+        cached = getattr(self, "_slope_cache", None)
+        if cached is None:
+            cached = []
+            for y in (self.a, self.b, self.c, self.ddtheta):
+                left = np.empty((self.n_intervals,) + y.shape[1:])
+                right = np.empty_like(left)
+                for lo, hi in zip(self.piece_nodes[:-1], self.piece_nodes[1:]):
+                    seg = slice(lo, hi + 1)
+                    order = 2 if hi - lo >= 2 else 1
+                    d = np.gradient(y[seg], self.s[seg], axis=0, edge_order=order)
+                    left[lo:hi], right[lo:hi] = d[:-1], d[1:]
+                cached.append((left, right))
+            object.__setattr__(self, "_slope_cache", cached)
+        return cached
+
+
+def _hermite_basis(w, h):
+    return ((1 + 2 * w) * (1 - w) ** 2, h * w * (1 - w) ** 2, w * w * (3 - 2 * w), h * w * w * (w - 1))
+
+
+def _hermite(basis, k, y, d_left, d_right):
+    """Cubic Hermite on cell k: values y[k], y[k+1], slopes d_left[k], d_right[k]."""
+    h00, h10, h01, h11 = basis
+    return h00 * y[k] + h01 * y[k + 1] + h10 * d_left[k] + h11 * d_right[k]
+
+
+_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_lock = threading.Lock()
+_KEEP = 8  # grids kept per path
+
+
+def check_grid_points(model, grid_points) -> int:
+    """Validate the number of grid intervals against the path; raise InputError if unusable."""
+    if isinstance(grid_points, bool) or not isinstance(grid_points, (int, np.integer)):
+        raise InputError(f"planner.grid_points: expected an integer, got {grid_points!r}")
+    n = int(grid_points)
+    if not MIN_GRID <= n <= MAX_GRID:
+        raise InputError(f"planner.grid_points: expected an integer in [{MIN_GRID}, {MAX_GRID}], got {n}")
+    knots = getattr(model.path, "knots_s", None)
+    if knots is not None and len(knots) > 1:
+        pieces = np.diff(np.asarray(knots, float))
+        i = int(np.argmin(pieces))
+        h = model.path.length / n
+        if h * MIN_INTERVALS_PER_PIECE > pieces[i]:
+            need = int(np.ceil(MIN_INTERVALS_PER_PIECE * model.path.length / pieces[i]))
+            raise InputError(
+                f"planner.grid_points: {n} is too coarse to resolve the path: grid step {h:.4g} m, "
+                f"but the spline piece between waypoints {i} and {i + 1} is only {pieces[i]:.4g} m "
+                f"long (need {MIN_INTERVALS_PER_PIECE} steps per piece: grid_points >= {need})")
+    return n
+
+
+def _nodes(length, knots, n):
+    """Grid nodes (n+1,) with the interior knots as nodes, and the knots' node indices."""
+    edges = np.array([0.0, length])
+    if knots is not None:
+        k = np.asarray(knots, float)
+        edges = np.unique(np.concatenate([[0.0], k[(k > 0.0) & (k < length)], [length]]))
+    pieces = np.diff(edges)
+    share = pieces / length * n
+    counts = np.maximum(np.floor(share).astype(int), 1)
+    while counts.sum() < n:  # largest remainder first
+        counts[int(np.argmax(share - counts))] += 1
+    while counts.sum() > n:
+        counts[int(np.argmax(np.where(counts > 1, counts - share, -np.inf)))] -= 1
+    nodes = [np.linspace(lo, hi, c, endpoint=False) for lo, hi, c in zip(edges[:-1], edges[1:], counts)]
+    s = np.concatenate(nodes + [[length]])
+    return s, np.concatenate([[0], np.cumsum(counts)])
+
+
+def path_grid(model, grid_points: int) -> PathGrid:
+    """The `PathGrid` of `model` with `grid_points` intervals (cached per path and arm)."""
+    n = check_grid_points(model, grid_points)
+    path, arm = model.path, model.arm
+    key = (id(arm), n)
+    with _lock:
+        try:
+            per_path = _cache.setdefault(path, {})
+        except TypeError:  # an object that cannot be weakly referenced: no caching
+            per_path = {}
+        grid = per_path.get(key)
+    if grid is not None:
+        return grid
+    t0 = time.perf_counter()
+    length = float(path.length)
+    if not (np.isfinite(length) and length > 0.0):
+        raise PathError(f"path.length: expected a finite length > 0, got {length!r}")
+    s, piece_nodes = _nodes(length, getattr(path, "knots_s", None), n)
+    ps = path.sample(s)
+    a, b, c = arm.path_coefficients(ps.theta, ps.dtheta, ps.ddtheta)
+    arrays = [np.asarray(v, float) for v in (ps.theta, ps.dtheta, ps.ddtheta, a, b, c)]
+    for name, v in zip(("theta", "dtheta", "ddtheta", "a", "b", "c"), arrays):
+        if not np.all(np.isfinite(v)):
+            k = int(np.argmax(~np.all(np.isfinite(v.reshape(len(s), -1)), axis=1)))
+            raise PathError(f"path: non-finite {name} at s={s[k]:.4f} m (a singular configuration?)")
+    grid = PathGrid(s, np.diff(s), *arrays, piece_nodes=piece_nodes, eval_time_s=time.perf_counter() - t0)
+    with _lock:
+        if len(per_path) >= _KEEP:
+            per_path.pop(next(iter(per_path)))
+        per_path[key] = grid
+    return grid

@@ -1,0 +1,127 @@
+"""The velocity limit curve and its switching points (paper §2; PAPER_NOTES §7).
+
+On the MVC α = β = u*. Switching points, where an optimal profile can touch the MVC:
+
+- tangent: where 2u* - dx_mvc/ds changes sign from + to - as s grows (the α-curve arriving
+  and the β-curve leaving both stay below the MVC); located between nodes by linear
+  interpolation of that difference;
+- discontinuity: jumps of the MVC - with friction, where some f′_i changes sign (the Coulomb
+  term jumps) - and jumps of its slope at the path's spline knots (f‴ jumps there), where
+  the sign change of 2u* - dx_mvc/ds is a corner rather than a tangency;
+- singular: where some a_i = m_i(s) crosses zero (a dynamic singularity); there row i does
+  not contain s̈ and bounds x alone, x* = (τ_i - c_i)/b_i for the limit that makes it
+  positive (with viscous friction the root of b_i y² + d_i y + c_i = τ_i); kept when the
+  MVC there is x*, i.e. when no other pair of rows is tighter.
+
+The sweeps of `integrate` do not need this list (the backward sweep restarts from every MVC
+node that needs it); it is reported, and each point says whether the optimal profile
+touches the MVC there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bounds import Bounds
+
+
+@dataclass(frozen=True)
+class SwitchingPoint:
+    s: float            # m
+    s_dot: float        # m/s, on the MVC
+    kind: str           # "tangent" | "discontinuity" | "singular"
+    joint: int | None   # the joint whose a_i vanishes (singular) or whose f′ changes sign
+    on_profile: bool    # the optimal profile touches the MVC here
+
+    def to_dict(self) -> dict:
+        return {"s": self.s, "s_dot": self.s_dot, "kind": self.kind, "joint": self.joint,
+                "on_profile": self.on_profile}
+
+
+def mvc_control(bounds, x_mvc):
+    """u* on the MVC (mean of α and β there; 0 where the MVC is infinite)."""
+    finite = np.isfinite(x_mvc)
+    alpha, beta = bounds.alpha_beta(np.where(finite, x_mvc, 0.0))
+    return np.where(finite, 0.5 * (alpha + beta), 0.0)
+
+
+def switching_points(bounds, x_mvc, u_mvc, x_profile, tmin, tmax, friction=None, dtheta=None,
+                     knot_nodes=()):
+    """Switching points on the MVC at the nodes of `bounds` (list of SwitchingPoint)."""
+    knots = set(int(k) for k in knot_nodes)
+    s = bounds.s
+    out = []
+    finite = np.isfinite(x_mvc)
+    a = bounds.a
+    n = a.shape[1]
+    sing_k = set()
+    # singular points: a_i changes sign between nodes k and k+1
+    for i in range(n):
+        ks = np.nonzero(np.sign(a[:-1, i]) * np.sign(a[1:, i]) <= 0)[0]
+        for k in ks:
+            w = a[k, i] / (a[k, i] - a[k + 1, i]) if a[k, i] != a[k + 1, i] else 0.0
+            x_star = _singular_x(bounds, k, w, tmin, tmax, friction, dtheta)
+            if x_star is None:
+                continue
+            sing_k.update(range(k - 3, k + 5))
+            out.append((s[k] + w * (s[k + 1] - s[k]), x_star, "singular", i, k))
+    # discontinuities: Coulomb jumps where f′_i changes sign (friction-aware planning)
+    if friction is not None and dtheta is not None:
+        for i in range(n):
+            f = dtheta[:, i]
+            for k in np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)[0]:
+                w = f[k] / (f[k] - f[k + 1])
+                xk = np.nanmin([x_mvc[k], x_mvc[k + 1]])
+                if np.isfinite(xk):
+                    out.append((s[k] + w * (s[k + 1] - s[k]), xk, "discontinuity", i, k))
+    # tangent points: 2u* - dx_mvc/ds from + to -
+    if np.count_nonzero(finite) > 2:
+        slope = np.full_like(x_mvc, np.nan)
+        slope[1:-1] = (x_mvc[2:] - x_mvc[:-2]) / (s[2:] - s[:-2])
+        F = 2.0 * u_mvc - slope
+        ok = np.isfinite(F[:-1]) & np.isfinite(F[1:])
+        for k in np.nonzero(ok & (F[:-1] > 0) & (F[1:] <= 0))[0]:
+            if k in sing_k:
+                continue
+            w = F[k] / (F[k] - F[k + 1])
+            kind = "discontinuity" if k in knots or k + 1 in knots else "tangent"
+            xk = x_mvc[k] + w * (x_mvc[k + 1] - x_mvc[k])
+            out.append((s[k] + w * (s[k + 1] - s[k]), xk, kind, None, k))
+    points = []
+    for sp, xs, kind, joint, k in sorted(out):
+        lo, hi = max(k - 2, 0), min(k + 4, len(s))
+        gap = (x_mvc[lo:hi] - x_profile[lo:hi]) / np.maximum(x_mvc[lo:hi], 1e-12)
+        touch = bool(np.any(np.isfinite(gap) & (gap < 1e-3)))
+        points.append(SwitchingPoint(float(sp), float(np.sqrt(max(xs, 0.0))), kind, joint, touch))
+    return points
+
+
+def _singular_x(bounds, k, w, tmin, tmax, friction, dtheta):
+    """x* at the zero of a_i between nodes k, k+1 (w in [0, 1]); None if not on the MVC."""
+    lerp = lambda v: (1 - w) * v[k] + w * v[k + 1]  # noqa: E731
+    a = lerp(bounds.a)
+    # rows with a_i -> 0 exactly: evaluate the MVC of the interpolated point
+    i0 = np.argmin(np.abs(a))
+    a = a.copy()
+    a[i0] = 0.0
+    b, c_hi, c_lo, d = (lerp(v) for v in (bounds.b, bounds.c_hi, bounds.c_lo, bounds.d))
+    one = Bounds(np.zeros(1), a[None], b[None], c_hi[None], c_lo[None], d[None], tmin[None], tmax[None])
+    x_all = float(one.mvc()[0])
+    # the bound of row i0 alone: tmin <= b x + d y + c <= tmax
+    cands = []
+    for lim, c in ((tmax[i0], c_hi[i0]), (tmin[i0], c_lo[i0])):
+        B, D, C = b[i0], d[i0], c - lim
+        if abs(B) < 1e-300:
+            continue
+        disc = D * D - 4 * B * C
+        if disc < 0:
+            continue
+        for y in ((-D + np.sqrt(disc)) / (2 * B), (-D - np.sqrt(disc)) / (2 * B)):
+            if y > 0:
+                cands.append(y * y)
+    if not cands or not np.isfinite(x_all):
+        return None
+    x_star = min(cands)
+    return x_star if x_star <= x_all * (1 + 1e-6) else None
