@@ -37,7 +37,7 @@ class Snapshot:
     g: tuple[float, float]
 
     def as_tuple(self) -> tuple[float, ...]:
-        """Flat 13-tuple (m11, m12, m22, H11, H12, H22, g) for interpolation."""
+        """Flat 11-tuple (m11, m12, m22, H11, H12, H22, g), as `ScalarArm.terms` gives it."""
         return (self.m11, self.m12, self.m22, *self.h11, *self.h12, *self.h22, *self.g)
 
 
@@ -99,6 +99,11 @@ class ScalarArm:
 
         Raises KinematicsError out of reach or at a parallel singularity.
         """
+        t = self.terms(t1, t2)
+        return Snapshot(t[0], t[1], t[2], t[3:5], t[5:7], t[7:9], t[9:11])
+
+    def terms(self, t1: float, t2: float) -> tuple[float, ...]:
+        """`snapshot` as a flat 11-tuple (m11, m12, m22, H11, H12, H22, g), the fast form."""
         l1, l2, l3, l4 = self.l
         lc0, lc1, lc2, lc3 = self.lc
         m0, m1, m2, m3, m4 = self.m
@@ -107,56 +112,63 @@ class ScalarArm:
         n1x, n1y, n2x, n2y = -s1, c1, -s2, c2
         nf1x, nf1y, nf2x, nf2y = -uf1y, uf1x, -uf2y, uf2x
 
-        def rates(rx, ry):
-            return (rx * c2y - ry * c2x) / det, (c1x * ry - c1y * rx) / det
-
-        p1a, p2a = rates(-l1 * n1x, -l1 * n1y)  # column for θ̇ = e1
-        p1b, p2b = rates(l2 * n2x, l2 * n2y)  # column for θ̇ = e2
-        # velocity Jacobian columns of the link COMs (0-3) and the tip (4): (ax, ay, bx, by)
-        cols = (
-            (lc0 * n1x, lc0 * n1y, 0.0, 0.0),
-            (0.0, 0.0, lc1 * n2x, lc1 * n2y),
-            (l1 * n1x + lc2 * p1a * nf1x, l1 * n1y + lc2 * p1a * nf1y, lc2 * p1b * nf1x, lc2 * p1b * nf1y),
-            (lc3 * p2a * nf2x, lc3 * p2a * nf2y, l2 * n2x + lc3 * p2b * nf2x, l2 * n2y + lc3 * p2b * nf2y),
-            (l1 * n1x + l3 * p1a * nf1x, l1 * n1y + l3 * p1a * nf1y, l3 * p1b * nf1x, l3 * p1b * nf1y),
-        )
-        masses = (m0, m1, m2, m3, m4)
-        m11 = self.rotor[0] + self.inertia[0] + i2 * p1a * p1a + i3 * p2a * p2a
-        m12 = i2 * p1a * p1b + i3 * p2a * p2b
-        m22 = self.rotor[1] + self.inertia[1] + i2 * p1b * p1b + i3 * p2b * p2b
-        g1 = g2 = 0.0
-        for mp, (ax, ay, bx, by) in zip(masses, cols):
-            m11 += mp * (ax * ax + ay * ay)
-            m12 += mp * (ax * bx + ay * by)
-            m22 += mp * (bx * bx + by * by)
-            g1 -= mp * (ax * self.gx + ay * self.gy)
-            g2 -= mp * (bx * self.gx + by * self.gy)
-
-        def bias(w1, w2):
-            # accelerations at zero joint acceleration for joint rates (w1, w2), projected on J
-            q1, q2 = p1a * w1 + p1b * w2, p2a * w1 + p2b * w2
-            ww1, ww2, qq1, qq2 = w1 * w1, w2 * w2, q1 * q1, q2 * q2
-            e1x, e1y = -l1 * ww1 * c1, -l1 * ww1 * s1
-            e2x, e2y = -l2 * ww2 * c2, -l2 * ww2 * s2
-            rx = e2x - e1x + l3 * qq1 * uf1x - l4 * qq2 * uf2x
-            ry = e2y - e1y + l3 * qq1 * uf1y - l4 * qq2 * uf2y
-            d1, d2 = rates(rx, ry)
-            accs = (
-                (-lc0 * ww1 * c1, -lc0 * ww1 * s1),
-                (-lc1 * ww2 * c2, -lc1 * ww2 * s2),
-                (e1x + lc2 * (d1 * nf1x - qq1 * uf1x), e1y + lc2 * (d1 * nf1y - qq1 * uf1y)),
-                (e2x + lc3 * (d2 * nf2x - qq2 * uf2x), e2y + lc3 * (d2 * nf2y - qq2 * uf2y)),
-                (e1x + l3 * (d1 * nf1x - qq1 * uf1x), e1y + l3 * (d1 * nf1y - qq1 * uf1y)),
-            )
-            h1 = i2 * p1a * d1 + i3 * p2a * d2
-            h2 = i2 * p1b * d1 + i3 * p2b * d2
-            for mp, (ax, ay, bx, by), (gx, gy) in zip(masses, cols, accs):
-                h1 += mp * (ax * gx + ay * gy)
-                h2 += mp * (bx * gx + by * gy)
-            return h1, h2
-
-        h11 = bias(1.0, 0.0)
-        h22 = bias(0.0, 1.0)
-        hs = bias(1.0, 1.0)
-        h12 = (hs[0] - h11[0] - h22[0], hs[1] - h11[1] - h22[1])
-        return Snapshot(m11, m12, m22, h11, h12, h22, (g1, g2))
+        # distal angular rates for a relative elbow velocity (or acceleration) r = (rx, ry):
+        # φ1 = A rx + B ry, φ2 = C rx + D ry
+        A, B, C, D = c2y / det, -c2x / det, -c1y / det, c1x / det
+        p1a, p2a = -l1 * (A * n1x + B * n1y), -l1 * (C * n1x + D * n1y)  # column for θ̇ = e1
+        p1b, p2b = l2 * (A * n2x + B * n2y), l2 * (C * n2x + D * n2y)  # column for θ̇ = e2
+        # velocity Jacobian columns (a: θ̇ = e1, b: θ̇ = e2) of link COMs 2, 3 and the tip
+        a2x, a2y = l1 * n1x + lc2 * p1a * nf1x, l1 * n1y + lc2 * p1a * nf1y
+        b2x, b2y = lc2 * p1b * nf1x, lc2 * p1b * nf1y
+        a3x, a3y = lc3 * p2a * nf2x, lc3 * p2a * nf2y
+        b3x, b3y = l2 * n2x + lc3 * p2b * nf2x, l2 * n2y + lc3 * p2b * nf2y
+        a4x, a4y = l1 * n1x + l3 * p1a * nf1x, l1 * n1y + l3 * p1a * nf1y
+        b4x, b4y = l3 * p1b * nf1x, l3 * p1b * nf1y
+        # (links 0 and 1 COMs: lc0 n1 and lc1 n2, unit vectors n)
+        m11 = (self.rotor[0] + self.inertia[0] + i2 * p1a * p1a + i3 * p2a * p2a + m0 * lc0 * lc0
+               + m2 * (a2x * a2x + a2y * a2y) + m3 * (a3x * a3x + a3y * a3y) + m4 * (a4x * a4x + a4y * a4y))
+        m12 = (i2 * p1a * p1b + i3 * p2a * p2b + m2 * (a2x * b2x + a2y * b2y)
+               + m3 * (a3x * b3x + a3y * b3y) + m4 * (a4x * b4x + a4y * b4y))
+        m22 = (self.rotor[1] + self.inertia[1] + i2 * p1b * p1b + i3 * p2b * p2b + m1 * lc1 * lc1
+               + m2 * (b2x * b2x + b2y * b2y) + m3 * (b3x * b3x + b3y * b3y) + m4 * (b4x * b4x + b4y * b4y))
+        gx, gy = self.gx, self.gy
+        g1 = -(m0 * lc0 * (n1x * gx + n1y * gy) + m2 * (a2x * gx + a2y * gy)
+               + m3 * (a3x * gx + a3y * gy) + m4 * (a4x * gx + a4y * gy))
+        g2 = -(m1 * lc1 * (n2x * gx + n2y * gy) + m2 * (b2x * gx + b2y * gy)
+               + m3 * (b3x * gx + b3y * gy) + m4 * (b4x * gx + b4y * gy))
+        # Velocity terms. At zero joint acceleration the point accelerations are linear in
+        # the squares (θ̇1², θ̇2², φ̇1², φ̇2²) and in the distal accelerations (φ̈1, φ̈2), which are
+        # themselves linear in the squares; project each on the two Jacobian columns (the
+        # proximal COMs contribute nothing: their acceleration is radial, their column normal).
+        al1 = -(l1 * (m2 * (a2x * c1 + a2y * s1) + m4 * (a4x * c1 + a4y * s1)))
+        al2 = -(l1 * (m2 * (b2x * c1 + b2y * s1) + m4 * (b4x * c1 + b4y * s1)))
+        be1 = -(l2 * m3 * (a3x * c2 + a3y * s2))
+        be2 = -(l2 * m3 * (b3x * c2 + b3y * s2))
+        ga1 = -(lc2 * m2 * (a2x * uf1x + a2y * uf1y) + l3 * m4 * (a4x * uf1x + a4y * uf1y))
+        ga2 = -(lc2 * m2 * (b2x * uf1x + b2y * uf1y) + l3 * m4 * (b4x * uf1x + b4y * uf1y))
+        de1 = -(lc3 * m3 * (a3x * uf2x + a3y * uf2y))
+        de2 = -(lc3 * m3 * (b3x * uf2x + b3y * uf2y))
+        ep1 = lc2 * m2 * (a2x * nf1x + a2y * nf1y) + l3 * m4 * (a4x * nf1x + a4y * nf1y) + i2 * p1a
+        ep2 = lc2 * m2 * (b2x * nf1x + b2y * nf1y) + l3 * m4 * (b4x * nf1x + b4y * nf1y) + i2 * p1b
+        ze1 = lc3 * m3 * (a3x * nf2x + a3y * nf2y) + i3 * p2a
+        ze2 = lc3 * m3 * (b3x * nf2x + b3y * nf2y) + i3 * p2b
+        # distal accelerations per unit square: r = l1 θ̇1² u1 - l2 θ̇2² u2 + l3 φ̇1² uf1 - l4 φ̇2² uf2
+        d_w1 = l1 * (A * c1 + B * s1), l1 * (C * c1 + D * s1)
+        d_w2 = -l2 * (A * c2 + B * s2), -l2 * (C * c2 + D * s2)
+        d_q1 = l3 * (A * uf1x + B * uf1y), l3 * (C * uf1x + D * uf1y)
+        d_q2 = -l4 * (A * uf2x + B * uf2y), -l4 * (C * uf2x + D * uf2y)
+        # torque per unit square, for joint 1 (k1_*) and joint 2 (k2_*)
+        k1w1 = al1 + ep1 * d_w1[0] + ze1 * d_w1[1]
+        k2w1 = al2 + ep2 * d_w1[0] + ze2 * d_w1[1]
+        k1w2 = be1 + ep1 * d_w2[0] + ze1 * d_w2[1]
+        k2w2 = be2 + ep2 * d_w2[0] + ze2 * d_w2[1]
+        k1q1 = ga1 + ep1 * d_q1[0] + ze1 * d_q1[1]
+        k2q1 = ga2 + ep2 * d_q1[0] + ze2 * d_q1[1]
+        k1q2 = de1 + ep1 * d_q2[0] + ze1 * d_q2[1]
+        k2q2 = de2 + ep2 * d_q2[0] + ze2 * d_q2[1]
+        # φ̇1 = p1a θ̇1 + p1b θ̇2, φ̇2 = p2a θ̇1 + p2b θ̇2
+        return (m11, m12, m22,
+                k1w1 + k1q1 * p1a * p1a + k1q2 * p2a * p2a, k2w1 + k2q1 * p1a * p1a + k2q2 * p2a * p2a,
+                2.0 * (k1q1 * p1a * p1b + k1q2 * p2a * p2b), 2.0 * (k2q1 * p1a * p1b + k2q2 * p2a * p2b),
+                k1w2 + k1q1 * p1b * p1b + k1q2 * p2b * p2b, k2w2 + k2q1 * p1b * p1b + k2q2 * p2b * p2b,
+                g1, g2)

@@ -188,9 +188,10 @@ class Plant:
     def _measure(self, sat) -> Measurement:
         th, w = self.mech.theta, self.mech.theta_dot
         pos = self.encoder.host_position
-        return Measurement(self.t, np.array((pos(th[0]), pos(th[1]))), np.array(self.driver.velocity),
-                           np.array(self._torque), np.array(th), np.array(w), np.array(sat),
-                           self.refused)
+        v = self.driver.velocity
+        a = np.array((pos(th[0]), pos(th[1]), v[0], v[1], self._torque[0], self._torque[1],
+                      th[0], th[1], w[0], w[1]))
+        return Measurement(self.t, a[0:2], a[2:4], a[4:6], a[6:8], a[8:10], np.array(sat), self.refused)
 
     def _electrical(self, i_cmd, sat) -> list[list[float]]:
         """Currents and torques of both motors over one control period (full level).
