@@ -44,13 +44,15 @@ friction:                        # [paper] eq. 19-20, T_f = offset + slope * dth
 controller:                      # host PC position loop (paper Fig 4)
   mode: velocity                 # [paper] velocity servo mode; torque mode avoided for safety
   period: 0.001                  # s [paper] 1 ms sampling
-  kp: [150.0, 150.0]             # 1/s [ours] position gain K_p (see docs/control.md for the sweep)
-  kv: [0.2, 0.2]                 # - [ours] derivative gain K_v
+  # K_p, K_v [ours]: omega = 150 rad/s, zeta = 0.8 on the driver's velocity loop, the highest
+  # well-damped bandwidth of `toc-ros tune-gains` on the full plant (docs/control.md)
+  kp: [447.3, 442.0]             # 1/s [ours] position gain K_p
+  kv: [3.77, 3.71]               # - [ours] derivative gain K_v
   command_limit: [15.08, 15.08]  # rad/s [paper] driver velocity rating 2.4 rev/s
-  torque_kp: [3000.0, 3000.0]    # N m/rad [ours] torque-mode variant
-  torque_kv: [60.0, 60.0]        # N m s/rad [ours]
+  torque_kp: [26836.0, 26521.0]  # N m/rad [ours] torque mode: J omega^2, same omega and zeta
+  torque_kv: [286.2, 282.9]      # N m s/rad [ours] torque mode: 2 zeta omega J
   torque_limit: [30.0, 30.0]     # N m [paper] motor peak torque rating
-  derivative_filter: 0.0         # s [ours] 0: plain backward difference of sampled errors
+  derivative_filter: 0.002       # s [ours] first-order filter on the sampled derivative
 
 preshaper:                       # trajectory preshaping stages (paper §3); [ours] switches
   friction_compensation: true    # eq. 21, with the friction section above

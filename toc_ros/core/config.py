@@ -255,21 +255,21 @@ class ControllerConfig:
                      "(the paper's) or torque command", choices=("velocity", "torque"), source="paper")
     period: float = spec(1e-3, doc="sample period of the position loop", unit="s", lo=0.0,
                          lo_open=True, source="paper")
-    kp: tuple[float, ...] = spec((150.0, 150.0), doc="velocity mode: position gain K_p (rad/s of "
+    kp: tuple[float, ...] = spec((447.3, 442.0), doc="velocity mode: position gain K_p (rad/s of "
                                  "command per rad of error)", unit="1/s", lo=0.0, lo_open=True, length=2)
-    kv: tuple[float, ...] = spec((0.2, 0.2), doc="velocity mode: derivative gain K_v (rad/s of command "
+    kv: tuple[float, ...] = spec((3.77, 3.71), doc="velocity mode: derivative gain K_v (rad/s of command "
                                  "per rad/s of error rate)", unit="-", lo=0.0, length=2)
     command_limit: tuple[float, ...] = spec((15.08, 15.08), doc="velocity command limit (driver "
                                             "rating 2.4 rev/s)", unit="rad/s", lo=0.0, lo_open=True,
                                             length=2, source="paper")
-    torque_kp: tuple[float, ...] = spec((3000.0, 3000.0), doc="torque mode: position gain",
+    torque_kp: tuple[float, ...] = spec((26836.0, 26521.0), doc="torque mode: position gain",
                                         unit="N m/rad", lo=0.0, lo_open=True, length=2)
-    torque_kv: tuple[float, ...] = spec((60.0, 60.0), doc="torque mode: derivative gain",
+    torque_kv: tuple[float, ...] = spec((286.2, 282.9), doc="torque mode: derivative gain",
                                         unit="N m s/rad", lo=0.0, length=2)
     torque_limit: tuple[float, ...] = spec((30.0, 30.0), doc="torque mode: command limit (motor "
                                            "rating)", unit="N m", lo=0.0, lo_open=True, length=2,
                                            source="paper")
-    derivative_filter: float = spec(0.0, doc="time constant of the first-order filter on the sampled "
+    derivative_filter: float = spec(0.002, doc="time constant of the first-order filter on the sampled "
                                     "derivative (0: plain backward difference)", unit="s", lo=0.0)
 
 

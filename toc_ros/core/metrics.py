@@ -12,7 +12,9 @@
   * the applied torque, i.e. the rigid-body inverse dynamics of the actual motion (what the
     paper plots as "actual torque", Figs 14, 18, 20: motor torque minus what friction took),
     against the nominal u_d: the largest values, the overshoot beyond the nominal's peak and
-    the delay that best aligns the two (the paper's "trailing");
+    the delay that best aligns the two (the paper's "trailing"). The applied torque is taken
+    as a centred 5 ms mean (`SMOOTH_SAMPLES`): the host encoder's counts put a torque noise of
+    a few N m at the sample rate on the motor torque, which would otherwise set the peaks;
 - saturation: the fraction of control periods, and the time, with a limit active.
 
 Everything is computed from arrays (`tip_errors`, `applied_torque`, `torque_metrics`), so a
@@ -26,6 +28,7 @@ import numpy as np
 from .trajectory import Trajectory
 
 MAX_LAG_S = 0.05  # delays searched when aligning actual and target torques
+SMOOTH_SAMPLES = 5  # centred moving mean of the applied torque (samples)
 
 
 def nominal_at(trajectory: Trajectory, t) -> np.ndarray:
@@ -63,11 +66,21 @@ def applied_torque(model, theta, theta_dot, period: float) -> np.ndarray:
     return model.arm.inverse_dynamics(mid, vmid, np.diff(theta_dot, axis=0) / period)
 
 
+def smooth(x, width: int = SMOOTH_SAMPLES) -> np.ndarray:
+    """Centred moving mean (n, 2) over `width` samples, shrinking at the ends."""
+    x = np.asarray(x, float)
+    kernel = np.ones(width)
+    num = np.stack([np.convolve(x[:, j], kernel, mode="same") for j in range(x.shape[1])], axis=1)
+    den = np.convolve(np.ones(len(x)), kernel, mode="same")[:, None]
+    return num / den
+
+
 def torque_metrics(motor, target, applied, nominal, saturated, period: float) -> dict:
     """Per-joint torque comparisons and saturation over interval arrays (n, 2), N m.
 
     motor vs target (T_d): what the motors gave against what the loop asked for;
-    applied (rigid-body torque of the actual motion) vs nominal (u_d): the paper's comparison.
+    applied (rigid-body torque of the actual motion, smoothed) vs nominal (u_d): the paper's
+    comparison.
     """
     motor, target, applied, nominal = (np.asarray(a, float) for a in (motor, target, applied, nominal))
     saturated = np.asarray(saturated, bool)
@@ -95,6 +108,17 @@ def _per_interval(samples, n: int) -> np.ndarray:
     return out
 
 
+def torque_series(model, trajectory: Trajectory, run, reference=None) -> dict:
+    """Per-interval torques (n, 2), N m: nominal u_d, target T_d (the reference's, else the
+    nominal), motor (the plant's), applied (rigid-body torque of the motion, smoothed)."""
+    n = len(run.torque)
+    period = float(run.t[1] - run.t[0])
+    nominal = _per_interval(np.asarray(trajectory.meta.get("rigid_torque", trajectory.torque), float), n)
+    target = _per_interval(reference.T_d if reference is not None else trajectory.torque, n)
+    applied = smooth(applied_torque(model, run.theta, run.theta_dot, period))
+    return {"nominal": nominal, "target": target, "motor": np.asarray(run.torque), "applied": applied}
+
+
 def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
     """Metrics of a `RunResult` against its nominal `trajectory`.
 
@@ -111,10 +135,7 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
     track, geom = tip_errors(model, run.theta[k], theta_d[k])
     joint = np.abs(run.theta[k] - theta_d[k])
     ki = run.t[:-1] < t_f - 1e-9 * max(1.0, t_f)  # intervals [t_k, t_k+1) within the motion
-    n = len(run.torque)
-    nominal = _per_interval(np.asarray(trajectory.meta.get("rigid_torque", trajectory.torque), float), n)
-    target = _per_interval(reference.T_d, n) if reference is not None else _per_interval(trajectory.torque, n)
-    applied = applied_torque(model, run.theta, run.theta_dot, period)
+    tq = torque_series(model, trajectory, run, reference)
     final_track, _ = tip_errors(model, run.theta[-1:], theta_d[-1:])
     out = {
         "mean_tracking_error_mm": 1e3 * float(track.mean()),
@@ -127,8 +148,8 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
         "motion_time_s": float(t_f),
         "simulated_time_s": float(run.t[-1] - run.t[0]),
     }
-    out.update(torque_metrics(run.torque[ki], target[ki], applied[ki], nominal[ki], run.saturated[ki],
-                              period))
+    out.update(torque_metrics(tq["motor"][ki], tq["target"][ki], tq["applied"][ki], tq["nominal"][ki],
+                              run.saturated[ki], period))
     return out
 
 

@@ -140,9 +140,11 @@ class Simulation:
 
 def nominal_trajectory(model, mode: str, torque_limit: float | None = None,
                        motion_time: float | None = None, period: float = 1e-3,
-                       trapezoid_accel: float = 8.0) -> tuple[Trajectory, float]:
+                       trapezoid_accel: float = 8.0,
+                       plan_friction: LinearFriction | None = None) -> tuple[Trajectory, float]:
     """The time-optimal plan at ±torque_limit (default: the config limits), or for mode
     "trapezoid" the equivalent trapezoid at `motion_time` (default: the optimal time).
+    `plan_friction` plans with that friction inside the limits (u_d + T_f within them).
 
     Returns the trajectory and the optimal motion time.
     """
@@ -156,7 +158,7 @@ def nominal_trajectory(model, mode: str, torque_limit: float | None = None,
     if mode != "trapezoid" and motion_time is not None:
         raise ConfigError("motion_time: only the trapezoid mode takes a motion time (the optimal "
                           "plan's time follows from the torque limits)")
-    result = plan(model, limits=limits, sample_period=period)
+    result = plan(model, limits=limits, sample_period=period, friction=plan_friction)
     if mode != "trapezoid":
         return result.trajectory, float(result.motion_time)
     if motion_time is not None and not (np.isfinite(motion_time) and motion_time > 0):
@@ -189,11 +191,13 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
              torque_limit: float | None = None, motion_time: float | None = None,
              settle_time: float | None = None, friction: LinearFriction | None = None,
              drive: str | None = None, plant_config=None, trajectory: Trajectory | None = None,
-             trapezoid_accel: float = 8.0) -> Simulation:
+             trapezoid_accel: float = 8.0, plan_friction: bool = False) -> Simulation:
     """Plan -> preshape (per `mode`) -> closed loop on the plant at `plant_level`.
 
-    `plant_config` replaces `model.config` for the plant only (e.g. encoder quantisation
-    off); `trajectory` skips planning.
+    `friction` overrides the config's friction lines (compensation, friction-aware plan);
+    `plan_friction` plans with them inside the torque limits; `plant_config` replaces
+    `model.config` for the plant only (e.g. encoder quantisation off); `trajectory` skips
+    planning.
     """
     from .plant import Plant
 
@@ -203,13 +207,18 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
     drive = drive or cfg.controller.mode
     period = cfg.controller.period
     settle = cfg.runner.settle_time if settle_time is None else float(settle_time)
+    if friction is None and cfg.friction is not None:
+        friction = LinearFriction.from_config(cfg.friction)
+    if plan_friction and friction is None:
+        raise ConfigError("plan_friction: no friction model (config `friction` or a fitted file)")
     if trajectory is None:
         trajectory, t_opt = nominal_trajectory(model, mode, torque_limit, motion_time, period,
-                                               trapezoid_accel)
+                                               trapezoid_accel, friction if plan_friction else None)
     else:
         t_opt = trajectory.duration
     reference = make_preshaper(model, mode, drive, friction).shape(trajectory, settle)
     plant = Plant(model, plant_config or cfg, plant_level, drive)
     run = run_closed_loop(model, trajectory, reference, plant, make_controller(model, drive))
     run.meta["plant"] = plant_level
-    return Simulation(mode, plant_level, torque_limit, trajectory, reference, run, t_opt)
+    return Simulation(mode, plant_level, torque_limit, trajectory, reference, run, t_opt,
+                      {"plan_friction": bool(plan_friction)})

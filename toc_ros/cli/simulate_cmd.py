@@ -1,0 +1,151 @@
+"""`toc-ros simulate`: plan, preshape, and run the 1 kHz loop on the simulated plant (paper §6)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import replace
+
+from ..core.errors import ConfigError
+from ..core.friction import LinearFriction
+from ..core.metrics import error_series, evaluate, nominal_at, torque_series
+from ..core.model import load_model
+from ..core.runner import MODES, simulate
+from .main import add_common, print_json
+
+PLANTS = ("ideal", "friction", "full")
+
+
+def register(sub):
+    p = sub.add_parser("simulate", help="closed-loop run of the plan on the simulated plant",
+                       description="Plan the time-optimal motion (or the equivalent trapezoid), "
+                       "preshape it according to --mode, and run the 1 kHz PD loop on the plant.")
+    add_common(p)
+    p.add_argument("--mode", choices=list(MODES), default="preshape-friction",
+                   help="pd: plan straight into the PD; preshape: eq. 15-16; preshape-friction: "
+                   "plus friction compensation eq. 21; trapezoid: equivalent trapezoid through the PD "
+                   "(default: %(default)s)")
+    p.add_argument("--torque-limit", type=float, metavar="NM", default=None,
+                   help="planning torque limits ±NM (default: the config's limits)")
+    p.add_argument("--plant", choices=PLANTS, default=None, help="plant level (default: the config's)")
+    p.add_argument("--motion-time", type=float, metavar="S", default=None,
+                   help="trapezoid mode: motion time (default: the optimal time)")
+    p.add_argument("--drive", choices=("velocity", "torque"), default=None,
+                   help="driver mode (default: the config's controller.mode)")
+    p.add_argument("--friction", metavar="FILE", default=None,
+                   help="friction lines from `toc-ros identify-friction --json` (default: the config's)")
+    p.add_argument("--plan-friction", action="store_true",
+                   help="plan with the friction model inside the torque limits (u_d + T_f within "
+                   "±limit), so that the motors can deliver the friction-compensated plan")
+    p.add_argument("--settle", type=float, metavar="S", default=None,
+                   help="time simulated after the motion (default: runner.settle_time)")
+    p.add_argument("--no-quantisation", action="store_true",
+                   help="encoders without quantisation (ideal-sensor experiments)")
+    p.add_argument("--plot", metavar="OUT.png", help="torques, errors and velocities against time")
+    p.add_argument("--csv", metavar="OUT", help="write the time series as CSV")
+    p.set_defaults(func=run)
+
+
+def load_friction(path: str) -> LinearFriction:
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+        return LinearFriction.from_dict(data)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"--friction {path!r}: not valid JSON ({exc})") from None
+    except (KeyError, TypeError) as exc:
+        raise ConfigError(f"--friction {path!r}: expected the identify-friction JSON "
+                          f"(motor1/motor2, positive/negative, offset_nm/slope_nm_s_per_rad); missing {exc}"
+                          ) from None
+
+
+def unquantised(config):
+    """The config with encoders fine enough that quantisation is below rounding (2^50 counts/rev)."""
+    return replace(config, encoder=replace(config.encoder, counts_per_rev=2**50, divider=1))
+
+
+def result_dict(sim, metrics, quantised: bool) -> dict:
+    out = dict(metrics)
+    out.update({"mode": sim.mode, "plant": sim.plant_level, "torque_limit_nm": sim.torque_limit,
+                "drive": sim.run.meta["mode"], "quantisation": quantised,
+                "optimal_motion_time_s": sim.plan_motion_time,
+                "plan_friction": bool(sim.meta.get("plan_friction", False)),
+                "refused_commands": sim.run.meta["refused_commands"],
+                "samples_beyond_command_limit": sim.reference.meta["samples_beyond_limit"],
+                "loop_wall_time_s": sim.run.meta["loop_wall_time_s"]})
+    return out
+
+
+def write_csv(path: str, model, sim) -> None:
+    """Time series, one row per control period (interval quantities over [t, t + T))."""
+    run, traj = sim.run, sim.trajectory
+    err = error_series(model, traj, run)
+    tq = torque_series(model, traj, run, sim.reference)
+    n = len(run.command)
+    theta_d = nominal_at(traj, run.t[:n])
+    cols = {"t_s": run.t[:n]}
+    for j in range(2):
+        cols[f"reference{j + 1}_rad"] = run.reference[:n, j]
+        cols[f"nominal{j + 1}_rad"] = theta_d[:, j]
+        cols[f"theta{j + 1}_rad"] = run.theta[:n, j]
+        cols[f"encoder{j + 1}_rad"] = run.position[:n, j]
+        cols[f"command{j + 1}"] = run.command[:, j]
+        cols[f"nominal_torque{j + 1}_nm"] = tq["nominal"][:, j]
+        cols[f"target_torque{j + 1}_nm"] = tq["target"][:, j]
+        cols[f"motor_torque{j + 1}_nm"] = tq["motor"][:, j]
+        cols[f"torque_difference{j + 1}_nm"] = tq["motor"][:, j] - tq["target"][:, j]
+        cols[f"applied_torque{j + 1}_nm"] = tq["applied"][:, j]
+        cols[f"saturated{j + 1}"] = run.saturated[:, j].astype(int)
+    cols["tracking_error_mm"] = 1e3 * err["tracking_error"][:n]
+    cols["geometric_error_mm"] = 1e3 * err["geometric_error"][:n]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in zip(*cols.values()):
+            w.writerow([f"{v:.9g}" for v in row])
+
+
+def run(args) -> int:
+    model = load_model(args.config)
+    cfg = model.config
+    level = args.plant or cfg.plant.level
+    friction = load_friction(args.friction) if args.friction else None
+    plant_config = unquantised(cfg) if args.no_quantisation else None
+    sim = simulate(model, args.mode, level, args.torque_limit, args.motion_time, args.settle, friction,
+                   args.drive, plant_config, plan_friction=args.plan_friction)
+    metrics = evaluate(model, sim.trajectory, sim.run, sim.reference)
+    if sim.torque_limit is None:
+        sim = replace(sim, torque_limit=float(max(cfg.limits.torque_max)))
+    info = result_dict(sim, metrics, not args.no_quantisation)
+    if args.csv:
+        write_csv(args.csv, model, sim)
+        info["csv"] = args.csv
+    if args.plot:
+        from ..plots.run_plot import plot_run
+
+        plot_run(model, sim, args.plot)
+        info["plot"] = args.plot
+    if args.json:
+        print_json(info)
+        return 0
+    j = lambda key, fmt="{:.2f}": " / ".join(fmt.format(v) for v in info[key])  # noqa: E731
+    print(f"mode {info['mode']}, plant {info['plant']}, drive {info['drive']}, limits "
+          f"±{info['torque_limit_nm']:g} N m, quantisation {'on' if info['quantisation'] else 'off'}")
+    print(f"motion time            {info['motion_time_s']:.3f} s "
+          f"(optimal {info['optimal_motion_time_s']:.3f} s)")
+    print(f"tracking error         mean {info['mean_tracking_error_mm']:.3f} mm, "
+          f"max {info['max_tracking_error_mm']:.3f} mm")
+    print(f"geometric error        mean {info['mean_geometric_error_mm']:.3f} mm, "
+          f"max {info['max_geometric_error_mm']:.3f} mm")
+    print(f"joint error (1 / 2)    mean {j('mean_joint_error_mrad', '{:.3f}')} mrad, "
+          f"max {j('max_joint_error_mrad', '{:.3f}')} mrad")
+    print(f"max |motor torque|     {j('max_abs_motor_torque_nm')} N m (nominal "
+          f"{j('max_abs_nominal_torque_nm')} N m)")
+    print(f"torque diff. rms       {j('rms_torque_difference_nm')} N m, "
+          f"lag {j('torque_lag_ms', '{:.0f}')} ms")
+    print(f"saturated              {100 * info['saturated_fraction']:.1f} % of the motion "
+          f"({j('saturated_time_s', '{:.3f}')} s)")
+    for key in ("csv", "plot"):
+        if key in info:
+            print(f"{key:<22} {info[key]}")
+    return 0

@@ -1,0 +1,74 @@
+"""Figure of one closed-loop run: torques (paper Figs 14, 18, 20), tip speed (15, 21), errors
+(16-17, 19, 22-23) and the controller's commands."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..core.metrics import error_series, nominal_at, torque_series  # noqa: E402
+
+
+def plot_run(model, sim, out: str) -> None:
+    """Save a 3 x 2 figure of `sim` (a runner.Simulation) to the PNG `out`."""
+    run, ref, traj = sim.run, sim.reference, sim.trajectory
+    n = len(run.command)
+    t = run.t[:n]
+    tq = torque_series(model, traj, run, ref)
+    err = error_series(model, traj, run)
+    fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=True)
+    for j in range(2):
+        ax = axes[0, j]
+        ax.plot(t, tq["motor"][:, j], "-", color="C3", lw=0.5, alpha=0.35, label="motor torque")
+        ax.plot(t, tq["applied"][:, j], "-", color="C3", lw=1.2, label="applied (inverse dynamics)")
+        if ref.meta.get("friction_compensation"):
+            ax.step(t, tq["target"][:, j], "-", color="0.5", where="post", lw=1.0,
+                    label="nominal + friction model (T_d)")
+        ax.step(t, tq["nominal"][:, j], "k-", where="post", lw=1.2, label="nominal u_d")
+        sat = run.saturated[:, j]
+        if sat.any():
+            ax.plot(t[sat], tq["motor"][sat, j], "C1.", ms=2, label="saturated")
+        ax.set_ylabel(f"torque {j + 1} [N m]")
+        ax.legend(fontsize=7, loc="best")
+    ax = axes[1, 0]
+    ax.plot(run.t, 1e3 * err["tracking_error"], "C3-", lw=1.0, label="tracking |x - x_d|")
+    ax.plot(run.t, 1e3 * err["geometric_error"], "C2-", lw=1.0, label="geometric (to the path)")
+    ax.set_ylabel("tip error [mm]")
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    theta_d = nominal_at(traj, run.t)
+    for j in range(2):
+        ax.plot(run.t, 1e3 * (run.theta[:, j] - theta_d[:, j]), f"C{j}-", lw=1.0, label=f"joint {j + 1}")
+    ax.set_ylabel("joint error θ - θ_d [mrad]")
+    ax.legend(fontsize=8)
+    ax = axes[2, 0]
+    jac = model.arm.tip_jacobian(run.theta)
+    speed = np.linalg.norm(np.einsum("nij,nj->ni", jac, run.theta_dot), axis=1)
+    jac_d = model.arm.tip_jacobian(ref.theta_d)
+    speed_d = np.linalg.norm(np.einsum("nij,nj->ni", jac_d, ref.theta_dot_d), axis=1)
+    ax.plot(ref.t, speed_d, "k-", lw=1.2, label="nominal")
+    ax.plot(run.t, speed, "C0-", lw=0.9, label="actual")
+    ax.set_ylabel("tip speed [m/s]")
+    ax.legend(fontsize=8)
+    ax = axes[2, 1]
+    unit = "rad/s" if run.meta["mode"] == "velocity" else "N m"
+    for j in range(2):
+        ax.plot(t, run.command[:, j], f"C{j}-", lw=0.6, alpha=0.8, label=f"command {j + 1}")
+        if ref.meta.get("invert_controller"):
+            ax.plot(ref.t, ref.v[:, j], f"C{j}--", lw=1.0, label=f"feed-forward v {j + 1}")
+    ax.set_ylabel(f"controller output [{unit}]")
+    ax.legend(fontsize=7, ncol=2)
+    for ax in axes.ravel():
+        ax.axvline(run.motion_time, color="0.6", lw=0.8, ls="--")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[2]:
+        ax.set_xlabel("time [s]")
+    limit = "" if sim.torque_limit is None else f", plan limits ±{sim.torque_limit:g} N m"
+    fig.suptitle(f"{sim.mode} on the {sim.plant_level} plant{limit}, {run.meta['mode']} mode: "
+                 f"motion {run.motion_time:.3f} s")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
