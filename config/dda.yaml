@@ -95,11 +95,13 @@ plant:                           # simulated plant (docs/plant.md)
   mode: velocity                 # [paper] velocity servo mode
   substeps: 1                    # [ours] full level: integration steps per PWM period
   friction_substeps: 10          # [ours] friction level: integration steps per control period
-  friction:                      # [ours] true joint friction (full level); calibrated so that
-    # `toc-ros identify-friction` returns eq. 19-20 (magnitudes; sign follows the motion)
-    - positive: {breakaway: 2.0, coulomb: 1.6, viscous: 2.2}
-      negative: {breakaway: 1.7, coulomb: 1.3, viscous: 1.9}
+  friction:                      # [ours] true joint friction of the full level, magnitudes
+    # (N m, N m s/rad; the sign follows the motion). Coulomb and viscous calibrated so that
+    # `toc-ros identify-friction` returns eq. 19-20 within ~1% (the fitted lines also absorb
+    # the driver's direction asymmetry); break-away = Coulomb + ~0.4 N m [ours].
+    - positive: {breakaway: 2.1, coulomb: 1.71, viscous: 2.14}
+      negative: {breakaway: 1.6, coulomb: 1.22, viscous: 1.87}
       stribeck_velocity: 0.05    # rad/s [ours]
-    - positive: {breakaway: 1.8, coulomb: 1.4, viscous: 3.0}
-      negative: {breakaway: 2.4, coulomb: 2.0, viscous: 2.7}
+    - positive: {breakaway: 1.75, coulomb: 1.36, viscous: 2.89}
+      negative: {breakaway: 2.5, coulomb: 2.09, viscous: 2.64}
       stribeck_velocity: 0.05    # rad/s [ours]

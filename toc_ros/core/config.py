@@ -387,9 +387,9 @@ class JointFrictionConfig:
                                     "Coulomb", unit="rad/s", lo=0.0, lo_open=True)
 
 
-_TRUE_FRICTION = (
-    JointFrictionConfig(StictionDirection(2.0, 1.6, 2.2), StictionDirection(1.7, 1.3, 1.9)),
-    JointFrictionConfig(StictionDirection(1.8, 1.4, 3.0), StictionDirection(2.4, 2.0, 2.7)),
+_TRUE_FRICTION = (  # (breakaway, coulomb, viscous); calibrated, see config/dda.yaml
+    JointFrictionConfig(StictionDirection(2.1, 1.71, 2.14), StictionDirection(1.6, 1.22, 1.87)),
+    JointFrictionConfig(StictionDirection(1.75, 1.36, 2.89), StictionDirection(2.5, 2.09, 2.64)),
 )
 
 
