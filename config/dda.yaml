@@ -34,6 +34,12 @@ limits:
   torque_max: [10.0, 10.0]       # N m [paper] planning limits of the main experiment
   torque_min: [-10.0, -10.0]     # N m [paper]
 
+planner:
+  method: ni                     # [paper] phase-plane numerical integration (toppra: cross-check)
+  grid_points: 1000              # [ours] grid intervals along the path
+  sample_period: 0.001           # s [paper] 1 kHz, the host loop's rate
+  friction_aware: false          # [paper] the paper plans the rigid body only
+
 friction:                        # [paper] eq. 19-20, T_f = offset + slope * dtheta
   motors:
     - positive: {offset: 1.6, slope: 2.208}

@@ -410,11 +410,25 @@ class PlantConfig:
 
 
 @dataclass(frozen=True)
+class PlannerConfig:
+    """Time-optimal planning along the path (issue 3)."""
+
+    method: str = spec("ni", doc="ni: phase-plane numerical integration (the paper's); toppra: "
+                       "reachability analysis (cross-check; no viscous friction)", choices=("ni", "toppra"))
+    grid_points: int = spec(1000, doc="grid intervals along the path", lo=10, hi=1_000_000)
+    sample_period: float = spec(1e-3, doc="clock of the planned trajectory", unit="s", lo=0.0,
+                                lo_open=True, hi=0.1, source="paper")
+    friction_aware: bool = spec(False, doc="plan with the eq. 19-20 friction inside the limits "
+                                "(the paper plans the rigid body only)")
+
+
+@dataclass(frozen=True)
 class Config:
     arm: ArmConfig = spec(doc="five-bar arm model")
     path: PathConfig = spec(doc="tip path")
     limits: LimitsConfig = spec(LimitsConfig(), doc="torque limits")
     friction: FrictionConfig | None = spec(None, doc="joint friction model (eq. 19-20)")
+    planner: PlannerConfig = spec(PlannerConfig(), doc="time-optimal planner")
     controller: ControllerConfig = spec(ControllerConfig(), doc="PD position loop")
     preshaper: PreshaperConfig = spec(PreshaperConfig(), doc="trajectory preshaping")
     runner: RunnerConfig = spec(RunnerConfig(), doc="offline closed-loop run")

@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import InputError
 from .bounds import hold_check, limit_arrays, make_bounds
 from .grid import path_grid
-from .integrate import integrate, pieces
+from .integrate import optimal_profile, pieces
 from .phase_plane import SwitchingPoint, mvc_control, switching_points
 from .sampling import build_trajectory, sample_phase, time_law
 from .trapezoid import TrapezoidInfo, equivalent_trapezoid, trapezoid
@@ -85,7 +85,8 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     limits : LimitsConfig-like, torque_min / torque_max per joint (N m); default
         `model.config.limits`
     method : "ni" (phase-plane integration) or "toppra"
-    grid_points : N, the number of grid intervals along the path (N + 1 nodes)
+    grid_points : N, the number of grid intervals along the path (N + 1 nodes; the grid adds
+        2 x 7 graded nodes at the rest ends, see `grid.END_GRADING`)
     friction : LinearFriction or None. Given, the plan keeps the total motor torque
         u_d + T_f(θ̇) within the limits; `trajectory.torque` is then u_d + T_f and
         `trajectory.meta["rigid_torque"]` holds u_d.
@@ -118,7 +119,7 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     x_mvc = bounds.mvc()
     if method == "ni":
         u_mvc = mvc_control(bounds, x_mvc)
-        profile = integrate(bounds, grid.h, x_mvc, u_mvc)
+        profile = optimal_profile(bounds, grid.h, x_mvc, u_mvc)
         cols = pieces(profile, grid.s, grid.h)
         x_nodes = profile.x
         sw = switching_points(bounds, x_mvc, u_mvc, x_nodes, tmin, tmax, friction, grid.dtheta,
@@ -133,18 +134,20 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     t_start, _ = time_law(cols)
     motion_time = float(t_start[-1])
     t, s, sd, sdd = sample_phase(cols, t_start, sample_period, grid.length)
-    meta = {"method": method, "grid_points": grid.n_intervals, "motion_time_s": motion_time,
+    meta = {"method": method, "grid_points": grid_points, "grid_intervals": grid.n_intervals,
+            "motion_time_s": motion_time,
             "torque_min": tmin.tolist(), "torque_max": tmax.tolist(),
             "friction_aware": friction is not None}
-    traj = build_trajectory(model, grid, t, s, sd, sdd, friction, meta)
+    traj = build_trajectory(model, grid, t, s, sd, sdd, friction, meta,
+                            project=(tmin, tmax) if method == "ni" else None)
     t_nodes = _node_times(cols, t_start, grid.s)
     phase = PhaseData(grid.s, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,
                       tuple(sw), switches)
     solve = time.perf_counter() - t0
     grid_time = 0.0 if cached else grid.eval_time_s
     result_meta = {"grid_time_s": grid_time, "pieces": len(cols[0]), **extra}
-    log.debug("plan %s N=%d: T=%.5f s in %.2f ms", method, grid.n_intervals, motion_time, solve * 1e3)
-    return PlanResult(traj, motion_time, phase, method, grid.n_intervals, solve - grid_time, result_meta)
+    log.debug("plan %s N=%d: T=%.5f s in %.2f ms", method, grid_points, motion_time, solve * 1e3)
+    return PlanResult(traj, motion_time, phase, method, int(grid_points), solve - grid_time, result_meta)
 
 
 def _is_cached(model, grid_points) -> bool:

@@ -6,9 +6,9 @@ With x = ṡ² and y = ṡ, joint i's torque along the path is
 
 where d_i = 0 without friction. With the friction lines of eq. 19-20 and θ̇_i = f′_i ṡ
 (ṡ > 0), the Coulomb offset of the direction sign(f′_i) folds into c_i and the slope gives
-d_i = slope_i f′_i. Where the Coulomb term is not one value - at rest (T_f(0) = 0) and next
-to a sign change of f′_i - the upper limit is checked with the largest and the lower limit
-with the smallest candidate (`c_hi`, `c_lo`), so a cell either side of the jump is safe.
+d_i = slope_i f′_i. The Coulomb term jumps where f′_i changes sign (a discontinuity of the
+MVC) and vanishes at rest; the samples of the trajectory are checked with their own
+direction (`friction_terms(..., s_dot)`).
 
 The velocity limit curve (MVC) comes in closed form: joint i admits s̈ in [lo_i, hi_i] and the
 intersection is empty once lo_i > hi_j for some pair i != j. Multiplied by |a_i| |a_j| (so
@@ -29,16 +29,13 @@ _TINY = 1e-300
 
 @dataclass(frozen=True)
 class Bounds:
-    """Per-node torque-constraint data (arrays (m, n): m points, n joints).
-
-    Upper rows: a u + b x + d y + c_hi <= tmax; lower rows: a u + b x + d y + c_lo >= tmin.
-    """
+    """Per-point torque-constraint data (arrays (m, n): m points, n joints):
+    tmin <= a u + b x + d y + c <= tmax."""
 
     s: np.ndarray
     a: np.ndarray
     b: np.ndarray
-    c_hi: np.ndarray
-    c_lo: np.ndarray
+    c: np.ndarray
     d: np.ndarray
     tmin: np.ndarray
     tmax: np.ndarray
@@ -48,29 +45,25 @@ class Bounds:
         return bool(np.any(self.d))
 
     def _rows(self):
-        """(limit, c) of the row that bounds s̈ from above (B) and from below (A), per joint."""
+        """The limit that bounds s̈ from above (tB) and from below (tA), per joint."""
         pos = self.a >= 0.0
-        tB = np.where(pos, self.tmax, self.tmin)
-        cB = np.where(pos, self.c_hi, self.c_lo)
-        tA = np.where(pos, self.tmin, self.tmax)
-        cA = np.where(pos, self.c_lo, self.c_hi)
-        return pos, tB, cB, tA, cA
+        return pos, np.where(pos, self.tmax, self.tmin), np.where(pos, self.tmin, self.tmax)
 
     def alpha_beta(self, x):
         """Pointwise s̈ bounds α(s, x), β(s, x) (m,) at x = ṡ² (m,) (finite even where a_i = 0)."""
         x = np.maximum(np.asarray(x, float), 0.0)[:, None]
         y = np.sqrt(x)
-        pos, tB, cB, tA, cA = self._rows()
+        pos, tB, tA = self._rows()
         a = np.where(np.abs(self.a) < _TINY, np.where(pos, _TINY, -_TINY), self.a)
-        r = self.b * x + self.d * y
-        beta = np.min((tB - cB - r) / a, axis=1)
-        alpha = np.max((tA - cA - r) / a, axis=1)
+        r = self.b * x + self.d * y + self.c
+        beta = np.min((tB - r) / a, axis=1)
+        alpha = np.max((tA - r) / a, axis=1)
         return alpha, beta
 
     def mvc(self) -> np.ndarray:
         """x_mvc = ṡ_lim² at each point (inf where no pair of joints limits ṡ)."""
         m, n = self.a.shape
-        pos, tB, cB, tA, cA = self._rows()
+        pos, tB, tA = self._rows()
         sgn = np.where(pos, 1.0, -1.0)
         absa = np.abs(self.a)
         y_lim = np.full(m, np.inf)
@@ -81,7 +74,7 @@ class Bounds:
                 # lo_i <= hi_j, both sides multiplied by |a_i| |a_j|
                 wi = absa[:, i] * sgn[:, j]
                 wj = absa[:, j] * sgn[:, i]
-                P = wi * (tB[:, j] - cB[:, j]) - wj * (tA[:, i] - cA[:, i])
+                P = wi * (tB[:, j] - self.c[:, j]) - wj * (tA[:, i] - self.c[:, i])
                 Q = -wi * self.d[:, j] + wj * self.d[:, i]
                 R = -wi * self.b[:, j] + wj * self.b[:, i]
                 y_lim = np.minimum(y_lim, _first_root(P, Q, R))
@@ -139,36 +132,27 @@ def limit_arrays(limits, n: int):
     return tmin, tmax
 
 
-def friction_terms(friction, dtheta, zero_at_ends: bool = True):
-    """Coulomb candidates (c_hi, c_lo offsets) and viscous d per node for ṡ >= 0.
+def friction_terms(friction, dtheta, s_dot=None):
+    """Coulomb offset and viscous coefficient d (each (m, n)) of the friction lines along the path.
 
-    dtheta: f′ at the nodes (m, n). Returns (coul_hi, coul_lo, d), each (m, n).
+    The direction of joint i is sign(θ̇_i) = sign(f′_i ṡ): sign(f′_i) while moving (ṡ > 0,
+    also the limit used at the rest ends of the grid) or, given `s_dot`, the sign at that
+    speed, so T_f = 0 at rest exactly as `LinearFriction.torque` has it.
     """
     fp = np.asarray(dtheta, float)
-    sign = np.sign(fp)
+    v = fp if s_dot is None else fp * np.asarray(s_dot, float)[:, None]
+    sign = np.sign(v)
     off = np.where(sign > 0, friction.offset_pos, np.where(sign < 0, friction.offset_neg, 0.0))
-    slope = np.where(sign > 0, friction.slope_pos, friction.slope_neg)
-    d = slope * fp
-    hi, lo = off.copy(), off.copy()
-    # next to a sign change of f′_i both offsets (and 0, at θ̇_i = 0) are possible in the cell
-    change = np.diff(sign, axis=0) != 0
-    for sl_a, sl_b in ((slice(None, -1), slice(1, None)), (slice(1, None), slice(None, -1))):
-        hi[sl_a] = np.where(change, np.maximum(hi[sl_a], np.maximum(off[sl_b], 0.0)), hi[sl_a])
-        lo[sl_a] = np.where(change, np.minimum(lo[sl_a], np.minimum(off[sl_b], 0.0)), lo[sl_a])
-    if zero_at_ends:  # at rest T_f = 0
-        for k in (0, -1):
-            hi[k] = np.maximum(hi[k], 0.0)
-            lo[k] = np.minimum(lo[k], 0.0)
-    return hi, lo, d
+    slope = np.where(sign < 0, friction.slope_neg, friction.slope_pos)
+    return off, slope * fp
 
 
-def make_bounds(s, a, b, c, tmin, tmax, friction=None, dtheta=None, zero_at_ends=True) -> Bounds:
+def make_bounds(s, a, b, c, tmin, tmax, friction=None, dtheta=None, s_dot=None) -> Bounds:
     """Bounds at points s from the rigid-body coefficients and, optionally, friction."""
     m, n = a.shape
     tmin = np.broadcast_to(tmin, (m, n))
     tmax = np.broadcast_to(tmax, (m, n))
     if friction is None:
-        z = np.zeros_like(a)
-        return Bounds(s, a, b, c, c, z, tmin, tmax)
-    hi, lo, d = friction_terms(friction, dtheta, zero_at_ends)
-    return Bounds(s, a, b, c + hi, c + lo, d, tmin, tmax)
+        return Bounds(s, a, b, c, np.zeros_like(a), tmin, tmax)
+    off, d = friction_terms(friction, dtheta, s_dot)
+    return Bounds(s, a, b, c + off, d, tmin, tmax)

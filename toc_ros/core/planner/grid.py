@@ -1,7 +1,8 @@
-"""The path and its dynamics on a uniform grid in s: what the planner needs that does not
+"""The path and its dynamics on a grid in s: what the planner needs that does not
 depend on the torque limits, evaluated once per (model, grid) and cached.
 
-For N grid intervals the grid has N + 1 nodes (toppra's convention). The nodes include the
+For N grid intervals the grid has N + 1 nodes (toppra's convention), plus 2 (m - 1) nodes
+grading the first and last cell towards the rest ends (`END_GRADING`). The nodes include the
 path's spline knots, where f‴ jumps (the path is C2): each spline piece gets a share of the
 N intervals in proportion to its length and is divided uniformly, so no grid cell straddles
 a knot and the integration keeps its second order there. At each node: θ = f(s), f′, f″
@@ -26,6 +27,10 @@ import numpy as np
 from ..errors import InputError, PathError
 
 MIN_GRID = 10
+# The first and the last cell are split into END_GRADING sub-cells at h (j/m)², j = 0..m. At
+# rest x = ṡ² grows like s, and with viscous friction like s + s^1.5, which a uniform step
+# resolves only to O(h^1.5); the grading confines that to a cell of length h/m².
+END_GRADING = 8
 MAX_GRID = 1_000_000
 # a grid step must resolve each spline piece of the path with this many intervals
 MIN_INTERVALS_PER_PIECE = 8
@@ -60,64 +65,69 @@ class PathGrid:
         k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.n_intervals - 1)
         return k, np.clip((s - self.s[k]) / self.h[k], 0.0, 1.0)
 
-    def joint(self, s):
-        """θ, f′, f″ at arc lengths s (m, shape (m,)).
+    def evaluate(self, s):
+        """θ, f′, f″, a, b, c at arc lengths s (m,), each (m, n).
 
         θ: quintic Hermite through (θ, f′, f″) at the cell ends; f′: cubic Hermite through
-        (f′, f″); f″: cubic Hermite with second-order slopes. Each is interpolated from its
-        own node values rather than differentiated, so the small inconsistency between the
-        path's θ and its f′ (its arc length is tabulated) is not amplified by 1/h.
+        (f′, f″); f″, a, b, c: cubic Hermite with second-order slopes (one-sided at the
+        knots, where they jump). Each is interpolated from its own node values rather than
+        differentiated, so the small inconsistency between the path's θ and its f′ (its arc
+        length is tabulated) is not amplified by 1/h. The polynomial coefficients per cell
+        are computed once per grid.
         """
         k, w = self.locate(s)
-        h = self.h[k][:, None]
-        p0, p1 = self.theta[k], self.theta[k + 1]
-        v0, v1 = self.dtheta[k] * h, self.dtheta[k + 1] * h
-        a0, a1 = self.ddtheta[k] * h * h, self.ddtheta[k + 1] * h * h
-        # quintic in w through (p, v, a) at w = 0 and w = 1 (derivatives in w)
-        d = p1 - p0
-        c3 = 10 * d - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1
-        c4 = -15 * d + 8 * v0 + 7 * v1 + 1.5 * a0 - a1
-        c5 = 6 * d - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1
-        w1 = w[:, None]
-        theta = p0 + w1 * (v0 + w1 * (0.5 * a0 + w1 * (c3 + w1 * (c4 + w1 * c5))))
-        basis = _hermite_basis(w1, h)
-        dth = _hermite(basis, k, self.dtheta, self.ddtheta[:-1], self.ddtheta[1:])
-        ddth = _hermite(basis, k, self.ddtheta, *self._slopes()[3])
-        return theta, dth, ddth
+        quintic, cubic = self._polynomials()
+        w = w[:, None]
+        qk, ck = quintic[k], cubic[k]  # (m, 6, n), (m, 4, 5n)
+        q = qk[:, 5]
+        for i in range(4, -1, -1):
+            q = qk[:, i] + w * q
+        c = ck[:, 3]
+        for i in range(2, -1, -1):
+            c = ck[:, i] + w * c
+        return (q, *np.split(c, 5, axis=1))
+
+    def joint(self, s):
+        """θ, f′, f″ at arc lengths s (m,); see `evaluate`."""
+        return self.evaluate(s)[:3]
 
     def coefficients(self, s):
-        """a, b, c at arc lengths s by cubic Hermite interpolation between the nodes."""
-        k, w = self.locate(s)
-        basis = _hermite_basis(w[:, None], self.h[k][:, None])
-        return tuple(_hermite(basis, k, y, *dy) for y, dy in zip((self.a, self.b, self.c), self._slopes()))
+        """a, b, c at arc lengths s (m,); see `evaluate`."""
+        return self.evaluate(s)[3:]
 
-    def _slopes(self):
-        """d/ds of a, b, c, f″ at both ends of each cell, second-order within each spline piece
-        (one-sided at the knots, where the slopes jump): (left, right) pairs, each (N, n)."""
-        cached = getattr(self, "_slope_cache", None)
+    def _polynomials(self):
+        cached = getattr(self, "_poly_cache", None)
         if cached is None:
-            cached = []
-            for y in (self.a, self.b, self.c, self.ddtheta):
-                left = np.empty((self.n_intervals,) + y.shape[1:])
-                right = np.empty_like(left)
-                for lo, hi in zip(self.piece_nodes[:-1], self.piece_nodes[1:]):
-                    seg = slice(lo, hi + 1)
-                    order = 2 if hi - lo >= 2 else 1
-                    d = np.gradient(y[seg], self.s[seg], axis=0, edge_order=order)
-                    left[lo:hi], right[lo:hi] = d[:-1], d[1:]
-                cached.append((left, right))
-            object.__setattr__(self, "_slope_cache", cached)
+            cached = (np.stack(self._quintic(), axis=1), np.stack(self._cubic(), axis=1))
+            object.__setattr__(self, "_poly_cache", cached)
         return cached
 
+    def _quintic(self):
+        """Coefficients (in w = (s - s_k)/h_k) of θ on each cell: list of 6 arrays (N, n)."""
+        h = self.h[:, None]
+        p0, p1 = self.theta[:-1], self.theta[1:]
+        v0, v1 = self.dtheta[:-1] * h, self.dtheta[1:] * h
+        a0, a1 = self.ddtheta[:-1] * h * h, self.ddtheta[1:] * h * h
+        d = p1 - p0
+        return [p0, v0, 0.5 * a0,
+                10 * d - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1,
+                -15 * d + 8 * v0 + 7 * v1 + 1.5 * a0 - a1,
+                6 * d - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1]
 
-def _hermite_basis(w, h):
-    return ((1 + 2 * w) * (1 - w) ** 2, h * w * (1 - w) ** 2, w * w * (3 - 2 * w), h * w * w * (w - 1))
-
-
-def _hermite(basis, k, y, d_left, d_right):
-    """Cubic Hermite on cell k: values y[k], y[k+1], slopes d_left[k], d_right[k]."""
-    h00, h10, h01, h11 = basis
-    return h00 * y[k] + h01 * y[k + 1] + h10 * d_left[k] + h11 * d_right[k]
+    def _cubic(self):
+        """Coefficients (in w) of f′, f″, a, b, c side by side: list of 4 arrays (N, 5n)."""
+        y = np.concatenate([self.dtheta, self.ddtheta, self.a, self.b, self.c], axis=1)
+        left = np.empty((self.n_intervals, y.shape[1]))
+        right = np.empty_like(left)
+        for lo, hi in zip(self.piece_nodes[:-1], self.piece_nodes[1:]):
+            seg = slice(lo, hi + 1)
+            d = np.gradient(y[seg], self.s[seg], axis=0, edge_order=2 if hi - lo >= 2 else 1)
+            left[lo:hi], right[lo:hi] = d[:-1], d[1:]
+        n = self.theta.shape[1]
+        left[:, :n], right[:, :n] = self.ddtheta[:-1], self.ddtheta[1:]  # f′ has its exact slope
+        h = self.h[:, None]
+        y0, y1, m0, m1 = y[:-1], y[1:], left * h, right * h
+        return [y0, m0, 3 * (y1 - y0) - 2 * m0 - m1, 2 * (y0 - y1) + m0 + m1]
 
 
 _cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -161,7 +171,15 @@ def _nodes(length, knots, n):
         counts[int(np.argmax(np.where(counts > 1, counts - share, -np.inf)))] -= 1
     nodes = [np.linspace(lo, hi, c, endpoint=False) for lo, hi, c in zip(edges[:-1], edges[1:], counts)]
     s = np.concatenate(nodes + [[length]])
-    return s, np.concatenate([[0], np.cumsum(counts)])
+    piece_nodes = np.concatenate([[0], np.cumsum(counts)])
+    # graded sub-cells in the first and last cell (see END_GRADING)
+    g = (np.arange(1, END_GRADING) / END_GRADING) ** 2
+    head, tail = s[1] * g, length - (length - s[-2]) * g[::-1]
+    s = np.concatenate([[0.0], head, s[1:-1], tail, [length]])
+    piece_nodes = piece_nodes + (END_GRADING - 1)
+    piece_nodes[0] = 0
+    piece_nodes[-1] = len(s) - 1
+    return s, piece_nodes
 
 
 def path_grid(model, grid_points: int) -> PathGrid:

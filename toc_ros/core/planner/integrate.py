@@ -66,8 +66,8 @@ def _step_rows(bounds, h_cells, forward: bool):
     h = h[:, None]
     e = a + h * b if forward else h * b - a
     e = np.where(np.abs(e) < _EPS_E, np.where(e >= 0, _EPS_E, -_EPS_E), e)
-    cu = h * (bounds.tmax - bounds.c_hi)
-    cl = h * (bounds.tmin - bounds.c_lo)
+    cu = h * (bounds.tmax - bounds.c)
+    cl = h * (bounds.tmin - bounds.c)
     pos = e > 0
     Hc = np.where(pos, cu, cl) / e
     Lc = np.where(pos, cl, cu) / e
@@ -84,8 +84,8 @@ def _point_rows(bounds):
     """Per-node arrays (m, 2) for the pointwise bounds: β = min_i(PB - Q x - D y), α = max_i(PA - ...)."""
     pos = bounds.a >= 0.0
     a = np.where(np.abs(bounds.a) < _EPS_E, np.where(pos, _EPS_E, -_EPS_E), bounds.a)
-    tB = np.where(pos, bounds.tmax - bounds.c_hi, bounds.tmin - bounds.c_lo)
-    tA = np.where(pos, bounds.tmin - bounds.c_lo, bounds.tmax - bounds.c_hi)
+    tB = np.where(pos, bounds.tmax, bounds.tmin) - bounds.c
+    tA = np.where(pos, bounds.tmin, bounds.tmax) - bounds.c
     PB, PA, Q, D = tB / a, tA / a, bounds.b / a, bounds.d / a
     if a.shape[1] == 1:
         PB = np.concatenate([PB, np.full_like(PB, _BIG)], axis=1)
@@ -94,10 +94,14 @@ def _point_rows(bounds):
     return PB, PA, Q, D
 
 
-def _rows(Hc, Lc, Dy, R, *extra):
-    """One tuple per node (H0, L0, D0, R0, H1, L1, D1, R1, *extra): plain floats for the loop."""
-    cols = [Hc[:, 0], Lc[:, 0], Dy[:, 0], R[:, 0], Hc[:, 1], Lc[:, 1], Dy[:, 1], R[:, 1], *extra]
-    return list(zip(*(np.asarray(c, float).tolist() for c in cols)))
+def _rows(visc, Hc, Lc, Dy, R, *extra):
+    """One row of plain floats per node for the loop: (H0, L0, [D0,] R0, H1, L1, [D1,] R1, *extra),
+    the D columns only with viscous friction."""
+    if visc:
+        cols = [Hc[:, 0], Lc[:, 0], Dy[:, 0], R[:, 0], Hc[:, 1], Lc[:, 1], Dy[:, 1], R[:, 1]]
+    else:
+        cols = [Hc[:, 0], Lc[:, 0], R[:, 0], Hc[:, 1], Lc[:, 1], R[:, 1]]
+    return np.column_stack(cols + list(extra)).tolist()
 
 
 def _solve_y(hi0, hi1, D0, D1, y):
@@ -109,7 +113,7 @@ def _solve_y(hi0, hi1, D0, D1, y):
     return y
 
 
-def integrate(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray) -> Profile:
+def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray) -> Profile:
     """Backward and forward sweeps (rest to rest) on a grid with cell lengths h_cells (N,).
 
     bounds: `Bounds` at the N + 1 nodes; x_mvc, u_mvc: MVC and the control on it per node.
@@ -119,10 +123,10 @@ def integrate(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray)
     N = len(s) - 1
     visc = bounds.viscous
     hn = np.concatenate([h_cells, h_cells[-1:]])
-    back = _rows(*_step_rows(bounds, h_cells, forward=False), hn, x_mvc, u_mvc)
-    fwd = _rows(*_step_rows(bounds, h_cells, forward=True))
+    back = _rows(visc, *_step_rows(bounds, h_cells, forward=False), hn, x_mvc, u_mvc)
+    fwd = _rows(visc, *_step_rows(bounds, h_cells, forward=True))
     PB, PA, Q, D = _point_rows(bounds)
-    point = list(zip(*(v.tolist() for v in (PB[:, 0], Q[:, 0], D[:, 0], PB[:, 1], Q[:, 1], D[:, 1]))))
+    D0 = D1 = 0.0
 
     # ---------------------------------------------------------------- backward sweep (α)
     xb = [0.0] * (N + 1)
@@ -134,7 +138,10 @@ def integrate(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray)
     u = float(max(PA[N]))  # α at rest at the end
     ub[N] = u
     for k in range(N - 1, -1, -1):
-        H0, L0, D0, R0, H1, L1, D1, R1, h, m, um = back[k]
+        if visc:
+            H0, L0, D0, R0, H1, L1, D1, R1, h, m, um = back[k]
+        else:
+            H0, L0, R0, H1, L1, R1, h, m, um = back[k]
         Kp = x - h * u
         hi0 = H0 + R0 * Kp
         hi1 = H1 + R1 * Kp
@@ -182,10 +189,11 @@ def integrate(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray)
             xf[k + 1] = x
             continue
         if on_b:  # at an MVC node of x_b: try to accelerate again
-            P0, Q0, E0, P1, Q1, E1 = point[k]
-            y = math.sqrt(x)
-            u = min(P0 - Q0 * x - E0 * y, P1 - Q1 * x - E1 * y)
-        H0, L0, D0, R0, H1, L1, D1, R1 = fwd[k + 1]
+            u = float(np.min(PB[k] - Q[k] * x - D[k] * math.sqrt(x)))
+        if visc:
+            H0, L0, D0, R0, H1, L1, D1, R1 = fwd[k + 1]
+        else:
+            H0, L0, R0, H1, L1, R1 = fwd[k + 1]
         h = hs[k]
         K = x + h * u
         hi0 = H0 + R0 * K

@@ -106,13 +106,13 @@ def _singular_x(bounds, k, w, tmin, tmax, friction, dtheta):
     i0 = np.argmin(np.abs(a))
     a = a.copy()
     a[i0] = 0.0
-    b, c_hi, c_lo, d = (lerp(v) for v in (bounds.b, bounds.c_hi, bounds.c_lo, bounds.d))
-    one = Bounds(np.zeros(1), a[None], b[None], c_hi[None], c_lo[None], d[None], tmin[None], tmax[None])
+    b, c, d = (lerp(v) for v in (bounds.b, bounds.c, bounds.d))
+    one = Bounds(np.zeros(1), a[None], b[None], c[None], d[None], tmin[None], tmax[None])
     x_all = float(one.mvc()[0])
     # the bound of row i0 alone: tmin <= b x + d y + c <= tmax
     cands = []
-    for lim, c in ((tmax[i0], c_hi[i0]), (tmin[i0], c_lo[i0])):
-        B, D, C = b[i0], d[i0], c - lim
+    for lim in (tmax[i0], tmin[i0]):
+        B, D, C = b[i0], d[i0], c[i0] - lim
         if abs(B) < 1e-300:
             continue
         disc = D * D - 4 * B * C

@@ -11,7 +11,8 @@ control itself is the straight line between the pointwise controls at the cell's
 (the trapezoidal rule integrates exactly that line), so s̈ at a sample is that line
 evaluated at the sample's s. The torque recomputed from (θ, θ̇, θ̈) is then at the limit
 within O(h²) everywhere, switch instants included (a sample at a switch takes the piece
-that starts there: s̈ is right-continuous).
+that starts there: s̈ is right-continuous). Last, s̈ is moved into [α, β] at the sample's
+own state (`project_controls`); the change is recorded in the trajectory's meta.
 
 Samples are at t_j = j Δt up to the first t_j >= T; a sample at or after T is at rest at
 the end (s̈ = 0), so every sample lies on the uniform clock.
@@ -23,6 +24,7 @@ import numpy as np
 
 from ..errors import PlanningError
 from ..trajectory import Trajectory
+from .bounds import make_bounds
 
 
 def time_law(cols):
@@ -55,15 +57,21 @@ def sample_phase(cols, t_start, sample_period: float, length: float):
     return t, s, sd, sdd
 
 
-def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None) -> Trajectory:
-    """Joint-space trajectory from sampled (s, ṡ, s̈) along the path of `grid`."""
-    theta, fp, fpp = grid.joint(s)
-    a, b, c = grid.coefficients(s)
+def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None, project=None) -> Trajectory:
+    """Joint-space trajectory from sampled (s, ṡ, s̈) along the path of `grid`.
+
+    project: (tmin, tmax) to move each sample's s̈ into [α, β] at that sample's own state
+    (see `project_controls`), or None to keep s̈ as given.
+    """
+    theta, fp, fpp, a, b, c = grid.evaluate(s)
+    meta = dict(meta or {})
+    if project is not None:
+        sdd, info = project_controls(s, sd, sdd, a, b, c, fp, friction, *project)
+        meta.update(info)
     sd_ = sd[:, None]
     theta_dot = fp * sd_
     theta_ddot = fp * sdd[:, None] + fpp * sd_**2
     rigid = a * sdd[:, None] + b * sd_**2 + c
-    meta = dict(meta or {})
     torque = rigid
     if friction is not None:
         torque = rigid + friction.torque(theta_dot)
@@ -74,3 +82,23 @@ def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None) -> Tr
     return Trajectory(t=t, theta=theta, theta_dot=theta_dot, theta_ddot=theta_ddot, torque=torque,
                       s=s, s_dot=sd, s_ddot=sdd, tip=tip, tip_speed=sd.copy() if tip is not None else None,
                       joint_names=names, meta=meta)
+
+
+def project_controls(s, sd, sdd, a, b, c, fp, friction, tmin, tmax):
+    """Move s̈ into [α(s, ṡ), β(s, ṡ)] at each sample, with friction in the sample's own direction.
+
+    The interpolated control is within O(h²) of the limits; where the exact bounds differ
+    more - at rest (T_f(0) = 0 while the plan uses the moving friction), inside the cell of
+    a Coulomb sign change, and where the concave viscous term d√x bends away from the cell's
+    straight line near rest - this is the correction. Returns (s̈, facts): the largest
+    change and the worst torque / limit before it.
+    """
+    bounds = make_bounds(s, a, b, c, tmin, tmax, friction, fp, s_dot=sd)
+    alpha, beta = bounds.alpha_beta(sd * sd)
+    out = np.where(alpha <= beta, np.clip(sdd, alpha, beta), 0.5 * (alpha + beta))
+    tau = a * sdd[:, None] + bounds.b * (sd * sd)[:, None] + bounds.d * sd[:, None] + bounds.c
+    raw_ratio = float(np.max(np.maximum(tau / tmax, tau / tmin)))
+    change = np.abs(out - sdd)
+    return out, {"unprojected_max_torque_ratio": raw_ratio,
+                 "projection_max_m_s2": float(change.max()),
+                 "projected_samples": int(np.count_nonzero(change > 1e-9 * (1.0 + np.abs(sdd))))}
