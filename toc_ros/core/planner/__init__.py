@@ -37,7 +37,7 @@ from .sampling import build_trajectory, sample_phase, time_law
 from .trapezoid import TrapezoidInfo, equivalent_trapezoid, trapezoid
 
 __all__ = ["plan", "PlanResult", "PhaseData", "SwitchingPoint", "trapezoid", "equivalent_trapezoid",
-           "TrapezoidInfo", "METHODS"]
+           "TrapezoidInfo", "limit_usage", "METHODS"]
 
 log = logging.getLogger(__name__)
 METHODS = ("ni", "toppra")
@@ -148,6 +148,21 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     result_meta = {"grid_time_s": grid_time, "pieces": len(cols[0]), **extra}
     log.debug("plan %s N=%d: T=%.5f s in %.2f ms", method, grid_points, motion_time, solve * 1e3)
     return PlanResult(traj, motion_time, phase, method, int(grid_points), solve - grid_time, result_meta)
+
+
+def limit_usage(trajectory, limits, torque=None, rel_tol: float = 1e-3) -> dict:
+    """How a trajectory uses the torque limits.
+
+    torque : (m, n) N m to assess (default `trajectory.torque`). Returns max_torque_ratio
+    (max over samples and joints of τ/τ_max or τ/τ_min, whichever side τ is on) and
+    saturated_fraction (share of samples with some joint within `rel_tol` of a limit).
+    """
+    tmin, tmax = limit_arrays(limits, trajectory.torque.shape[1])
+    tau = trajectory.torque if torque is None else np.asarray(torque, float)
+    ratio = np.maximum(tau / tmax, tau / tmin)
+    per_sample = ratio.max(axis=1)
+    return {"max_torque_ratio": float(per_sample.max()),
+            "saturated_fraction": float(np.mean(per_sample >= 1.0 - rel_tol))}
 
 
 def _is_cached(model, grid_points) -> bool:

@@ -1,0 +1,107 @@
+"""`toc-ros bench TARGET`: speed figures measured in one process (warm-up, repeats, medians).
+
+Targets are registered in `TARGETS` as name -> (module, function, help); the function takes
+the parsed arguments and a `progress(msg)` callable and returns a JSON-ready dict with a
+"rows" list. Add a target by adding a line (its module is imported only when it is run).
+"""
+
+from __future__ import annotations
+
+import importlib
+import statistics
+import sys
+import time
+
+from .main import add_common, print_json
+
+TARGETS = {
+    "planner": (__name__, "bench_planner", "ni vs toppra: limits -> sampled 1 kHz trajectory"),
+}
+
+
+def register(sub):
+    p = sub.add_parser("bench", help="speed benchmarks (" + ", ".join(TARGETS) + ")",
+                       description="Run a benchmark target and print its figures. " + " ".join(
+                           f"{k}: {v[2]}." for k, v in TARGETS.items()))
+    add_common(p)
+    p.add_argument("target", choices=sorted(TARGETS), help="what to measure")
+    p.add_argument("--repeats", type=int, default=7, metavar="R", help="timed runs per case after one "
+                   "warm-up run (default: %(default)s; the median is reported)")
+    p.add_argument("--grids", default="100,500,1000,2000", metavar="N,N,...",
+                   help="planner: grid sizes (default: %(default)s)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    module, func, _ = TARGETS[args.target]
+    fn = getattr(importlib.import_module(module), func)
+
+    def progress(msg: str) -> None:
+        print(f"bench {args.target}: {msg}", file=sys.stderr, flush=True)
+
+    result = fn(args, progress)
+    if args.json:
+        print_json(result)
+    else:
+        for line in result.get("table", []):
+            print(line)
+    return 0
+
+
+def _timed(fn, repeats: int):
+    """One warm-up call, then `repeats` calls; returns (last result, list of wall times)."""
+    fn()
+    times, out = [], None
+    for _ in range(max(repeats, 1)):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, times
+
+
+def bench_planner(args, progress) -> dict:
+    """ni and toppra on the same model, path, limits and grid, in this process.
+
+    Both start from the cached grid geometry (θ, f′, f″ at the nodes, evaluated once per
+    grid: `grid_time_s`); ni also reuses the limit-independent a, b, c there, while toppra's
+    constraint evaluates the inverse dynamics on the grid itself, as toppra does. Each
+    timing covers limits -> sampled 1 kHz trajectory (toppra: build + parameterisation +
+    the same sampling).
+    """
+    from ..core.errors import InputError
+    from ..core.model import load_model
+    from ..core.planner import plan
+    from ..core.planner.grid import path_grid
+
+    model = load_model(args.config)
+    try:
+        grids = [int(g) for g in str(args.grids).split(",") if g.strip()]
+    except ValueError:
+        raise InputError(f"--grids: expected comma-separated integers, got {args.grids!r}") from None
+    rows = []
+    for n in grids:
+        t0 = time.perf_counter()
+        path_grid(model, n)
+        grid_time = time.perf_counter() - t0
+        for method in ("ni", "toppra"):
+            progress(f"{method} N={n} ({args.repeats} repeats)")
+            res, wall = _timed(lambda m=method, k=n: plan(model, method=m, grid_points=k), args.repeats)
+            rows.append({"method": method, "grid_points": n,
+                         "solve_time_s": statistics.median(wall), "solve_time_min_s": min(wall),
+                         "motion_time_s": res.motion_time, "repeats": len(wall),
+                         "grid_time_s": grid_time})
+    speedup = {}
+    for n in grids:
+        ni = next(r for r in rows if r["method"] == "ni" and r["grid_points"] == n)
+        tp = next(r for r in rows if r["method"] == "toppra" and r["grid_points"] == n)
+        speedup[str(n)] = tp["solve_time_s"] / ni["solve_time_s"]
+    table = [f"{'method':<8}{'N':>6}{'median ms':>11}{'min ms':>9}{'T s':>11}{'grid ms':>9}"]
+    for r in rows:
+        table.append(f"{r['method']:<8}{r['grid_points']:>6}{r['solve_time_s'] * 1e3:>11.2f}"
+                     f"{r['solve_time_min_s'] * 1e3:>9.2f}{r['motion_time_s']:>11.6f}"
+                     f"{r['grid_time_s'] * 1e3:>9.1f}")
+    table.append("toppra / ni: " + ", ".join(f"N={k}: {v:.1f}x" for k, v in speedup.items()))
+    return {"rows": rows, "speedup_toppra_over_ni": speedup, "table": table,
+            "note": "solve_time_s: median wall time of plan() from the limits to the sampled 1 kHz "
+                    "trajectory, grid geometry cached; grid_time_s: the one-off evaluation of the path "
+                    "and its dynamics on the grid"}

@@ -1,0 +1,170 @@
+"""`toc-ros plan`: the time-optimal motion along the path under the torque limits (paper §2, §6)."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import replace
+
+import numpy as np
+import yaml
+
+from ..core.config import LimitsConfig, build
+from ..core.errors import ConfigError
+from ..core.friction import LinearFriction
+from ..core.model import load_model
+from ..core.planner import METHODS, equivalent_trapezoid, limit_usage, plan
+from .main import add_common, print_json
+
+
+def register(sub):
+    p = sub.add_parser("plan", help="time-optimal motion along the path (phase plane or toppra)",
+                       description="Minimum-time rest-to-rest motion along the configured path under "
+                       "box torque limits, sampled at the planner's clock (1 kHz).")
+    add_common(p)
+    add_limit_options(p)
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="ni: phase-plane integration (the paper's); toppra: cross-check "
+                   "(default: the config's planner.method)")
+    p.add_argument("--grid", type=int, metavar="N", default=None,
+                   help="grid intervals along the path (default: planner.grid_points)")
+    p.add_argument("--friction-aware", action="store_true", default=None,
+                   help="keep u_d + T_f (eq. 19-20 friction) within the limits "
+                   "(default: planner.friction_aware)")
+    p.add_argument("--csv", metavar="OUT", help="write the sampled trajectory as CSV")
+    p.add_argument("--plot", metavar="OUT.png", help="draw the phase plane (velocity limit curve, "
+                   "optimal curve, switching points) and the torques")
+    p.add_argument("--trapezoid", action="store_true",
+                   help="with --plot: add the equivalent trapezoid (paper Fig 13)")
+    p.set_defaults(func=run)
+
+
+def add_limit_options(p):
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--torque-limit", type=float, metavar="NM", default=None,
+                   help="symmetric limits ±NM on both joints (default: the config's limits)")
+    g.add_argument("--torque-limits", metavar="FILE", default=None,
+                   help="YAML with torque_max and torque_min per joint (the config's limits section)")
+
+
+def limits_from_args(model, args):
+    """The LimitsConfig the options ask for (validated)."""
+    if getattr(args, "torque_limit", None) is not None:
+        v = args.torque_limit
+        return replace(model.config.limits, torque_max=(v, v), torque_min=(-v, -v))
+    if getattr(args, "torque_limits", None):
+        try:
+            with open(args.torque_limits) as fh:
+                data = yaml.safe_load(fh)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--torque-limits {args.torque_limits!r}: not valid YAML ({exc})") from None
+        if isinstance(data, dict) and "limits" in data:
+            data = data["limits"]
+        return build(LimitsConfig, data, "limits")
+    return model.config.limits
+
+
+def plan_from_args(args):
+    model = load_model(args.config)
+    cfg = model.config.planner
+    limits = limits_from_args(model, args)
+    aware = cfg.friction_aware if args.friction_aware is None else args.friction_aware
+    friction = None
+    if aware:
+        if model.config.friction is None:
+            raise ConfigError("--friction-aware: the config has no friction section (eq. 19-20 lines)")
+        friction = LinearFriction.from_config(model.config.friction)
+    method = args.method or cfg.method
+    grid = args.grid if args.grid is not None else cfg.grid_points
+    result = plan(model, limits=limits, method=method, grid_points=grid, friction=friction,
+                  sample_period=cfg.sample_period)
+    return model, limits, friction, result
+
+
+def summary(model, limits, friction, result) -> dict:
+    traj = result.trajectory
+    usage = limit_usage(traj, limits)
+    info = {
+        "motion_time_s": result.motion_time,
+        "path_length_m": float(model.path.length),
+        "peak_tip_speed_m_s": float(traj.tip_speed.max()),
+        "mean_tip_speed_m_s": float(model.path.length / result.motion_time),
+        "max_abs_torque_nm": np.abs(traj.torque).max(axis=0).tolist(),
+        "torque_max_nm": list(limits.torque_max),
+        "torque_min_nm": list(limits.torque_min),
+        "method": result.method,
+        "grid_points": result.grid_points,
+        "solve_time_s": result.solve_time_s,
+        "grid_time_s": result.meta["grid_time_s"],
+        "samples": len(traj),
+        "sample_period_s": traj.sample_period,
+        "friction_aware": friction is not None,
+        **usage,
+        "switching_points": [p.to_dict() for p in result.phase.switching_points],
+        "switches": [{"s": s, "kind": k} for s, k in result.phase.switches],
+    }
+    if friction is not None:
+        rigid = plan(model, limits=limits, method=result.method, grid_points=result.grid_points,
+                     sample_period=traj.sample_period)
+        info["rigid_motion_time_s"] = rigid.motion_time
+        info["friction_time_increase"] = result.motion_time / rigid.motion_time - 1.0
+        with_friction = rigid.trajectory.torque + friction.torque(rigid.trajectory.theta_dot)
+        info["rigid_plan_with_friction_max_torque_ratio"] = limit_usage(
+            rigid.trajectory, limits, torque=with_friction)["max_torque_ratio"]
+    return info
+
+
+def write_csv(traj, out: str) -> None:
+    names = traj.joint_names
+    cols = {"t_s": traj.t, "s_m": traj.s, "s_dot_m_s": traj.s_dot, "s_ddot_m_s2": traj.s_ddot}
+    for i, n in enumerate(names):
+        cols[f"{n}_theta_rad"] = traj.theta[:, i]
+        cols[f"{n}_theta_dot_rad_s"] = traj.theta_dot[:, i]
+        cols[f"{n}_theta_ddot_rad_s2"] = traj.theta_ddot[:, i]
+        cols[f"{n}_torque_nm"] = traj.torque[:, i]
+    if traj.tip is not None:
+        cols["tip_x_m"], cols["tip_y_m"] = traj.tip[:, 0], traj.tip[:, 1]
+        cols["tip_speed_m_s"] = traj.tip_speed
+    with open(out, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in zip(*cols.values()):
+            w.writerow([f"{v:.9g}" for v in row])
+
+
+def run(args) -> int:
+    model, limits, friction, result = plan_from_args(args)
+    info = summary(model, limits, friction, result)
+    if args.csv:
+        write_csv(result.trajectory, args.csv)
+        info["csv"] = args.csv
+    if args.plot:
+        from ..plots.phase_plot import plot_phase
+
+        trap = None
+        if args.trapezoid:
+            trap = equivalent_trapezoid(model, result.motion_time,
+                                        sample_period=result.trajectory.sample_period, limits=limits)
+        plot_phase(result, args.plot, limits=limits, trapezoid=trap)
+        info["plot"] = args.plot
+    if args.json:
+        print_json(info)
+        return 0
+    lim = f"[{', '.join(f'{lo:g}..{hi:g}' for lo, hi in zip(limits.torque_min, limits.torque_max))}] N m"
+    print(f"motion time         {info['motion_time_s']:.4f} s  ({info['method']}, N = {info['grid_points']},"
+          f" {info['solve_time_s'] * 1e3:.1f} ms)")
+    print(f"torque limits       {lim}{'  friction-aware' if friction is not None else ''}")
+    print(f"tip speed           peak {info['peak_tip_speed_m_s']:.3f} m/s, mean "
+          f"{info['mean_tip_speed_m_s']:.3f} m/s over {info['path_length_m']:.3f} m")
+    print(f"max |torque|        {np.round(info['max_abs_torque_nm'], 3).tolist()} N m  (worst "
+          f"|τ|/limit {info['max_torque_ratio']:.5f}; saturated on {info['saturated_fraction']:.1%} of "
+          f"{info['samples']} samples)")
+    if friction is not None:
+        print(f"friction            +{info['friction_time_increase']:.2%} motion time; the rigid plan "
+              f"with friction needs {info['rigid_plan_with_friction_max_torque_ratio']:.2f}x the limit")
+    for sp in info["switching_points"]:
+        print(f"switching point     s = {sp['s']:.4f} m  {sp['kind']:<13} ṡ = {sp['s_dot']:.3f} m/s"
+              f"{'  (on the optimal profile)' if sp['on_profile'] else ''}")
+    for key in ("csv", "plot"):
+        if key in info:
+            print(f"{key:<20}{info[key]}")
+    return 0
