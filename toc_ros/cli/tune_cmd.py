@@ -19,7 +19,7 @@ def register(sub):
                        "(overshoot, settling, limit cycle at rest) and a PD run of the optimal "
                        "plan (tracking error, torque noise from the encoder quantisation).")
     add_common(p)
-    p.add_argument("--omegas", default="100,125,150,175,200,250", metavar="LIST",
+    p.add_argument("--omegas", default="100,125,150,175,200,225,250", metavar="LIST",
                    help="natural frequencies to try, rad/s, comma-separated (default: %(default)s)")
     p.add_argument("--zeta", type=float, default=0.8, help="design damping ratio (default: %(default)s)")
     p.add_argument("--derivative-filter", type=float, default=None, metavar="S",

@@ -222,3 +222,29 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
     run.meta["plant"] = plant_level
     return Simulation(mode, plant_level, torque_limit, trajectory, reference, run, t_opt,
                       {"plan_friction": bool(plan_friction)})
+
+
+def loop_benchmark(model, levels=("ideal", "friction", "full"), mode: str = "preshape-friction",
+                   repeats: int = 3) -> list[dict]:
+    """Wall time of the closed loop over the optimal motion (no settling), per plant level.
+
+    The plan and the preshaping are done once, outside the timing; each level's loop is run
+    `repeats` times and the fastest is kept. `realtime_factor` > 1 means faster than real time.
+    """
+    from .plant import Plant
+
+    cfg = model.config
+    drive = cfg.controller.mode
+    traj, _ = nominal_trajectory(model, mode, period=cfg.controller.period)
+    reference = make_preshaper(model, mode, drive).shape(traj)
+    rows = []
+    for level in levels:
+        best = np.inf
+        for _ in range(repeats):
+            plant = Plant(model, cfg, level, drive)
+            run = run_closed_loop(model, traj, reference, plant, make_controller(model, drive))
+            best = min(best, run.meta["loop_wall_time_s"])
+        sim_time = run.meta["simulated_time_s"]
+        rows.append({"level": level, "simulated_time_s": sim_time, "wall_time_s": best,
+                     "realtime_factor": sim_time / best})
+    return rows
