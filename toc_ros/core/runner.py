@@ -168,6 +168,13 @@ def nominal_trajectory(model, mode: str, torque_limit: float | None = None,
     return traj, float(result.motion_time)
 
 
+def config_friction(model, friction: LinearFriction | None = None) -> LinearFriction | None:
+    """`friction` if given, else the config's friction lines (None when it has none)."""
+    if friction is None and model.config.friction is not None:
+        return LinearFriction.from_config(model.config.friction)
+    return friction
+
+
 def make_controller(model, drive: str | None = None) -> PDController:
     cfg = model.config.controller
     return PDController.from_config(cfg, drive or cfg.mode)
@@ -180,8 +187,7 @@ def make_preshaper(model, mode: str, drive: str | None = None,
         raise ConfigError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
     cfg = model.config
     drive = drive or cfg.controller.mode
-    if friction is None and cfg.friction is not None:
-        friction = LinearFriction.from_config(cfg.friction)
+    friction = config_friction(model, friction)
     driver = DriverGains.from_config(cfg) if drive == "velocity" else None
     return Preshaper(replace(cfg.preshaper, **MODES[mode]), driver,
                      PDGains.from_config(cfg.controller, drive), cfg.controller.period, friction, drive)
@@ -207,8 +213,7 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
     drive = drive or cfg.controller.mode
     period = cfg.controller.period
     settle = cfg.runner.settle_time if settle_time is None else float(settle_time)
-    if friction is None and cfg.friction is not None:
-        friction = LinearFriction.from_config(cfg.friction)
+    friction = config_friction(model, friction)
     if plan_friction and friction is None:
         raise ConfigError("plan_friction: no friction model (config `friction` or a fitted file)")
     if trajectory is None:
