@@ -145,10 +145,12 @@ class CurrentDrive:
         # dead time: each leg loses t_d/T_pwm of V_dc against its phase current
         ic_a, ic_b = ia, -0.5 * ia + 0.5 * _SQ3 * ib
         ic_c = -ic_a - ic_b
-        dv = self.v_dead
+        dv, half = self.v_dead, 0.5 * self.vdc
         da = ua - math.copysign(dv, ic_a) if ic_a else ua
         db = ub - math.copysign(dv, ic_b) if ic_b else ub
         dc = uc - math.copysign(dv, ic_c) if ic_c else uc
+        # a leg held at a rail does not switch, so it has no dead time either
+        da, db, dc = (min(max(u, -half), half) for u in (da, db, dc))
         return (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3, (da, db, dc), limited
 
     def switching_intervals(self, legs) -> list[tuple[float, float, float]]:

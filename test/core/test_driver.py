@@ -1,0 +1,115 @@
+"""Driver: velocity servo loop and limits, current loop and inverter, PWM models."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from toc_ros.core.config import config_from_dict, load_config, to_dict
+from toc_ros.core.driver import CurrentDrive, Driver, check_timing
+from toc_ros.core.encoder import Encoder
+from toc_ros.core.errors import ConfigError
+from toc_ros.core.motor import Motor
+from toc_ros.core.plant import Plant
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config()
+
+
+def make_driver(cfg, mode):
+    drv = Driver(cfg.driver, cfg.motor, Encoder(cfg.encoder), mode)
+    drv.reset((0.3, 0.5), (0.0, 0.0))
+    return drv
+
+
+def test_velocity_loop_forms_kva_times_velocity_error(cfg):
+    drv = make_driver(cfg, "velocity")
+    drv.reset((0.3, 0.5), (0.2, -0.1))
+    w_est = drv.velocity
+    assert w_est[0] == pytest.approx(0.2, abs=Encoder(cfg.encoder).native_step / 1e-3)
+    i, sat = drv.current_command((0.25, -0.12))
+    kva, kfv = cfg.driver.velocity_loop_gain, cfg.driver.velocity_feedback_gain
+    for j, e in enumerate((0.25, -0.12)):
+        assert i[j] == pytest.approx(kva[j] * (e - kfv[j] * w_est[j]), abs=1e-12)
+    assert sat == [False, False]
+
+
+def test_limits_saturate_and_report(cfg):
+    drv = make_driver(cfg, "velocity")
+    # velocity command beyond 2.4 rev/s is clamped; the current beyond the limit too
+    i, sat = drv.current_command((100.0, 0.0))
+    assert i[0] == pytest.approx(cfg.driver.current_limit[0]) and sat == [True, False]
+    drv = make_driver(cfg, "torque")
+    i, sat = drv.current_command((45.0, -12.0))
+    assert i[0] == pytest.approx(cfg.motor.peak_torque[0] / cfg.motor.torque_constant[0])
+    assert i[1] == pytest.approx(-12.0 / cfg.motor.torque_constant[1])
+    assert sat == [True, False]
+
+
+def test_overspeed_protection_cuts_current_that_would_speed_up(cfg):
+    drv = make_driver(cfg, "torque")
+    w = cfg.motor.peak_speed[0] * 1.05
+    drv.reset((0.3, 0.5), (w, -w))
+    i, sat = drv.current_command((5.0, 5.0))
+    assert i[0] == 0.0 and sat[0]  # would accelerate further: cut
+    assert i[1] > 0.0 and not sat[1]  # brakes the over-speed: allowed
+
+
+def test_inverter_keeps_legs_within_the_bus_and_switching_mean_equals_average(cfg):
+    mc = cfg.motor
+    motor = Motor(mc.torque_constant[0], mc.resistance[0], mc.inductance[0], mc.rotor_teeth[0], 0.0)
+    drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder))
+    vdc = cfg.driver.bus_voltage
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        ra, rb, ia, ib = rng.normal(0.0, 3.0, 4)
+        drive.reset()
+        va, vb, legs, limited = drive.voltages(ra, rb, ia, ib)
+        assert max(legs) <= vdc / 2 + 1e-9 and min(legs) >= -vdc / 2 - 1e-9
+        # the switch-by-switch pattern has exactly the averaged voltage as its mean
+        iv = drive.switching_intervals(legs)
+        assert sum(dt for dt, _, _ in iv) == pytest.approx(drive.t_pwm, rel=1e-12)
+        ma = sum(dt * u for dt, u, _ in iv) / drive.t_pwm
+        mb = sum(dt * u for dt, _, u in iv) / drive.t_pwm
+        assert (ma, mb) == pytest.approx((va, vb), abs=1e-9 * vdc)
+    # a large error saturates the bus: the vector is scaled, the flag set
+    va, vb, legs, limited = drive.voltages(50.0, 0.0, 0.0, 0.0)
+    assert limited and max(legs) - min(legs) <= vdc + 1e-9
+
+
+def test_averaged_pwm_agrees_with_switch_by_switch_at_1ms(model, cfg):
+    """The claim in docs/plant.md: averaging the inverter over each PWM period changes the
+    torque averaged over a control period by < 0.05 N m (measured about 0.015 N m)."""
+    d = to_dict(cfg)
+    d["driver"]["pwm"] = "switching"
+    theta0 = model.path.joint([0.6 * model.path.length])[0]
+    runs = []
+    for c in (cfg, config_from_dict(d)):
+        p = Plant(model, c, level="full", mode="torque")
+        p.reset(theta0)
+        tq = []
+        for k in range(300):
+            m = p.step((5.0 if (k // 100) % 2 == 0 else -5.0, 10.0 if (k // 60) % 2 == 0 else -10.0))
+            tq.append(m.torque)
+        runs.append((np.array(tq), m.theta))
+    diff = np.abs(runs[0][0] - runs[1][0])
+    assert diff.max() < 0.05
+    assert np.abs(runs[0][1] - runs[1][1]).max() < 1e-4  # rad after 0.3 s open loop
+
+
+def test_timing_must_divide_the_control_period(cfg):
+    assert check_timing(cfg.driver, 1e-3) == 10
+    bad = dataclasses.replace(cfg.driver, pwm_frequency=15500.0)
+    with pytest.raises(ConfigError, match="driver.pwm_frequency"):
+        check_timing(bad, 1e-3)
+
+
+def test_current_loop_gains_from_bandwidth(cfg):
+    mc = cfg.motor
+    motor = Motor(mc.torque_constant[0], mc.resistance[0], mc.inductance[0], mc.rotor_teeth[0], 0.0)
+    drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder))
+    assert drive.kp == pytest.approx(2 * math.pi * cfg.driver.current_loop_bandwidth * mc.inductance[0])
+    assert drive.ki / drive.kp == pytest.approx(mc.resistance[0] / mc.inductance[0])  # zero on the pole
