@@ -85,3 +85,12 @@ def test_tune_gains_reports_one_row_per_frequency(capsys):
     assert high["pd_mean_tracking_error_mm"] < low["pd_mean_tracking_error_mm"]  # more bandwidth, less lag
     assert max(high["torque_noise_rms_nm"]) > max(low["torque_noise_rms_nm"])  # and more encoder noise
     assert finite(out)
+
+
+def test_bench_loop_reports_each_plant_level(capsys):
+    assert main(["bench", "loop", "--repeats", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [r["level"] for r in out["rows"]] == ["ideal", "friction", "full"]
+    for r in out["rows"]:  # figures, not a timing assertion
+        assert r["simulated_time_s"] == pytest.approx(1.174, abs=2e-3)
+        assert r["realtime_factor"] == pytest.approx(r["simulated_time_s"] / r["wall_time_s"])

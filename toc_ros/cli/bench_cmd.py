@@ -16,6 +16,8 @@ from .main import add_common, print_json
 
 TARGETS = {
     "planner": (__name__, "bench_planner", "ni vs toppra: limits -> sampled 1 kHz trajectory"),
+    "loop": ("toc_ros.cli.simulate_cmd", "bench_loop", "offline closed loop of the optimal motion per "
+             "plant level, against real time"),
 }
 
 

@@ -149,3 +149,17 @@ def run(args) -> int:
         if key in info:
             print(f"{key:<22} {info[key]}")
     return 0
+
+
+def bench_loop(args, progress) -> dict:
+    """`toc-ros bench loop`: the offline closed loop of the optimal motion, per plant level."""
+    from ..core.runner import loop_benchmark
+
+    rows = loop_benchmark(load_model(args.config), repeats=args.repeats, progress=progress)
+    table = [f"{'plant':<10}{'simulated s':>12}{'median wall s':>15}{'min wall s':>12}{'x real time':>13}"]
+    for r in rows:
+        table.append(f"{r['level']:<10}{r['simulated_time_s']:>12.3f}{r['wall_time_s']:>15.4f}"
+                     f"{r['wall_time_min_s']:>12.4f}{r['realtime_factor']:>13.1f}")
+    return {"rows": rows, "table": table,
+            "note": "wall time of run_closed_loop (controller + plant, 1 kHz) over the optimal +-limit "
+                    "motion, preshape-friction, no settling; plan and preshaping outside the timing"}

@@ -230,11 +230,13 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
 
 
 def loop_benchmark(model, levels=("ideal", "friction", "full"), mode: str = "preshape-friction",
-                   repeats: int = 3) -> list[dict]:
+                   repeats: int = 3, progress=None) -> list[dict]:
     """Wall time of the closed loop over the optimal motion (no settling), per plant level.
 
-    The plan and the preshaping are done once, outside the timing; each level's loop is run
-    `repeats` times and the fastest is kept. `realtime_factor` > 1 means faster than real time.
+    The plan and the preshaping are done once, outside the timing; each level's loop runs
+    once to warm up, then `repeats` times (fresh plant and controller each time): median and
+    fastest are kept. `realtime_factor` = simulated time / median wall time (> 1: faster than
+    real time).
     """
     from .plant import Plant
 
@@ -244,12 +246,17 @@ def loop_benchmark(model, levels=("ideal", "friction", "full"), mode: str = "pre
     reference = make_preshaper(model, mode, drive).shape(traj)
     rows = []
     for level in levels:
-        best = np.inf
-        for _ in range(repeats):
+        if progress is not None:
+            progress(f"{level} plant ({repeats} repeats)")
+        walls = []
+        for _ in range(max(repeats, 1) + 1):
             plant = Plant(model, cfg, level, drive)
             run = run_closed_loop(model, traj, reference, plant, make_controller(model, drive))
-            best = min(best, run.meta["loop_wall_time_s"])
+            walls.append(run.meta["loop_wall_time_s"])
+        walls = walls[1:]  # drop the warm-up
         sim_time = run.meta["simulated_time_s"]
-        rows.append({"level": level, "simulated_time_s": sim_time, "wall_time_s": best,
-                     "realtime_factor": sim_time / best})
+        median = float(np.median(walls))
+        rows.append({"level": level, "mode": mode, "simulated_time_s": sim_time, "wall_time_s": median,
+                     "wall_time_min_s": float(min(walls)), "repeats": len(walls),
+                     "realtime_factor": sim_time / median})
     return rows
