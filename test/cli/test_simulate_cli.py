@@ -75,6 +75,10 @@ def test_friction_file_must_be_the_identification_json(capsys, tmp_path):
     bad.write_text(json.dumps({"motor1": {}}))
     assert main(["simulate", "--friction", str(bad)]) == 2
     assert "expected the identify-friction JSON" in capsys.readouterr().err
+    bad.write_text(json.dumps({f"motor{i}": {d: {"offset_nm": "x", "slope_nm_s_per_rad": 1.0}
+                                             for d in ("positive", "negative")} for i in (1, 2)}))
+    assert main(["simulate", "--friction", str(bad)]) == 2
+    assert "expected the identify-friction JSON" in capsys.readouterr().err
 
 
 def test_tune_gains_reports_one_row_per_frequency(capsys):
@@ -94,3 +98,16 @@ def test_bench_loop_reports_each_plant_level(capsys):
     for r in out["rows"]:  # figures, not a timing assertion
         assert r["simulated_time_s"] == pytest.approx(1.174, abs=2e-3)
         assert r["realtime_factor"] == pytest.approx(r["simulated_time_s"] / r["wall_time_s"])
+
+
+def test_a_friction_file_feeds_the_compensation(capsys, tmp_path):
+    from toc_ros.core.friction import LinearFriction
+
+    good = tmp_path / "fit.json"
+    good.write_text(json.dumps(LinearFriction.paper().to_dict()))
+    zero = tmp_path / "zero.json"
+    zero.write_text(json.dumps(LinearFriction.zero().to_dict()))
+    fitted = run_json(capsys, "--plant", "friction", "--friction", str(good))
+    none = run_json(capsys, "--plant", "friction", "--friction", str(zero))
+    # the friction plant's true friction is eq. 19-20: compensating with them removes its error
+    assert fitted["mean_tracking_error_mm"] < 0.1 * none["mean_tracking_error_mm"]

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import replace
+from dataclasses import fields, replace
+
+import numpy as np
 
 from ..core.errors import ConfigError
 from ..core.friction import LinearFriction
@@ -41,22 +43,26 @@ def register(sub):
                    help="time simulated after the motion (default: runner.settle_time)")
     p.add_argument("--no-quantisation", action="store_true",
                    help="encoders without quantisation (ideal-sensor experiments)")
-    p.add_argument("--plot", metavar="OUT.png", help="torques, errors and velocities against time")
+    p.add_argument("--plot", metavar="OUT.png", help="torques, errors, tip speed and commands against time")
     p.add_argument("--csv", metavar="OUT", help="write the time series as CSV")
     p.set_defaults(func=run)
 
 
 def load_friction(path: str) -> LinearFriction:
+    """Friction lines from the `toc-ros identify-friction --json` file at `path`."""
+    expected = "the identify-friction JSON (motor1/motor2, positive/negative, offset_nm/slope_nm_s_per_rad)"
     try:
         with open(path) as fh:
             data = json.load(fh)
-        return LinearFriction.from_dict(data)
+        lines = LinearFriction.from_dict(data)
+        values = [np.asarray(getattr(lines, f.name), float) for f in fields(lines)]
     except json.JSONDecodeError as exc:
         raise ConfigError(f"--friction {path!r}: not valid JSON ({exc})") from None
-    except (KeyError, TypeError) as exc:
-        raise ConfigError(f"--friction {path!r}: expected the identify-friction JSON "
-                          f"(motor1/motor2, positive/negative, offset_nm/slope_nm_s_per_rad); missing {exc}"
-                          ) from None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"--friction {path!r}: expected {expected}; problem: {exc!r}") from None
+    if not all(np.all(np.isfinite(v)) for v in values):
+        raise ConfigError(f"--friction {path!r}: non-finite offsets or slopes")
+    return lines
 
 
 def unquantised(config):
