@@ -95,8 +95,9 @@ def square_wave(settings: SquareWaveSettings, t: np.ndarray) -> np.ndarray:
 
 
 def run_square_wave(model, config=None, level: str = "full", motor: int = 0,
-                    settings: SquareWaveSettings = SquareWaveSettings(), progress=None) -> Record:
+                    settings: SquareWaveSettings | None = None, progress=None) -> Record:
     """Drive `motor` (0 or 1) with the square wave in torque mode; the other gets zero."""
+    settings = settings if settings is not None else SquareWaveSettings()
     settings.validate()
     plant = Plant(model, config, level=level, mode="torque")
     n = int(round(settings.cycles * settings.period / plant.period))
@@ -118,8 +119,9 @@ def run_square_wave(model, config=None, level: str = "full", motor: int = 0,
     return Record(motor, t, cmd, out["position"], out["theta"], out["theta_dot"], out["torque"], sat)
 
 
-def estimate(model, record: Record, settings: SquareWaveSettings = SquareWaveSettings()) -> Estimate:
+def estimate(model, record: Record, settings: SquareWaveSettings | None = None) -> Estimate:
     """Actual torque from the encoder positions (twice differentiated) and the arm model."""
+    settings = settings if settings is not None else SquareWaveSettings()
     dt = float(record.t[1] - record.t[0])
     pos = record.position
     if len(pos) < settings.window:
@@ -156,6 +158,9 @@ def fit_lines(velocity: np.ndarray, friction: np.ndarray) -> tuple[tuple[float, 
         if len(v) < 10:
             raise InputError(f"identification: only {len(v)} samples with {name} velocity; "
                              "lengthen the square-wave period or lower min_speed")
+        if np.ptp(v) < 1e-6:
+            raise InputError(f"identification: the {name}-velocity samples all have the same "
+                             f"speed {v[0]!r} rad/s; no line can be fitted")
         slope, offset = np.polyfit(v, f, 1)
         rms = float(np.sqrt(np.mean((offset + slope * v - f) ** 2)))
         out.append((float(offset), float(slope), rms, len(v)))
@@ -163,11 +168,12 @@ def fit_lines(velocity: np.ndarray, friction: np.ndarray) -> tuple[tuple[float, 
 
 
 def identify_friction(model, config=None, level: str = "full",
-                      settings: SquareWaveSettings = SquareWaveSettings(), progress=None) -> Identification:
+                      settings: SquareWaveSettings | None = None, progress=None) -> Identification:
     """Run the square-wave test on both motors and fit eq. 19-20-style lines.
 
     The result's `friction` is a `LinearFriction` (its `to_dict()` is the `--json` form).
     """
+    settings = settings if settings is not None else SquareWaveSettings()
     records, estimates = [], []
     fits = []
     for j in range(2):
