@@ -1,0 +1,108 @@
+"""Feed a preshaped reference to the PD controller tick by tick, as the offline runner does.
+
+The controller node calls this once per control period, in lock-step or in real time, and
+keeps the order of `runner.run_closed_loop` exactly: `controller.reset()` when the reference
+starts, then at tick i `command = controller.update(y_i, p_i)` with p_i the encoder position
+of the state for that tick; after the last sample y is held (the arm holds the end point).
+Starting needs the arm at the reference's first point; a controller restarted in the middle
+of a motion may instead rejoin the reference at the sample nearest the arm, if the arm is
+moving and that sample is within the tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ConfigError, InputError
+
+
+class ReferenceFollower:
+    """Tick-by-tick driver of a `PDController` along reference positions y (n, 2).
+
+    Parameters
+    ----------
+    controller : PDController
+    start_tolerance : float
+        Largest |p − y_0| per joint, rad, at which a reference may start.
+    rejoin_speed : float
+        Smallest joint speed, rad/s, at which a moving arm may rejoin a reference mid-way
+        (inf: never).
+
+    Examples
+    --------
+    >>> from toc_ros.core.controller import PDController, PDGains
+    >>> pd = PDController(PDGains([100.0, 100.0], [0.0, 0.0], [np.inf, np.inf]), 1e-3)
+    >>> f = ReferenceFollower(pd, start_tolerance=0.01)
+    >>> y = np.array([[0.0, 0.0], [0.01, 0.0]])
+    >>> f.start(y, f.start_index(y, [0.0, 0.0], [0.0, 0.0]))
+    >>> f.tick([0.0, 0.0]).tolist(), f.tick([0.0, 0.0]).tolist(), f.finished
+    ([0.0, 0.0], [1.0, 0.0], True)
+    """
+
+    def __init__(self, controller, start_tolerance: float, rejoin_speed: float = np.inf):
+        if not (np.isfinite(start_tolerance) and start_tolerance > 0):
+            raise ConfigError(f"start_tolerance: expected a positive angle in rad, got {start_tolerance!r}")
+        if not rejoin_speed > 0:
+            raise ConfigError(f"rejoin_speed: expected a positive speed in rad/s, got {rejoin_speed!r}")
+        self.controller = controller
+        self.start_tolerance = float(start_tolerance)
+        self.rejoin_speed = float(rejoin_speed)
+        self.y = None
+        self.index = 0
+
+    @property
+    def active(self) -> bool:
+        return self.y is not None
+
+    @property
+    def finished(self) -> bool:
+        """True once every sample of the reference has been commanded (then y is held)."""
+        return self.y is not None and self.index >= len(self.y)
+
+    def start_index(self, y, position, velocity, rejoin: bool = True) -> int:
+        """Tick at which reference `y` can start for an arm at `position` (rad) moving at
+        `velocity` (rad/s): 0 at its first point, or (with `rejoin`) the nearest sample for
+        a moving arm rejoining it. Raises InputError with the reason otherwise."""
+        y = np.asarray(y, float)
+        p = np.asarray(position, float)
+        gap = np.abs(p - y[0])
+        if np.all(gap <= self.start_tolerance):
+            return 0
+        if rejoin and np.max(np.abs(velocity)) >= self.rejoin_speed:
+            dist = np.max(np.abs(y - p), axis=1)
+            k = int(np.argmin(dist))
+            if dist[k] <= self.start_tolerance:
+                return k
+        raise InputError(f"first point {np.round(y[0], 6).tolist()} rad is {np.round(gap, 6).tolist()} "
+                         f"rad from the arm at {np.round(p, 6).tolist()} rad (start tolerance "
+                         f"{self.start_tolerance:g} rad)")
+
+    def start(self, y, index: int = 0) -> None:
+        """Follow `y` (n, 2) from tick `index`; the PD starts afresh (a rejoin takes the first
+        error as the previous one, so there is no derivative kick)."""
+        y = np.asarray(y, float)
+        if y.ndim != 2 or y.shape[1] != 2 or len(y) < 1:
+            raise InputError(f"reference: expected positions of shape (n, 2), got {y.shape}")
+        self.y = y
+        self.index = int(index)
+        if index == 0:
+            self.controller.reset()
+        else:
+            self.controller.reset(previous_error=None)
+
+    def tick(self, position) -> np.ndarray:
+        """Command (2,) for this tick from the encoder position (rad); advances one sample."""
+        if self.y is None:
+            raise InputError("follower.tick: no reference started")
+        y = self.y[min(self.index, len(self.y) - 1)]
+        self.index += 1
+        return self.controller.update(y, position)
+
+    @property
+    def current(self) -> np.ndarray:
+        """Reference position (2,) the last tick used."""
+        return self.y[min(max(self.index - 1, 0), len(self.y) - 1)]
+
+    def stop(self) -> None:
+        self.y = None
+        self.index = 0

@@ -1,0 +1,297 @@
+"""Messages <-> arrays for the node graph, with the checks made at the node boundary.
+
+Every reader validates what it takes (joint names, array sizes, finite values, strictly
+increasing time) and raises `InputError` naming the topic and the field, e.g.
+``planned_trajectory: points[3].positions: expected 2 values, got 1``; the node logs the
+reason, drops the message and keeps its last valid input.
+
+Point layout of the two trajectories (docs/ros.md):
+
+- planned_trajectory: positions θ_d, velocities θ̇_d, accelerations θ̈_d, effort u_d (the
+  rigid-body torque; for a friction-aware plan, `meta["rigid_torque"]`);
+- reference_trajectory: positions y (what the PD is fed), velocities θ̇_d, accelerations θ̈_d,
+  effort T_d (friction-compensated when that stage is on); the settle time is included.
+
+Times go through integer nanoseconds: k ms is k·10⁶ ns exactly, so sample times survive the
+round trip to within one rounding of the division.
+"""
+
+from __future__ import annotations
+
+from array import array
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..core.errors import InputError
+from ..core.trajectory import Trajectory
+
+NS = 1_000_000_000
+FIELDS = ("positions", "velocities", "accelerations", "effort")
+
+
+# --------------------------------------------------------------------------------------
+# time
+
+
+def stamp(ns: int) -> Time:
+    """builtin_interfaces/Time from integer nanoseconds."""
+    ns = int(ns)
+    return Time(sec=ns // NS, nanosec=ns % NS)
+
+
+def to_ns(t) -> int:
+    """Integer nanoseconds of a Time or Duration message."""
+    return t.sec * NS + t.nanosec
+
+
+def seconds_to_ns(t: float) -> int:
+    return int(round(float(t) * NS))
+
+
+def duration(t: float) -> Duration:
+    ns = seconds_to_ns(t)
+    return Duration(sec=ns // NS, nanosec=ns % NS)
+
+
+# --------------------------------------------------------------------------------------
+# trajectories
+
+
+def _trajectory_msg(t, columns, joint_names, stamp_ns: int) -> JointTrajectory:
+    msg = JointTrajectory()
+    msg.header.stamp = stamp(stamp_ns)
+    msg.joint_names = list(joint_names)
+    cols = [np.ascontiguousarray(c, dtype=float) for c in columns]
+    points = []
+    for k, tk in enumerate(t):
+        p = JointTrajectoryPoint()
+        p.positions = array("d", cols[0][k])
+        p.velocities = array("d", cols[1][k])
+        p.accelerations = array("d", cols[2][k])
+        p.effort = array("d", cols[3][k])
+        p.time_from_start = duration(tk)
+        points.append(p)
+    msg.points = points
+    return msg
+
+
+def trajectory_to_msg(traj: Trajectory, stamp_ns: int = 0) -> JointTrajectory:
+    """planned_trajectory message of a plan (stamp 0: start when the arm is ready)."""
+    u_d = np.asarray(traj.meta.get("rigid_torque", traj.torque), float)
+    return _trajectory_msg(traj.t, (traj.theta, traj.theta_dot, traj.theta_ddot, u_d),
+                           traj.joint_names, stamp_ns)
+
+
+@dataclass(frozen=True)
+class TrajectoryArrays:
+    """A validated JointTrajectory as arrays: t (n,) s; the four point fields (n, 2), in the
+    configured joint order."""
+
+    t: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    effort: np.ndarray
+    stamp_ns: int
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def read_trajectory(msg: JointTrajectory, joint_names, where: str) -> TrajectoryArrays:
+    """Validate a JointTrajectory against the configured joints; every point must carry all
+    four fields. Raises InputError naming `where` and the field."""
+    order = _joint_order(list(msg.joint_names), list(joint_names), f"{where}: joint_names")
+    points = msg.points
+    if len(points) < 2:
+        raise InputError(f"{where}: points: expected at least 2 points, got {len(points)}")
+    n_j = len(joint_names)
+    cols = {f: np.empty((len(points), n_j)) for f in FIELDS}
+    t_ns = np.empty(len(points), np.int64)
+    for k, p in enumerate(points):
+        for f in FIELDS:
+            v = getattr(p, f)
+            if len(v) != n_j:
+                raise InputError(f"{where}: points[{k}].{f}: expected {n_j} values (one per joint), "
+                                 f"got {len(v)}")
+            cols[f][k] = v
+        t_ns[k] = to_ns(p.time_from_start)
+    for f in FIELDS:
+        bad = ~np.isfinite(cols[f]).all(axis=1)
+        if bad.any():
+            raise InputError(f"{where}: points[{int(np.argmax(bad))}].{f}: non-finite value")
+        cols[f] = cols[f][:, order]
+    steps = np.diff(t_ns)
+    if (steps <= 0).any():
+        k = int(np.argmax(steps <= 0)) + 1
+        raise InputError(f"{where}: points[{k}].time_from_start: expected a time after "
+                         f"points[{k - 1}] ({t_ns[k - 1] / NS:.9g} s), got {t_ns[k] / NS:.9g} s "
+                         "(times must increase strictly)")
+    return TrajectoryArrays(t_ns / NS, cols["positions"], cols["velocities"], cols["accelerations"],
+                            cols["effort"], to_ns(msg.header.stamp))
+
+
+def msg_to_trajectory(msg: JointTrajectory, joint_names, where: str = "planned_trajectory") -> Trajectory:
+    """The plan a planned_trajectory message carries (torque = u_d)."""
+    a = read_trajectory(msg, joint_names, where)
+    return Trajectory(a.t, a.positions, a.velocities, a.accelerations, a.effort,
+                      joint_names=tuple(joint_names))
+
+
+def reference_to_msg(reference, acceleration, joint_names, stamp_ns: int = 0) -> JointTrajectory:
+    """reference_trajectory message of a preshaper `Reference`; `acceleration` (n, 2) is θ̈_d of
+    the settle-extended nominal."""
+    return _trajectory_msg(reference.t, (reference.y, reference.theta_dot_d, acceleration, reference.T_d),
+                           joint_names, stamp_ns)
+
+
+def _joint_order(got: list, want: list, where: str) -> list[int]:
+    """Column indices that put the message's joints in the configured order."""
+    unknown = [n for n in got if n not in want]
+    missing = [n for n in want if n not in got]
+    if unknown or missing or len(got) != len(want):
+        parts = []
+        if unknown:
+            parts.append(f"unknown {unknown}")
+        if missing:
+            parts.append(f"missing {missing}")
+        if not parts:
+            parts.append(f"duplicates in {got}")
+        raise InputError(f"{where}: expected the joints {want}, got {got} ({', '.join(parts)})")
+    return [got.index(n) for n in want]
+
+
+# --------------------------------------------------------------------------------------
+# joint states and commands
+
+
+def joint_state(joint_names, ns: int, position=(), velocity=(), effort=()) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp(ns)
+    msg.name = list(joint_names)
+    msg.position = array("d", position)
+    msg.velocity = array("d", velocity)
+    msg.effort = array("d", effort)
+    return msg
+
+
+def _set_stamp(header, ns: int) -> None:
+    header.stamp.sec, header.stamp.nanosec = divmod(int(ns), NS)
+
+
+def _values(a) -> array:
+    return array("d", a.tolist() if isinstance(a, np.ndarray) else a)
+
+
+class JointStateWriter:
+    """One reused JointState for the 1 kHz path (building a message costs ~14 µs here,
+    refilling one ~2 µs; `publish` serialises at once, so reuse is safe)."""
+
+    def __init__(self, joint_names):
+        self.msg = JointState()
+        self.msg.name = list(joint_names)
+
+    def __call__(self, ns: int, position=None, velocity=None, effort=None) -> JointState:
+        m = self.msg
+        _set_stamp(m.header, ns)
+        m.position = _values(position) if position is not None else array("d")
+        m.velocity = _values(velocity) if velocity is not None else array("d")
+        m.effort = _values(effort) if effort is not None else array("d")
+        return m
+
+
+def read_joint_state(msg: JointState, joint_names, fields, where: str,
+                     finite: bool = True) -> tuple[np.ndarray, ...]:
+    """The requested fields ("position", "velocity", "effort") of a JointState as (2,) arrays
+    in the configured joint order; raises InputError naming the field (non-finite values
+    too, unless `finite` is False)."""
+    names = msg.name
+    order = None if names == joint_names else _joint_order(list(names), list(joint_names),
+                                                           f"{where}: name")
+    out = []
+    for f in fields:
+        v = np.asarray(getattr(msg, f), float)
+        if v.shape != (len(joint_names),):
+            raise InputError(f"{where}: {f}: expected {len(joint_names)} values (one per joint), "
+                             f"got {v.size}")
+        if finite and not np.isfinite(v).all():
+            raise InputError(f"{where}: {f}: non-finite value {v.tolist()}")
+        out.append(v if order is None else v[order])
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------------------
+# per-tick records of the plant and the controller (JointTrajectory, documented points)
+
+
+class PlantStateWriter:
+    """plant_state: the simulator's ground truth, one point: positions θ, velocities θ̇ (true),
+    effort the motor torque averaged over the period just ended, accelerations 1.0 where a
+    driver limit acted in that period, else 0.0; time_from_start the simulated time."""
+
+    def __init__(self, joint_names):
+        self.msg = JointTrajectory()
+        self.msg.joint_names = list(joint_names)
+        self.point = JointTrajectoryPoint()
+        self.msg.points = [self.point]
+
+    def __call__(self, ns: int, t: float, theta, theta_dot, torque, saturated) -> JointTrajectory:
+        _set_stamp(self.msg.header, ns)
+        p = self.point
+        p.positions = _values(theta)
+        p.velocities = _values(theta_dot)
+        p.accelerations = array("d", [1.0 if x else 0.0 for x in saturated])
+        p.effort = _values(torque)
+        p.time_from_start.sec, p.time_from_start.nanosec = divmod(seconds_to_ns(t), NS)
+        return self.msg
+
+
+def read_plant_state(msg: JointTrajectory):
+    """(ns, θ, θ̇, torque, saturated) of a plant_state message (joint order as published)."""
+    p = msg.points[0]
+    return (to_ns(msg.header.stamp), np.asarray(p.positions, float), np.asarray(p.velocities, float),
+            np.asarray(p.effort, float), np.asarray(p.accelerations, float) > 0.5)
+
+
+class ControllerStateWriter:
+    """controller_state, laid out like control_msgs/JointTrajectoryControllerState: points
+    [reference (positions y, velocities θ̇_d, effort T_d), feedback (positions encoder,
+    velocities driver estimate), error (positions y − encoder), output (velocities: velocity
+    command, or effort: torque command; accelerations 1.0 where the command limit clipped)];
+    every time_from_start is the time since the reference started."""
+
+    def __init__(self, joint_names, mode: str):
+        self.msg = JointTrajectory()
+        self.msg.joint_names = list(joint_names)
+        self.points = [JointTrajectoryPoint() for _ in range(4)]
+        self.msg.points = self.points
+        self.field = "velocities" if mode == "velocity" else "effort"
+
+    def __call__(self, ns: int, t_since_start: float, y, theta_dot_d, T_d, position, velocity, command,
+                 saturated) -> JointTrajectory:
+        _set_stamp(self.msg.header, ns)
+        ref, fb, err, out = self.points
+        sec, nsec = divmod(seconds_to_ns(t_since_start), NS)
+        for p in self.points:
+            p.time_from_start.sec, p.time_from_start.nanosec = sec, nsec
+        ref.positions, ref.velocities, ref.effort = _values(y), _values(theta_dot_d), _values(T_d)
+        fb.positions, fb.velocities = _values(position), _values(velocity)
+        err.positions = _values(np.subtract(y, position))
+        setattr(out, self.field, _values(command))
+        out.accelerations = array("d", [1.0 if x else 0.0 for x in saturated])
+        return self.msg
+
+
+def read_controller_state(msg: JointTrajectory):
+    """(tick index from time_from_start, ns, y, encoder position, velocity estimate, command,
+    saturated) of a controller_state message; the period is needed for the index, so the
+    time since the start is returned in ns instead."""
+    ref, fb, _, out = msg.points
+    cmd = out.velocities if len(out.velocities) else out.effort
+    return (to_ns(ref.time_from_start), to_ns(msg.header.stamp), np.asarray(ref.positions, float),
+            np.asarray(fb.positions, float), np.asarray(fb.velocities, float), np.asarray(cmd, float),
+            np.asarray(out.accelerations, float) > 0.5)

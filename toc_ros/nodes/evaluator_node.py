@@ -1,0 +1,239 @@
+"""evaluator: the run's tracking and geometric errors, computed as the offline runner does.
+
+Subscribes planned_trajectory and reference_trajectory (latched), plant_state (the true
+state, torque and driver limits per step) and controller_state (reference, encoder,
+command and controller limit per tick); it only listens, so it is never in the loop's
+path. A motion starts with the controller's tick 0; its records go into a
+`core.recorder.RunRecorder`, and when the reference (settle time included) is covered the
+run is scored with `core.metrics.evaluate`, the function behind `toc-ros simulate --json`.
+
+Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
+error, both m; z = time since the start, s) every `live_period` s of simulated time. At the
+end of each motion: the summary on /diagnostics (key-values), one JSON line in the log, and
+with `output_dir` the files summary.json and run.csv.
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import json
+import os
+import queue
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped
+from trajectory_msgs.msg import JointTrajectory
+
+from ..core import metrics
+from ..core.config import spec
+from ..core.errors import TocError
+from ..core.model import build_model
+from ..core.recorder import RunRecorder
+from . import runtime, topics
+from .convert import msg_to_trajectory, read_controller_state, read_plant_state, read_trajectory, stamp
+from .params import NodeParameters
+
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class EvaluatorSettings:
+    timing: str = spec("lockstep", doc="lockstep: every sample must be there, one period apart; "
+                       "realtime: samples as they came", choices=("lockstep", "realtime"))
+    live_period: float = spec(0.01, doc="simulated time between tracking_error messages", unit="s",
+                              lo=0.0, lo_open=True)
+    output_dir: str = spec("", doc="directory for summary.json and run.csv of each motion ('' = none)")
+    mode_label: str = spec("", doc="name of the run's mode for the summary (pd, preshape, "
+                           "preshape-friction, trapezoid; '' = unknown)")
+
+
+class EvaluatorNode(runtime.GraphNode):
+    def __init__(self, **kwargs):
+        super().__init__("evaluator", **kwargs)
+        self.params = NodeParameters(self, ("limits", "plant", "controller"), EvaluatorSettings,
+                                     read_only=("controller.period", "timing"))
+        cfg = self.params.config
+        self.model = build_model(cfg)
+        self.names = list(cfg.arm.joint_names)
+        self.period = cfg.controller.period
+        self.plan = None          # Trajectory
+        self.reference = None     # TrajectoryArrays
+        self.recorder = None
+        self.history = collections.deque(maxlen=20000)  # recent plant samples, for a late tick 0
+        self.next_live = 0
+        self.wall = None
+        self.plant_report = {}
+        self.summaries = 0
+        self.events = queue.SimpleQueue()
+
+        self.live_pub = self.create_publisher(Vector3Stamped, topics.TRACKING_ERROR, topics.STATUS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
+        bypass = runtime.Bypass()
+        self.plant_sub = self.create_subscription(JointTrajectory, topics.PLANT_STATE, lambda m: None,
+                                                  topics.RECORD, callback_group=bypass)
+        self.ctrl_sub = self.create_subscription(JointTrajectory, topics.CONTROLLER_STATE, lambda m: None,
+                                                 topics.RECORD, callback_group=bypass)
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
+        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATUS)
+        self.reader = runtime.DirectReader(self, [self.plant_sub, self.ctrl_sub])
+
+    # ------------------------------------------------------------------ executor thread
+
+    def _on_plan(self, msg) -> None:
+        try:
+            self.events.put(("plan", msg_to_trajectory(msg, self.names, "planned_trajectory")))
+        except TocError as exc:
+            self.get_logger().error(f"rejected planned_trajectory: {exc}; keeping the last plan")
+
+    def _on_reference(self, msg) -> None:
+        try:
+            self.events.put(("reference", read_trajectory(msg, self.names, "reference_trajectory")))
+        except TocError as exc:
+            self.get_logger().error(f"rejected reference_trajectory: {exc}; keeping the last one")
+
+    def _on_diagnostics(self, msg) -> None:
+        for s in msg.status:
+            if s.name == "toc_ros/plant":
+                self.plant_report = {kv.key: kv.value for kv in s.values}
+
+    # ------------------------------------------------------------------ main loop
+
+    def run(self) -> None:
+        self.start_background_executor()
+        while self.ok():
+            ready = self.reader.wait(0.1)
+            self._drain_events()
+            if ready[1]:
+                while (msg := self.reader.take(self.ctrl_sub)) is not None:
+                    self._tick(msg)
+            if ready[0]:
+                while (msg := self.reader.take(self.plant_sub)) is not None:
+                    self._sample(read_plant_state(msg))
+            if self.recorder is not None and self.recorder.complete:
+                self._finish()
+
+    def _drain_events(self) -> None:
+        while True:
+            try:
+                kind, value = self.events.get_nowait()
+            except queue.Empty:
+                return
+            setattr(self, "plan" if kind == "plan" else "reference", value)
+
+    def _tick(self, msg) -> None:
+        since_ns, ns, y, pos, vel, cmd, sat = read_controller_state(msg)
+        index = int(round(since_ns / (self.period * NS)))
+        if index == 0 and since_ns == 0:
+            self._start(ns)
+        if self.recorder is not None:
+            self.recorder.add_tick(index, ns, y, pos, vel, cmd, sat)
+
+    def _start(self, ns: int) -> None:
+        if self.reference is None or self.plan is None:
+            self.get_logger().warning("a motion started before the plan and reference arrived; not scored")
+            self.recorder = None
+            return
+        self.recorder = RunRecorder(len(self.reference), self.period, ns)
+        self.wall = time.monotonic()
+        self.next_live = ns
+        for sample in self.history:
+            self.recorder.add_sample(*sample)
+        self.get_logger().info(f"motion started at t = {ns / NS:.3f} s: {len(self.reference)} ticks")
+
+    def _sample(self, sample) -> None:
+        ns, theta, theta_dot, torque, sat = sample
+        self.history.append(sample)
+        rec = self.recorder
+        if rec is None:
+            return
+        rec.add_sample(ns, theta, theta_dot, torque, sat)
+        if ns >= self.next_live and self.plan is not None:
+            t = (ns - rec.start_ns) / NS
+            track, geom = metrics.tip_errors(self.model, theta[None], metrics.nominal_at(self.plan, [t]))
+            live = Vector3Stamped()
+            live.header.stamp = stamp(ns)
+            live.vector.x, live.vector.y, live.vector.z = float(track[0]), float(geom[0]), t
+            self.live_pub.publish(live)
+            self.next_live = ns + int(round(self.params.settings.live_period * NS))
+
+    # ------------------------------------------------------------------ end of a motion
+
+    def _finish(self) -> None:
+        rec, self.recorder = self.recorder, None
+        wall = time.monotonic() - self.wall
+        s = self.params.settings
+        try:
+            run = rec.result(self.model, self.plan.duration, lockstep=s.timing == "lockstep")
+            ref = SimpleNamespace(T_d=self.reference.effort)  # metrics.evaluate reads T_d only
+            out = metrics.evaluate(self.model, self.plan, run, ref)
+        except TocError as exc:
+            self.get_logger().error(f"motion not scored: {exc}")
+            return
+        cfg = self.params.config
+        out.update({"mode": s.mode_label or None, "plant": cfg.plant.level,
+                    "torque_limit_nm": float(max(cfg.limits.torque_max)), "drive": cfg.controller.mode,
+                    "quantisation": True, "timing": s.timing, "loop_wall_time_s": wall,
+                    "real_time_factor": out["simulated_time_s"] / wall if wall > 0 else None,
+                    "samples": run.meta["samples"], "source": "ros"})
+        if "refused_commands" in self.plant_report:
+            out["refused_commands"] = int(self.plant_report["refused_commands"])
+        self.summaries += 1
+        line = json.dumps(out, allow_nan=False)
+        self.get_logger().info(f"motion complete: {line}")
+        self._publish_summary(out)
+        if s.output_dir:
+            self._write(Path(s.output_dir), out, run)
+
+    def _publish_summary(self, out: dict) -> None:
+        values = [KeyValue(key="motion_complete", value="true"), KeyValue(key="json", value=json.dumps(out))]
+        values += [KeyValue(key=k, value=json.dumps(v)) for k, v in out.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name="toc_ros/evaluator",
+                                       hardware_id="toc_ros", message="motion complete", values=values)]
+        self.diag_pub.publish(msg)
+
+    def _write(self, out_dir: Path, summary: dict, run) -> None:
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            write_csv(out_dir / "run.csv", self.model, self.plan, run, self.reference.effort)
+            tmp = out_dir / ".summary.json.tmp"
+            tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+            os.replace(tmp, out_dir / "summary.json")  # appears whole, for whoever waits on it
+        except OSError as exc:
+            self.get_logger().error(f"cannot write to output_dir {str(out_dir)!r}: {exc}")
+
+
+def write_csv(path: Path, model, plan, run, target) -> None:
+    """The run as CSV: per tick the time, reference, true and encoder positions, command,
+    target and motor torque, limit flags, and the tip errors (mm)."""
+    err = metrics.error_series(model, plan, run)
+    n = len(run.command)
+    idx = np.minimum(np.arange(n), len(target) - 1)
+    cols = {"t_s": run.t[:n]}
+    for j in range(2):
+        cols[f"reference{j + 1}_rad"] = run.reference[:n, j]
+        cols[f"theta{j + 1}_rad"] = run.theta[:n, j]
+        cols[f"encoder{j + 1}_rad"] = run.position[:n, j]
+        cols[f"command{j + 1}"] = run.command[:, j]
+        cols[f"target_torque{j + 1}_nm"] = target[idx, j]
+        cols[f"motor_torque{j + 1}_nm"] = run.torque[:, j]
+        cols[f"saturated{j + 1}"] = run.saturated[:, j].astype(int)
+    cols["tracking_error_mm"] = 1e3 * err["tracking_error"][:n]
+    cols["geometric_error_mm"] = 1e3 * err["geometric_error"][:n]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in zip(*cols.values()):
+            w.writerow([f"{v:.9g}" for v in row])
+
+
+def main(args=None) -> int:
+    return runtime.main(EvaluatorNode, args)

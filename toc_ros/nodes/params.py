@@ -1,0 +1,252 @@
+"""ROS parameters declared from the config metadata, validated by `core.config.build`.
+
+A node names the config sections it uses (e.g. ``("limits", "controller")``) and, optionally,
+a settings dataclass of its own written with the same `spec(...)` fields. Every scalar or
+vector field becomes one parameter named by its dotted path (``controller.kp``,
+``limits.torque_max``; settings fields keep their bare name) with the field's description,
+unit, range or choices, and `read_only` where the node cannot change it while running.
+Nested lists of records (the arm's links, the path's waypoints, friction tables) have no
+ROS parameter type: they come from the YAML file named by the `config_file` parameter.
+
+Parameters are dynamically typed so that ``[10, 10]`` in a params file is accepted for a
+list of floats; `build` does the checking and its message is the refusal reason, both at
+start (`NodeParameters` raises ConfigError) and on `set_parameters` (the result carries it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Callable
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+
+from ..core.config import Config, build, config_from_dict, load_config, to_dict
+from ..core.errors import ConfigError, TocError
+
+_SCALARS = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
+            bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING}
+_ARRAYS = {float: ParameterType.PARAMETER_DOUBLE_ARRAY, int: ParameterType.PARAMETER_INTEGER_ARRAY,
+           bool: ParameterType.PARAMETER_BOOL_ARRAY, str: ParameterType.PARAMETER_STRING_ARRAY}
+
+
+@dataclasses.dataclass(frozen=True)
+class Leaf:
+    """One parameter: its dotted name, where it sits in the config mapping, its metadata."""
+
+    name: str
+    path: tuple[str, ...]
+    ros_type: int
+    scalar: type
+    meta: dict
+
+
+def _ros_type(tp):
+    """(ROS type, scalar type) of a field type, or None when ROS cannot hold it."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return None
+    if tp in _SCALARS:
+        return _SCALARS[tp], tp
+    if typing.get_origin(tp) is tuple:
+        item = typing.get_args(tp)[0]
+        if item in _ARRAYS:
+            return _ARRAYS[item], item
+    return None
+
+
+def leaves(cls, prefix: tuple[str, ...] = ()) -> list[Leaf]:
+    """The parameter-shaped fields of dataclass `cls`, recursing into nested sections."""
+    out = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        path = prefix + (f.name,)
+        if dataclasses.is_dataclass(tp):
+            out.extend(leaves(tp, path))
+            continue
+        kind = _ros_type(tp)
+        if kind is not None:
+            out.append(Leaf(".".join(path), path, kind[0], kind[1], dict(f.metadata)))
+    return out
+
+
+def describe(leaf: Leaf, read_only: bool) -> ParameterDescriptor:
+    m = leaf.meta
+    text = m.get("doc", "")
+    if m.get("unit"):
+        text += f" [{m['unit']}]"
+    limits = []
+    if m.get("lo") is not None:
+        limits.append(f"{'>' if m.get('lo_open') else '>='} {m['lo']}")
+    if m.get("hi") is not None:
+        limits.append(f"<= {m['hi']}")
+    if m.get("choices"):
+        limits.append("one of " + ", ".join(map(str, m["choices"])))
+    if m.get("length"):
+        limits.append(f"{m['length']} values")
+    if m.get("source") == "paper":
+        text += " (the paper's value)"
+    d = ParameterDescriptor(name=leaf.name, type=leaf.ros_type, description=text,
+                            additional_constraints="; ".join(limits), read_only=read_only,
+                            dynamic_typing=True)
+    lo, hi = m.get("lo"), m.get("hi")
+    if leaf.ros_type == ParameterType.PARAMETER_DOUBLE and (lo is not None or hi is not None):
+        d.floating_point_range = [FloatingPointRange(from_value=-math.inf if lo is None else float(lo),
+                                                     to_value=math.inf if hi is None else float(hi))]
+    if leaf.ros_type == ParameterType.PARAMETER_INTEGER and lo is not None and hi is not None:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    return d
+
+
+def _get(data: dict, path):
+    for key in path:
+        data = data[key]
+    return data
+
+
+def _set(data: dict, path, value) -> None:
+    for key in path[:-1]:
+        data = data.setdefault(key, {})
+    data[path[-1]] = value
+
+
+def _plain(value):
+    """A parameter value as YAML would give it: Python scalars, arrays as lists."""
+    if hasattr(value, "item") and not hasattr(value, "__len__"):
+        return value.item()
+    if isinstance(value, (list, tuple)) or hasattr(value, "__len__") and not isinstance(value, str):
+        return [_plain(v) for v in value]
+    return value
+
+
+class NodeParameters:
+    """The parameters of one node: the config `sections` it uses and its own `settings`.
+
+    Parameters
+    ----------
+    node : rclpy Node
+    sections : names of `Config` sections, e.g. ("limits", "controller")
+    settings : a frozen dataclass of `spec` fields (node behaviour), or None
+    read_only : dotted names that cannot change once the node runs ("*" suffix: a prefix)
+    config_file_dynamic : True when changing `config_file` at run time is allowed (planner)
+    check : optional `check(config, settings) -> prepared` run on every accepted change
+        before it is applied (e.g. the planner plans); a TocError it raises refuses the
+        change with its message; the result is `self.prepared` when the listeners run
+
+    Attributes
+    ----------
+    config : Config, the file with the parameter values applied
+    settings : the settings dataclass instance
+
+    Raises
+    ------
+    ConfigError at construction when a start value (params file, --ros-args -p) is invalid.
+    """
+
+    def __init__(self, node, sections, settings=None, read_only=(), config_file_dynamic=False,
+                 check=None):
+        self.node = node
+        self._check = check
+        self.prepared = None
+        self.sections = tuple(sections)
+        self.settings_cls = settings
+        self._read_only = tuple(read_only)
+        self._listeners: list[Callable[[set], None]] = []
+        node.declare_parameter("config_file", "", ParameterDescriptor(
+            name="config_file", type=ParameterType.PARAMETER_STRING, read_only=not config_file_dynamic,
+            description="YAML config with the model and the defaults ('' = the packaged "
+                        "config/dda.yaml); parameters below override its values"))
+        self.config_file = node.get_parameter("config_file").value or None
+        self._file_config = load_config(self.config_file)
+        self.leaves = [leaf for s in self.sections for leaf in leaves(_section_type(s), (s,))]
+        self.setting_leaves = leaves(settings) if settings is not None else []
+        base = to_dict(self._file_config)
+        defaults = to_dict(settings()) if settings is not None else {}
+        for leaf in self.leaves:
+            self._declare(leaf, _get(base, leaf.path))
+        for leaf in self.setting_leaves:
+            self._declare(leaf, _get(defaults, leaf.path))
+        self.config, self.settings = self._build({})
+        if check is not None:
+            self.prepared = check(self.config, self.settings)
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._applied)
+
+    # ------------------------------------------------------------------ public
+
+    def on_change(self, callback: Callable[[set], None]) -> None:
+        """Call `callback(names)` after accepted changes (self.config/settings already updated)."""
+        self._listeners.append(callback)
+
+    # ------------------------------------------------------------------ internals
+
+    def _is_read_only(self, name: str) -> bool:
+        return any(name == r or (r.endswith("*") and name.startswith(r[:-1])) for r in self._read_only)
+
+    def _declare(self, leaf: Leaf, default) -> None:
+        value = _plain(default)
+        try:
+            self.node.declare_parameter(leaf.name, value, describe(leaf, self._is_read_only(leaf.name)))
+        except Exception as exc:  # rclpy refuses an override outside the declared range
+            raise ConfigError(f"parameter {leaf.name}: {exc}") from None
+
+    def _build(self, changes: dict):
+        """Config and settings from the current values with `changes` (name -> value) applied."""
+        config_file = changes.get("config_file", self.config_file) or None
+        file_config = self._file_config if config_file == self.config_file else load_config(config_file)
+        data = to_dict(file_config)
+        for leaf in self.leaves:
+            _set(data, leaf.path, self._value(leaf.name, changes))
+        config = config_from_dict(data)
+        settings = None
+        if self.settings_cls is not None:
+            sdata = {}
+            for leaf in self.setting_leaves:
+                _set(sdata, leaf.path, self._value(leaf.name, changes))
+            settings = build(self.settings_cls, sdata, "")
+        return config, settings
+
+    def _value(self, name: str, changes: dict):
+        return _plain(changes[name] if name in changes else self.node.get_parameter(name).value)
+
+    def _validate(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        for name in changes:
+            if name != "config_file" and self._is_read_only(name):
+                return SetParametersResult(successful=False, reason=f"{name}: read-only while the node runs")
+        try:
+            config, settings = self._build(changes)
+            prepared = self._check(config, settings) if self._check is not None else None
+        except TocError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._pending = (config, settings, prepared, changes.get("config_file", self.config_file))
+        return SetParametersResult(successful=True)
+
+    def _applied(self, params) -> None:
+        config, settings, prepared, config_file = self._pending
+        self.prepared = prepared
+        if config_file != self.config_file:
+            self.config_file = config_file or None
+            self._file_config = load_config(self.config_file)
+        self.config, self.settings = config, settings
+        names = {p.name for p in params}
+        for cb in self._listeners:
+            cb(names)
+
+
+def _section_type(name: str):
+    hints = typing.get_type_hints(Config)
+    if name not in hints:
+        raise ConfigError(f"node parameters: unknown config section {name!r}")
+    tp = hints[name]
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        (tp,) = [a for a in typing.get_args(tp) if a is not type(None)]
+    return tp

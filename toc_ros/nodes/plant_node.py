@@ -1,0 +1,211 @@
+"""plant: the simulated arm, motors, driver and encoders (`core.plant.Plant`).
+
+Subscribes joint_commands, publishes joint_states (encoder position, the driver's velocity
+estimate, the motor torque of the period just ended), plant_state (the true state, for the
+evaluator) and, in lock-step, /clock. The arm starts at rest at the start of the path.
+
+Timing (`timing`, read-only):
+
+- ``lockstep`` (the plant owns the clock): publish the state of step k (stamped k T) and
+  /clock, wait for the joint_commands message stamped k T, integrate one period holding it,
+  repeat. While no answer comes, simulated time stops; the state of step k is sent again
+  every `republish_period` s so that a (re)started controller picks it up.
+- ``realtime``: a wall-clock loop at the control period holding the newest command.
+
+A command that is malformed (joint names, sizes) or non-finite is refused as the driver
+refuses a bad value (the last valid command is held) and counted; a command beyond the
+driver's limits is saturated by the driver model and flagged in plant_state. Counts go to
+/diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from ..core.config import spec
+from ..core.errors import InputError
+from ..core.model import build_model
+from ..core.plant import Plant
+from ..core.timing import PeriodStats
+from . import runtime, topics
+from .convert import JointStateWriter, PlantStateWriter, read_joint_state, to_ns
+from .params import NodeParameters
+
+SECTIONS = ("plant", "motor", "driver", "encoder")
+NAN2 = (math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    timing: str = spec("lockstep", doc="lockstep: the plant owns the clock and waits for each "
+                       "command; realtime: wall-clock loop at the control period",
+                       choices=("lockstep", "realtime"))
+    republish_period: float = spec(0.25, doc="lockstep: resend the current state this often (wall "
+                                   "time) while no command answers it", unit="s", lo=0.0, lo_open=True)
+    publish_clock: bool = spec(True, doc="lockstep: publish /clock at every step")
+    diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
+                                     lo=0.0, lo_open=True)
+
+
+class PlantNode(runtime.GraphNode):
+    def __init__(self, **kwargs):
+        super().__init__("plant", **kwargs)
+        self.params = NodeParameters(self, SECTIONS, PlantSettings, read_only=("plant.*", "motor.*",
+                                     "driver.*", "encoder.*", "timing"))
+        cfg, s = self.params.config, self.params.settings
+        self.names = list(cfg.arm.joint_names)
+        model = build_model(cfg)
+        self.plant = Plant(model, cfg)
+        self.field = "velocity" if self.plant.mode == "velocity" else "effort"
+        self.period_ns = int(round(self.plant.period * 1e9))
+        self.theta0 = model.path.joint([0.0])[0]
+        self.lockstep = s.timing == "lockstep"
+        self.counts = {"steps": 0, "malformed_commands": 0, "stale_commands": 0, "republished": 0,
+                       "saturated_steps": 0}
+        self.last_reason = ""
+        self.stats = PeriodStats(self.plant.period)
+        self.wall0 = None
+
+        self.state_msg = JointStateWriter(self.names)
+        self.truth_msg = PlantStateWriter(self.names)
+        self.clock_msg = Clock()
+        self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, topics.LOOP)
+        self.truth_pub = self.create_publisher(JointTrajectory, topics.PLANT_STATE, topics.RECORD)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
+        self.cmd_sub = self.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None,
+                                                topics.LOOP, callback_group=runtime.Bypass())
+        self.reader = runtime.DirectReader(self, [self.cmd_sub])
+        self.get_logger().info(f"{self.plant.level} plant, {self.plant.mode} mode, {s.timing}; arm at "
+                               f"the path start {np.round(self.theta0, 6).tolist()} rad")
+
+    # ------------------------------------------------------------------ loops
+
+    def run(self) -> None:
+        self.start_background_executor()
+        self.k = 0
+        self.m = self.plant.reset(self.theta0)
+        if self.lockstep:
+            self._run_lockstep()
+        else:
+            self._run_realtime()
+
+    def _run_lockstep(self) -> None:
+        s = self.params.settings
+        self._publish()
+        resend = time.monotonic() + s.republish_period
+        next_diag = time.monotonic()
+        while self.ok():
+            ready = self.reader.wait(min(0.05, max(0.0, resend - time.monotonic())))
+            if ready[0]:
+                want = self.k * self.period_ns
+                while (msg := self.reader.take(self.cmd_sub)) is not None:
+                    if to_ns(msg.header.stamp) != want:
+                        self.counts["stale_commands"] += 1
+                        continue
+                    self._step(self._command(msg))
+                    want = self.k * self.period_ns
+                    resend = time.monotonic() + s.republish_period
+            now = time.monotonic()
+            if now >= resend:
+                self.counts["republished"] += 1
+                self._publish()
+                resend = now + s.republish_period
+            if now >= next_diag:
+                self._diagnostics()
+                next_diag = now + s.diagnostics_period
+
+    def _run_realtime(self) -> None:
+        period = self.plant.period
+        held, fresh = (0.0, 0.0), None  # the last valid command; one received since the last tick
+        self._publish()
+        deadline = time.monotonic() + period
+        next_diag = deadline
+        while self.ok():
+            now = time.monotonic()
+            while now < deadline:
+                if self.reader.wait(deadline - now)[0]:
+                    while (msg := self.reader.take(self.cmd_sub)) is not None:
+                        fresh = self._command(msg)
+                now = time.monotonic()
+            if not self.ok():
+                break
+            late = now - deadline
+            self.stats.tick(now, late)
+            self._step(held if fresh is None else fresh)  # a bad one is refused once, then held
+            if fresh is not None and all(map(math.isfinite, fresh)):
+                held = fresh
+            fresh = None
+            deadline += period * (1 + int(late / period) if late >= period else 1)
+            if now >= next_diag:
+                self._diagnostics()
+                next_diag = now + self.params.settings.diagnostics_period
+
+    # ------------------------------------------------------------------ steps
+
+    def _command(self, msg: JointState):
+        """The command a joint_commands message carries; NaN (refused by the plant) when malformed."""
+        try:
+            (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands", finite=False)
+        except InputError as exc:
+            self.counts["malformed_commands"] += 1
+            if self.counts["malformed_commands"] <= 5 or self.counts["malformed_commands"] % 1000 == 0:
+                self.last_reason = f"refused {exc}"
+                self.get_logger().warning(f"{self.last_reason} (holding the last valid command)")
+            return NAN2
+        return float(u[0]), float(u[1])
+
+    def _step(self, command) -> None:
+        if self.wall0 is None:
+            self.wall0 = time.monotonic()
+        refused = self.m.refused
+        self.m = self.plant.step(command)
+        self.k += 1
+        self.counts["steps"] += 1
+        if self.m.refused > refused and not math.isnan(command[0]):
+            self.last_reason = f"refused a non-finite command {list(command)} (holding the last valid one)"
+        if np.any(self.m.saturated):
+            self.counts["saturated_steps"] += 1
+        self._publish()
+
+    def _publish(self) -> None:
+        m = self.m
+        ns = self.k * self.period_ns if self.lockstep else self.get_clock().now().nanoseconds
+        # joint_states first: the controller is waiting for it
+        self.state_pub.publish(self.state_msg(ns, m.position, m.velocity, m.torque))
+        if self.lockstep and self.params.settings.publish_clock:
+            c = self.clock_msg.clock
+            c.sec, c.nanosec = divmod(ns, 1_000_000_000)
+            self.clock_pub.publish(self.clock_msg)
+        self.truth_pub.publish(self.truth_msg(ns, m.t, m.theta, m.theta_dot, m.torque, m.saturated))
+
+    def _diagnostics(self) -> None:
+        m = self.m
+        values = {"level": self.plant.level, "mode": self.plant.mode,
+                  "timing": self.params.settings.timing, "simulated_time_s": f"{m.t:.3f}",
+                  "refused_commands": str(m.refused), **{k: str(v) for k, v in self.counts.items()},
+                  "last_reason": self.last_reason}
+        if self.wall0 is not None and self.lockstep:
+            wall = time.monotonic() - self.wall0
+            values["real_time_factor"] = f"{m.t / wall:.3f}" if wall > 0 else "0"
+        if not self.lockstep:
+            values.update({k: str(v) for k, v in self.stats.summary().items()})
+        level = DiagnosticStatus.WARN if m.refused else DiagnosticStatus.OK
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [DiagnosticStatus(level=level, name="toc_ros/plant", hardware_id="toc_ros",
+                                       message=self.last_reason or "running",
+                                       values=[KeyValue(key=k, value=v) for k, v in values.items()])]
+        self.diag_pub.publish(msg)
+
+
+def main(args=None) -> int:
+    return runtime.main(PlantNode, args)

@@ -1,0 +1,86 @@
+"""preshaper: turns planned_trajectory into reference_trajectory (`core.preshaper.Preshaper`).
+
+The stages are parameters (`preshaper.friction_compensation`, `preshaper.feedforward`,
+`preshaper.invert_controller`); with all three off the positions and velocities pass through
+unchanged (the paper's "PD only"). The preshaper inverts the controller, so its
+`controller.*` gains must be the controller node's (load both from one params file). The
+reference is extended by `runner.settle_time` at rest, as in `toc-ros simulate`. A change
+of any parameter reshapes the last plan and republishes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from trajectory_msgs.msg import JointTrajectory
+
+from ..core.controller import PDGains
+from ..core.errors import TocError
+from ..core.friction import LinearFriction
+from ..core.preshaper import DriverGains, Preshaper, extend_at_rest
+from . import runtime, topics
+from .convert import msg_to_trajectory, reference_to_msg
+from .params import NodeParameters
+
+SECTIONS = ("preshaper", "controller", "driver", "motor", "runner")
+
+
+@dataclass(frozen=True)
+class Shaped:
+    msg: JointTrajectory
+    summary: str
+
+
+def make_preshaper(config) -> Preshaper:
+    """The preshaper `runner.make_preshaper` builds, with the stages as configured."""
+    drive = config.controller.mode
+    friction = LinearFriction.from_config(config.friction) if config.friction is not None else None
+    driver = DriverGains.from_config(config) if drive == "velocity" else None
+    return Preshaper(config.preshaper, driver, PDGains.from_config(config.controller, drive),
+                     config.controller.period, friction, drive)
+
+
+def shape(config, trajectory) -> Shaped:
+    settle = config.runner.settle_time
+    ref = make_preshaper(config).shape(trajectory, settle)
+    accel = extend_at_rest(trajectory, settle).theta_ddot
+    stages = [k for k in ("friction_compensation", "feedforward", "invert_controller") if ref.meta[k]]
+    return Shaped(reference_to_msg(ref, accel, trajectory.joint_names),
+                  f"{len(ref)} points, stages: {', '.join(stages) or 'none (PD only)'}"
+                  + (f"; {ref.meta['samples_beyond_limit']} samples beyond the command limit"
+                     if ref.meta["samples_beyond_limit"] else ""))
+
+
+class PreshaperNode(runtime.GraphNode):
+    def __init__(self, **kwargs):
+        super().__init__("preshaper", **kwargs)
+        self._plan = None
+        self.params = NodeParameters(self, SECTIONS, read_only=("controller.mode", "controller.period"),
+                                     check=self._check)
+        self.names = self.params.config.arm.joint_names
+        self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
+        self.params.on_change(lambda names: self._publish(self.params.prepared))
+
+    def _check(self, config, settings):
+        return shape(config, self._plan) if self._plan is not None else None
+
+    def _on_plan(self, msg: JointTrajectory) -> None:
+        try:
+            traj = msg_to_trajectory(msg, self.names, "planned_trajectory")
+            shaped = shape(self.params.config, traj)
+        except TocError as exc:
+            self.get_logger().error(f"rejected planned_trajectory: {exc}; keeping the last reference")
+            return
+        self._plan = traj
+        self._publish(shaped)
+
+    def _publish(self, shaped: Shaped | None) -> None:
+        if shaped is None:
+            return
+        self.pub.publish(shaped.msg)
+        self.get_logger().info(f"published reference_trajectory: {shaped.summary}")
+
+
+def main(args=None) -> int:
+    return runtime.main(PreshaperNode, args)

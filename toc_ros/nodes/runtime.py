@@ -1,0 +1,149 @@
+"""Node plumbing shared by the five nodes: `main()`, the executor thread, and the direct path.
+
+The 1 kHz path (state -> command -> state) cannot afford rclpy's executor: on this machine a
+round trip through two `SingleThreadedExecutor`s costs about 0.75 ms, against 0.26 ms when
+each side blocks on an rcl wait set holding just its one subscription. So the looping nodes
+(plant, controller, evaluator) put their hot subscriptions in a `Bypass` callback group,
+which the executor never waits on or takes from, and read them with `DirectReader` in the
+node's own loop on the main thread; everything else (parameters, services, trajectories,
+diagnostics) runs in an ordinary executor on a background thread, which sleeps in rcl_wait
+(without the GIL) while nothing happens. The wait set is rclpy's own implementation object,
+used the way `rclpy.wait_for_message` uses it.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import rclpy
+from rclpy.callback_groups import CallbackGroup
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.guard_condition import GuardCondition
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerGuardCondition
+
+from ..core.errors import TocError
+
+
+class Bypass(CallbackGroup):
+    """A callback group the executor never runs: its subscriptions are read with DirectReader."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+class DirectReader:
+    """Block on a few subscriptions (and a wake-up guard, and SIGINT) without the executor.
+
+    Examples
+    --------
+    >>> reader = DirectReader(node, [sub])           # doctest: +SKIP
+    >>> if reader.wait(0.1)[0]:                       # doctest: +SKIP
+    ...     msg = reader.take(sub)
+    """
+
+    def __init__(self, node: Node, subscriptions):
+        self._subs = list(subscriptions)
+        ctx = node.context
+        self._ws = _rclpy.WaitSet(len(self._subs), 2, 0, 0, 0, 0, ctx.handle)
+        self._sigint = SignalHandlerGuardCondition(ctx)
+        self._wake = GuardCondition(None, None, ctx)
+        self._handles = [s.handle for s in self._subs]
+
+    def wait(self, timeout_s: float) -> list[bool]:
+        """Wait up to `timeout_s` for a message or a wake-up; readiness of each subscription."""
+        ws = self._ws
+        ws.clear_entities()
+        for h in self._handles:
+            ws.add_subscription(h)
+        ws.add_guard_condition(self._sigint.handle)
+        ws.add_guard_condition(self._wake.handle)
+        ws.wait(max(0, int(timeout_s * 1e9)))
+        return [ws.is_ready("subscription", i) for i in range(len(self._handles))]
+
+    @staticmethod
+    def take(sub):
+        """The next message of `sub`, or None."""
+        got = sub.handle.take_message(sub.msg_type, sub.raw)
+        return None if got is None else got[0]
+
+    def wake(self) -> None:
+        """Make a `wait` in progress (on the loop thread) return now."""
+        self._wake.trigger()
+
+    def destroy(self) -> None:
+        self._sigint.destroy()
+        self._wake.destroy()
+
+
+class GraphNode(Node):
+    """Base of the toc_ros nodes: `run()` is the node's life; by default it spins the
+    executor. Looping nodes start `start_background_executor()` and loop in `run()`."""
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name, **kwargs)
+        self._executor = None
+        self._thread = None
+
+    def start_background_executor(self) -> None:
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self)
+        self._thread = threading.Thread(target=self._spin, name=f"{self.get_name()}-executor", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            pass
+        except Exception as exc:  # a callback failed: log it, the loop thread notices shutdown
+            if self.context.ok():  # (errors while shutting down are expected: handles go away)
+                self.get_logger().error(f"executor stopped: {type(exc).__name__}: {exc}")
+                rclpy.try_shutdown(context=self.context)
+
+    def ok(self) -> bool:
+        return self.context.ok()
+
+    def run(self) -> None:
+        rclpy.spin(self)
+
+    def close(self) -> None:
+        """Stop the background executor (called by `main` before the node is destroyed)."""
+        if self._executor is not None:
+            self._executor.shutdown(timeout_sec=1.0)
+            self._thread.join(timeout=1.0)
+
+
+def main(node_cls, args=None) -> int:
+    """Body of every node's main(): build, run until SIGINT/SIGTERM/shutdown, clean up.
+
+    Returns 0 on a normal or interrupted end, 2 when the node refuses its start parameters
+    (the reason is logged).
+    """
+    rclpy.init(args=args)
+    node, code = None, 0
+    try:
+        node = node_cls()
+        node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except TocError as exc:
+        name = node.get_name() if node is not None else node_cls.__name__
+        rclpy.logging.get_logger(name).error(f"refused to start: {exc}")
+        code = 2
+    finally:
+        try:
+            if node is not None:
+                node.close()
+                node.destroy_node()
+        except KeyboardInterrupt:
+            pass
+        rclpy.try_shutdown()
+    return code
