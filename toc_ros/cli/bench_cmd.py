@@ -18,6 +18,8 @@ TARGETS = {
     "planner": (__name__, "bench_planner", "ni vs toppra: limits -> sampled 1 kHz trajectory"),
     "loop": ("toc_ros.cli.simulate_cmd", "bench_loop", "offline closed loop of the optimal motion per "
              "plant level, against real time"),
+    "plant": ("toc_ros.cli.plant_bench", "bench_plant", "the simulated plant per level against real "
+              "time, and its memory over 60 s"),
 }
 
 

@@ -141,16 +141,22 @@ class CurrentDrive:
             self.za += self.ki * self.t_pwm * ea
             self.zb += self.ki * self.t_pwm * eb
         cm = -0.5 * (hi + lo)
-        ua, ub, uc = ua + cm, ub + cm, uc + cm
-        # dead time: each leg loses t_d/T_pwm of V_dc against its phase current
-        ic_a, ic_b = ia, -0.5 * ia + 0.5 * _SQ3 * ib
-        ic_c = -ic_a - ic_b
+        # dead time: a switching leg loses t_d/T_pwm of V_dc against its phase current; a leg
+        # held at a rail does not switch and loses nothing (inlined: this runs 20000 times/s)
         dv, half = self.v_dead, 0.5 * self.vdc
-        da = ua - math.copysign(dv, ic_a) if ic_a else ua
-        db = ub - math.copysign(dv, ic_b) if ic_b else ub
-        dc = uc - math.copysign(dv, ic_c) if ic_c else uc
-        # a leg held at a rail does not switch, so it has no dead time either
-        da, db, dc = (min(max(u, -half), half) for u in (da, db, dc))
+        i_b = -0.5 * ia + 0.5 * _SQ3 * ib
+        legs = []
+        for u, i in ((ua + cm, ia), (ub + cm, i_b), (uc + cm, -ia - i_b)):
+            if -half < u < half:
+                if i > 0.0:
+                    u -= dv
+                elif i < 0.0:
+                    u += dv
+                u = half if u > half else (-half if u < -half else u)
+            else:
+                u = half if u > 0.0 else -half
+            legs.append(u)
+        da, db, dc = legs
         return (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3, (da, db, dc), limited
 
     def switching_intervals(self, legs) -> list[tuple[float, float, float]]:

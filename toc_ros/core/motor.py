@@ -85,8 +85,11 @@ class Motor:
         Returns (i_α, i_β) at the end (A), the mean torque (N m), the electrical energy taken
         from the inverter (J) and the copper loss (J) over the step, as a plain tuple.
         """
-        e, m, q = self._coefficients(h)
-        fa, fb = self.shape(theta)
+        e, m, q = self._c if h == self._h else self._coefficients(h)
+        x = self.N * theta
+        k5 = self.k5
+        fa = math.sin(x) + k5 * math.sin(5.0 * x)  # = shape(theta), inlined for speed
+        fb = k5 * math.cos(5.0 * x) - math.cos(x)
         wk = omega * self.K
         R = self.R
         ca, cb = (va + wk * fa) / R, (vb + wk * fb) / R  # steady currents

@@ -206,8 +206,11 @@ class Plant:
         h = t_pwm / k
         torques = [[0.0, 0.0] for _ in range(n_pwm * k)]
         native = self.encoder.native_step
+        e_total = cu_total = 0.0
         for j in range(2):
             drive, motor = self.drives[j], self.motors[j]
+            reference, voltages, step = drive.reference, drive.voltages, motor.step
+            i_j = i_cmd[j]
             th0 = mech.theta[j]
             w0, a = (mech.theta_dot[j], mech.accel[j]) if mech.direction[j] else (0.0, 0.0)
             ia, ib = self.currents[j]
@@ -215,19 +218,19 @@ class Plant:
             for p in range(n_pwm):
                 t0 = p * t_pwm
                 th_s = th0 + t0 * (w0 + 0.5 * a * t0)
-                enc = math.floor(th_s / native + 0.5) * native
-                ra, rb = drive.reference(i_cmd[j], enc)
-                va, vb, legs, limited = drive.voltages(ra, rb, ia, ib)
-                sat[j] = sat[j] or limited
+                ra, rb = reference(i_j, math.floor(th_s / native + 0.5) * native)
+                va, vb, legs, limited = voltages(ra, rb, ia, ib)
+                if limited:
+                    sat[j] = True
                 if drive.switching:
                     tm = t0 + 0.5 * t_pwm
                     th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
                     tq = 0.0
                     for dt, ua, ub in drive.switching_intervals(legs):
-                        ia, ib, t_i, e_in, cu = motor.step(ia, ib, ua, ub, th_m, w_m, dt)
+                        ia, ib, t_i, e_in, cu = step(ia, ib, ua, ub, th_m, w_m, dt)
                         tq += t_i * dt
-                        self.energy_in += e_in
-                        self.copper += cu
+                        e_total += e_in
+                        cu_total += cu
                     tq /= t_pwm
                     for s in range(k):
                         torques[p * k + s][j] = tq
@@ -236,11 +239,13 @@ class Plant:
                 for s in range(k):
                     tm = t0 + (s + 0.5) * h
                     th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
-                    ia, ib, tq, e_in, cu = motor.step(ia, ib, va, vb, th_m, w_m, h)
+                    ia, ib, tq, e_in, cu = step(ia, ib, va, vb, th_m, w_m, h)
                     torques[p * k + s][j] = tq
                     total += tq
-                    self.energy_in += e_in
-                    self.copper += cu
+                    e_total += e_in
+                    cu_total += cu
             self.currents[j] = [ia, ib]
             self._torque[j] = total / (n_pwm * k)
+        self.energy_in += e_total
+        self.copper += cu_total
         return torques
