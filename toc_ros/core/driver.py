@@ -22,6 +22,7 @@ import math
 
 from .config import DriverConfig, MotorConfig
 from .encoder import Encoder, VelocityEstimator
+from .errors import ConfigError
 from .motor import Motor
 
 _SQ3 = math.sqrt(3.0)
@@ -178,8 +179,6 @@ class CurrentDrive:
 
 def check_timing(driver: DriverConfig, period: float) -> int:
     """PWM periods per control period; raises ConfigError unless it is a whole number."""
-    from .errors import ConfigError
-
     n = period * driver.pwm_frequency
     if abs(n - round(n)) > 1e-9 * max(n, 1.0) or round(n) < 1:
         raise ConfigError(f"driver.pwm_frequency: expected a whole number of PWM periods per "

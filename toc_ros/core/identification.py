@@ -83,8 +83,8 @@ class Identification:
     friction: LinearFriction
     records: list[Record] = field(default_factory=list)
     estimates: list[Estimate] = field(default_factory=list)
-    residual_rms: np.ndarray = None  # (2, 2): motor, direction (positive, negative), N m
-    points: np.ndarray = None  # (2, 2) numbers of fitted samples
+    residual_rms: np.ndarray | None = None  # (2, 2): motor, direction (positive, negative), N m
+    points: np.ndarray | None = None  # (2, 2) numbers of fitted samples
 
 
 def square_wave(settings: SquareWaveSettings, t: np.ndarray) -> np.ndarray:

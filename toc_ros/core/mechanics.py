@@ -10,9 +10,10 @@ interpolated to each step's midpoint (the arm's terms change by O(|θ̇| T) over
 Stick/slip (no chattering at zero speed): a joint at rest stays at rest while the torque
 needed to hold it there lies within its break-away band [−S⁻, S⁺]; otherwise it breaks
 away in the direction of that torque. A moving joint keeps its direction through the step;
-if its velocity would change sign, it stops at the zero crossing (position advanced by the
-part of the step before it) and is at rest for the next step's check. With one joint at
-rest the other moves against the inertia M_ii (the held joint's row gives its stiction).
+if its velocity would change sign, the step is split there: the joint stops at the zero
+crossing, its break-away is checked at once, and the rest of the step runs in the new mode
+(a stop only at the step's end would make the method first order). With one joint at rest
+the other moves against the inertia M_ii (the held joint's row gives its stiction).
 """
 
 from __future__ import annotations
@@ -54,9 +55,8 @@ class ArmIntegrator:
     def reset(self, theta, theta_dot) -> None:
         self.theta = [float(theta[0]), float(theta[1])]
         self.theta_dot = [float(theta_dot[0]), float(theta_dot[1])]
-        self.direction = [(w > 0) - (w < 0) for w in self.theta_dot]
-        if self.friction is None:
-            self.direction = [1, 1]
+        # +1/-1 moving, 0 at rest; without friction no joint is ever held
+        self.direction = [(w > 0) - (w < 0) for w in self.theta_dot] if self.friction else [1, 1]
         self.accel = [0.0, 0.0]
         self.motor_work = 0.0
         self.friction_work = 0.0
@@ -64,32 +64,30 @@ class ArmIntegrator:
 
     # ------------------------------------------------------------------ stick/slip
 
-    def _break_check(self, F1, F2, m11, m12, m22):
-        """Directions for the step: joints at rest (direction 0) break away or stay."""
+    def _side(self, j: int, torque: float) -> int:
+        """Direction joint j breaks away in under the holding torque `torque`; 0: it holds."""
         fr = self.friction
+        return 1 if torque > fr.breakaway_pos[j] else (-1 if torque < -fr.breakaway_neg[j] else 0)
+
+    def _break_check(self, F1, F2, w1, w2, m11, m12, m22) -> None:
+        """Directions for the step: joints at rest (direction 0) break away or stay.
+
+        F: applied torques without friction (N m); w: joint rates; M's entries.
+        """
+        kin = self.friction.kinetic
         d = self.direction
         d1, d2 = d
-        w1, w2 = self.theta_dot
         if d1 == 0 and d2 == 0:
-            n1 = 1 if F1 > fr.breakaway_pos[0] else (-1 if F1 < -fr.breakaway_neg[0] else 0)
-            n2 = 1 if F2 > fr.breakaway_pos[1] else (-1 if F2 < -fr.breakaway_neg[1] else 0)
+            n1, n2 = self._side(0, F1), self._side(1, F2)
             if n1 and not n2:  # joint 1 slides: does the reaction still hold joint 2?
-                a1 = (F1 - fr.kinetic(0, 0.0, n1)) / m11
-                req = F2 - m12 * a1
-                n2 = 1 if req > fr.breakaway_pos[1] else (-1 if req < -fr.breakaway_neg[1] else 0)
+                n2 = self._side(1, F2 - m12 * (F1 - kin(0, 0.0, n1)) / m11)
             elif n2 and not n1:
-                a2 = (F2 - fr.kinetic(1, 0.0, n2)) / m22
-                req = F1 - m12 * a2
-                n1 = 1 if req > fr.breakaway_pos[0] else (-1 if req < -fr.breakaway_neg[0] else 0)
+                n1 = self._side(0, F1 - m12 * (F2 - kin(1, 0.0, n2)) / m22)
             d[0], d[1] = n1, n2
         elif d1 == 0:
-            a2 = (F2 - fr.kinetic(1, w2, d2)) / m22
-            req = F1 - m12 * a2
-            d[0] = 1 if req > fr.breakaway_pos[0] else (-1 if req < -fr.breakaway_neg[0] else 0)
+            d[0] = self._side(0, F1 - m12 * (F2 - kin(1, w2, d2)) / m22)
         elif d2 == 0:
-            a1 = (F1 - fr.kinetic(0, w1, d1)) / m11
-            req = F2 - m12 * a1
-            d[1] = 1 if req > fr.breakaway_pos[1] else (-1 if req < -fr.breakaway_neg[1] else 0)
+            d[1] = self._side(1, F2 - m12 * (F1 - kin(0, w1, d1)) / m11)
 
     # ------------------------------------------------------------------ integration
 
@@ -148,8 +146,7 @@ class ArmIntegrator:
             held1 = held2 = False  # broke away but moved the wrong way: held for this step
             for _ in range(4):
                 if (d[0] == 0 and not held1) or (d[1] == 0 and not held2):
-                    self.theta_dot = [w1, w2]
-                    self._break_check(F1, F2, m11, m12, m22)
+                    self._break_check(F1, F2, w1, w2, m11, m12, m22)
                     if held1:
                         d[0] = 0
                     if held2:
