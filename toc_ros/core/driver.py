@@ -183,7 +183,4 @@ def check_timing(driver: DriverConfig, period: float) -> int:
     if abs(n - round(n)) > 1e-9 * max(n, 1.0) or round(n) < 1:
         raise ConfigError(f"driver.pwm_frequency: expected a whole number of PWM periods per "
                           f"control period {period} s, got {driver.pwm_frequency!r} Hz")
-    if abs(driver.loop_period - period) > 1e-12:
-        raise ConfigError(f"driver.loop_period: expected the plant's control period {period} s, "
-                          f"got {driver.loop_period!r}")
     return int(round(n))
