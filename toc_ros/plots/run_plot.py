@@ -12,6 +12,24 @@ import numpy as np  # noqa: E402
 from ..core.metrics import error_series, nominal_at, torque_series  # noqa: E402
 
 
+def draw_torques(ax, sim, tq: dict, j: int) -> None:
+    """Torques of joint j against time on `ax`: motor, applied, T_d (when friction-compensated),
+    nominal u_d and the saturated periods; `tq` is `metrics.torque_series(...)` of `sim`."""
+    run, ref = sim.run, sim.reference
+    t = run.t[:len(run.command)]
+    ax.plot(t, tq["motor"][:, j], "-", color="C3", lw=0.5, alpha=0.35, label="motor torque")
+    ax.plot(t, tq["applied"][:, j], "-", color="C3", lw=1.2, label="applied (inverse dynamics)")
+    if ref.meta.get("friction_compensation"):
+        ax.step(t, tq["target"][:, j], "-", color="0.5", where="post", lw=1.0,
+                label="nominal + friction model (T_d)")
+    ax.step(t, tq["nominal"][:, j], "k-", where="post", lw=1.2, label="nominal u_d")
+    sat = run.saturated[:, j]
+    if sat.any():
+        ax.plot(t[sat], tq["motor"][sat, j], "C1.", ms=2, label="saturated")
+    ax.set_ylabel(f"torque {j + 1} [N m]")
+    ax.legend(fontsize=7, loc="best")
+
+
 def plot_run(model, sim, out: str) -> None:
     """Save a 3 x 2 figure of `sim` (a runner.Simulation) to the PNG `out`."""
     run, ref, traj = sim.run, sim.reference, sim.trajectory
@@ -21,18 +39,7 @@ def plot_run(model, sim, out: str) -> None:
     err = error_series(model, traj, run)
     fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=True)
     for j in range(2):
-        ax = axes[0, j]
-        ax.plot(t, tq["motor"][:, j], "-", color="C3", lw=0.5, alpha=0.35, label="motor torque")
-        ax.plot(t, tq["applied"][:, j], "-", color="C3", lw=1.2, label="applied (inverse dynamics)")
-        if ref.meta.get("friction_compensation"):
-            ax.step(t, tq["target"][:, j], "-", color="0.5", where="post", lw=1.0,
-                    label="nominal + friction model (T_d)")
-        ax.step(t, tq["nominal"][:, j], "k-", where="post", lw=1.2, label="nominal u_d")
-        sat = run.saturated[:, j]
-        if sat.any():
-            ax.plot(t[sat], tq["motor"][sat, j], "C1.", ms=2, label="saturated")
-        ax.set_ylabel(f"torque {j + 1} [N m]")
-        ax.legend(fontsize=7, loc="best")
+        draw_torques(axes[0, j], sim, tq, j)
     ax = axes[1, 0]
     ax.plot(run.t, 1e3 * err["tracking_error"], "C3-", lw=1.0, label="tracking |x - x_d|")
     ax.plot(run.t, 1e3 * err["geometric_error"], "C2-", lw=1.0, label="geometric (to the path)")
