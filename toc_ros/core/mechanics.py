@@ -144,7 +144,7 @@ class ArmIntegrator:
             # whose velocity reverses through zero does not lose the rest of the step
             rest = h
             held1 = held2 = False  # broke away but moved the wrong way: held for this step
-            for _ in range(4):
+            for seg in range(4):
                 if (d[0] == 0 and not held1) or (d[1] == 0 and not held2):
                     self._break_check(F1, F2, w1, w2, m11, m12, m22)
                     if held1:
@@ -166,6 +166,9 @@ class ArmIntegrator:
                         break
                     lam = min(f1, f2)
                     if lam >= 1.0:
+                        break
+                    if seg == 3:  # segments used up (never seen): stop at the step's end
+                        stop1, stop2 = f1 < 1.0, f2 < 1.0
                         break
                     stop1, stop2 = f1 == lam, f2 == lam
                     hs = lam * rest
