@@ -32,7 +32,7 @@ from ..errors import InputError
 from .bounds import hold_check, limit_arrays, make_bounds
 from .grid import path_grid
 from .integrate import optimal_profile, pieces
-from .phase_plane import SwitchingPoint, mvc_control, switching_points
+from .phase_plane import SwitchingPoint, switching_points
 from .sampling import build_trajectory, sample_phase, time_law
 from .trapezoid import TrapezoidInfo, equivalent_trapezoid, trapezoid
 
@@ -41,6 +41,7 @@ __all__ = ["plan", "PlanResult", "PhaseData", "SwitchingPoint", "trapezoid", "eq
 
 log = logging.getLogger(__name__)
 METHODS = ("ni", "toppra")
+REFINE = 8  # sub-cells per cell around an MVC touch
 
 
 @dataclass(frozen=True)
@@ -115,20 +116,20 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     grid = path_grid(model, grid_points)
     tmin, tmax = limit_arrays(limits, grid.a.shape[1])
     hold_check(grid.s, grid.c, tmin, tmax)
-    bounds = make_bounds(grid.s, grid.a, grid.b, grid.c, tmin, tmax, friction, grid.dtheta)
-    x_mvc = bounds.mvc()
     if method == "ni":
-        u_mvc = mvc_control(bounds, x_mvc)
-        profile = optimal_profile(bounds, grid.h, x_mvc, u_mvc)
-        cols = pieces(profile, grid.s, grid.h)
+        s_nodes, h_nodes, fp_nodes, bounds, x_mvc, u_mvc, profile = _solve_ni(grid, tmin, tmax, friction)
+        cols = pieces(profile, s_nodes, h_nodes)
         x_nodes = profile.x
-        sw = switching_points(bounds, x_mvc, u_mvc, x_nodes, tmin, tmax, friction, grid.dtheta,
-                              grid.piece_nodes[1:-1])
+        sw = switching_points(bounds, x_mvc, u_mvc, x_nodes, friction, fp_nodes,
+                              np.searchsorted(s_nodes, grid.s[grid.piece_nodes[1:-1]]))
         switches = tuple(profile.switches)
-        extra = {"junctions": len(profile.junctions)}
+        extra = {"junctions": len(profile.junctions), "refined_touches": len(profile.touches)}
     else:
         from .toppra_backend import solve_toppra
 
+        bounds = make_bounds(grid.s, grid.a, grid.b, grid.c, tmin, tmax, friction, grid.dtheta)
+        x_mvc = bounds.mvc()
+        s_nodes = grid.s
         x_nodes, cols = solve_toppra(model, grid, tmin, tmax, friction)
         sw, switches, extra = [], (), {}
     t_start, _ = time_law(cols)
@@ -140,8 +141,8 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
             "friction_aware": friction is not None}
     traj = build_trajectory(model, grid, t, s, sd, sdd, friction, meta,
                             project=(tmin, tmax) if method == "ni" else None)
-    t_nodes = _node_times(cols, t_start, grid.s)
-    phase = PhaseData(grid.s, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,
+    t_nodes = _node_times(cols, t_start, s_nodes)
+    phase = PhaseData(s_nodes, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,
                       tuple(sw), switches)
     solve = time.perf_counter() - t0
     grid_time = 0.0 if cached else grid.eval_time_s
@@ -163,6 +164,33 @@ def limit_usage(trajectory, limits, torque=None, rel_tol: float = 1e-3) -> dict:
     per_sample = ratio.max(axis=1)
     return {"max_torque_ratio": float(per_sample.max()),
             "saturated_fraction": float(np.mean(per_sample >= 1.0 - rel_tol))}
+
+
+def _solve_ni(grid, tmin, tmax, friction):
+    """Sweeps on the grid, then once more with the cells around MVC touches refined.
+
+    Where the profile touches the MVC (α -> β at an MVC node) the touch is resolved to the
+    node: at a corner of the MVC (the binding pair of joints changes, a spline knot, a
+    dynamic singularity) the true touch lies between nodes, and a profile through the node
+    can cross the MVC inside the cell. The four cells around each touch are split into
+    REFINE sub-cells (coefficients from the grid's interpolants, accurate to O(h⁴)) and the
+    sweeps are run again on the refined nodes.
+    """
+    s, h, fp, a, b, c = grid.s, grid.h, grid.dtheta, grid.a, grid.b, grid.c
+    for attempt in range(2):
+        bounds = make_bounds(s, a, b, c, tmin, tmax, friction, fp)
+        x_mvc, u_mvc = bounds.mvc_and_control()
+        profile = optimal_profile(bounds, h, x_mvc, u_mvc)
+        if not profile.touches or attempt:
+            return s, h, fp, bounds, x_mvc, u_mvc, profile
+        cells = sorted({k + d for k in profile.touches for d in (-2, -1, 0, 1) if 0 <= k + d < len(h)})
+        w = np.arange(1, REFINE) / REFINE
+        extra = (s[cells][:, None] + h[cells][:, None] * w).ravel()
+        _, fp_e, _, a_e, b_e, c_e, _ = grid.evaluate(extra)
+        at = np.repeat(np.array(cells) + 1, REFINE - 1)
+        s = np.insert(s, at, extra)
+        fp, a, b, c = (np.insert(v, at, e, axis=0) for v, e in ((fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
+        h = np.diff(s)
 
 
 def _is_cached(model, grid_points) -> bool:

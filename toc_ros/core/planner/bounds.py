@@ -62,11 +62,16 @@ class Bounds:
 
     def mvc(self) -> np.ndarray:
         """x_mvc = ṡ_lim² at each point (inf where no pair of joints limits ṡ)."""
+        return self.mvc_and_control()[0]
+
+    def mvc_and_control(self):
+        """(x_mvc, u*): the MVC and the one admissible s̈ on it (0 where the MVC is infinite)."""
         m, n = self.a.shape
         pos, tB, tA = self._rows()
         sgn = np.where(pos, 1.0, -1.0)
         absa = np.abs(self.a)
         y_lim = np.full(m, np.inf)
+        pair = np.zeros((m, 2), int)
         for i in range(n):
             for j in range(n):
                 if i == j:
@@ -77,25 +82,39 @@ class Bounds:
                 P = wi * (tB[:, j] - self.c[:, j]) - wj * (tA[:, i] - self.c[:, i])
                 Q = -wi * self.d[:, j] + wj * self.d[:, i]
                 R = -wi * self.b[:, j] + wj * self.b[:, i]
-                y_lim = np.minimum(y_lim, _first_root(P, Q, R))
-        return y_lim**2
+                y = _first_root(P, Q, R)
+                better = y < y_lim
+                y_lim = np.where(better, y, y_lim)
+                pair[better] = (i, j)
+        x = y_lim**2
+        # on the MVC lo_i = hi_j for the binding pair: take the row with the larger |a|
+        finite = np.isfinite(x)
+        idx = np.arange(m)
+        i, j = pair[:, 0], pair[:, 1]
+        xf = np.where(finite, x, 0.0)
+        yf = np.sqrt(xf)
+        use_j = absa[idx, j] >= absa[idx, i]
+        k = np.where(use_j, j, i)
+        lim = np.where(use_j, tB[idx, j], tA[idx, i])
+        r = self.b[idx, k] * xf + self.d[idx, k] * yf + self.c[idx, k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (lim - r) / self.a[idx, k]
+        return x, np.where(finite & np.isfinite(u), u, 0.0)
+
 
 def _first_root(P, Q, R):
     """Smallest y >= 0 where P + Q y + R y² turns negative (inf if never); P >= 0 assumed."""
-    y = np.full(P.shape, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
-        disc = Q * Q - 4.0 * R * P
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        # stable smallest positive root: 2P / (-Q + sq) when it is the relevant one
-        lin = np.abs(R) <= 1e-14 * (np.abs(Q) + np.abs(P) + 1e-300)
-        yl = np.where(Q < 0.0, -P / Q, np.inf)
-        conc = (R < 0.0) & ~lin  # concave: one positive root
-        yc = 2.0 * P / (-Q + sq)
-        conv = (R > 0.0) & ~lin & (Q < 0.0) & (disc >= 0.0)  # convex, dips below zero
-        yv = 2.0 * P / (-Q + sq)
-        y = np.where(lin, yl, y)
-        y = np.where(conc, yc, y)
-        y = np.where(conv, yv, y)
+        if not np.any(Q):  # no viscous term: y² = P / (-R) where R < 0
+            y = np.where(R < 0.0, np.sqrt(P / -R), np.inf)
+        else:
+            disc = Q * Q - 4.0 * R * P
+            # the smallest positive root, 2P / (-Q + √disc): one when R < 0 (concave), the first
+            # of two when R > 0, Q < 0 and the parabola dips below zero; linear if R ~ 0
+            lin = np.abs(R) <= 1e-14 * (np.abs(Q) + np.abs(P) + 1e-300)
+            root = 2.0 * P / (-Q + np.sqrt(np.maximum(disc, 0.0)))
+            dips = (R < 0.0) | ((Q < 0.0) & (disc >= 0.0))
+            y = np.where(lin, np.where(Q < 0.0, -P / Q, np.inf), np.where(dips, root, np.inf))
     y = np.where(np.isnan(y), np.inf, y)
     return np.where(P < 0.0, 0.0, np.maximum(y, 0.0))
 

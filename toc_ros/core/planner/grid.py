@@ -50,6 +50,7 @@ class PathGrid:
     c: np.ndarray
     piece_nodes: np.ndarray  # node indices of the spline knots (0 and N included)
     eval_time_s: float
+    tip: tuple | None = None  # tip position, dP/ds, d²P/ds² at the nodes (each (N+1, 2)) if known
 
     @property
     def n_intervals(self) -> int:
@@ -66,14 +67,14 @@ class PathGrid:
         return k, np.clip((s - self.s[k]) / self.h[k], 0.0, 1.0)
 
     def evaluate(self, s):
-        """θ, f′, f″, a, b, c at arc lengths s (m,), each (m, n).
+        """θ, f′, f″, a, b, c at arc lengths s (m,), each (m, n), and the tip (m, 2) or None.
 
         θ: quintic Hermite through (θ, f′, f″) at the cell ends; f′: cubic Hermite through
         (f′, f″); f″, a, b, c: cubic Hermite with second-order slopes (one-sided at the
         knots, where they jump). Each is interpolated from its own node values rather than
         differentiated, so the small inconsistency between the path's θ and its f′ (its arc
-        length is tabulated) is not amplified by 1/h. The polynomial coefficients per cell
-        are computed once per grid.
+        length is tabulated) is not amplified by 1/h. The tip is quintic Hermite like θ.
+        The polynomial coefficients per cell are computed once per grid.
         """
         k, w = self.locate(s)
         quintic, cubic = self._polynomials()
@@ -85,7 +86,9 @@ class PathGrid:
         c = ck[:, 3]
         for i in range(2, -1, -1):
             c = ck[:, i] + w * c
-        return (q, *np.split(c, 5, axis=1))
+        n = self.theta.shape[1]
+        tip = q[:, n:] if self.tip is not None else None
+        return (q[:, :n], *np.split(c, 5, axis=1), tip)
 
     def joint(self, s):
         """θ, f′, f″ at arc lengths s (m,); see `evaluate`."""
@@ -93,7 +96,7 @@ class PathGrid:
 
     def coefficients(self, s):
         """a, b, c at arc lengths s (m,); see `evaluate`."""
-        return self.evaluate(s)[3:]
+        return self.evaluate(s)[3:6]
 
     def _polynomials(self):
         cached = getattr(self, "_poly_cache", None)
@@ -103,11 +106,14 @@ class PathGrid:
         return cached
 
     def _quintic(self):
-        """Coefficients (in w = (s - s_k)/h_k) of θ on each cell: list of 6 arrays (N, n)."""
+        """Coefficients (in w = (s - s_k)/h_k) of θ (and the tip) on each cell: 6 arrays (N, ·)."""
         h = self.h[:, None]
-        p0, p1 = self.theta[:-1], self.theta[1:]
-        v0, v1 = self.dtheta[:-1] * h, self.dtheta[1:] * h
-        a0, a1 = self.ddtheta[:-1] * h * h, self.ddtheta[1:] * h * h
+        y, dy, ddy = self.theta, self.dtheta, self.ddtheta
+        if self.tip is not None:
+            y, dy, ddy = (np.concatenate([u, v], axis=1) for u, v in zip((y, dy, ddy), self.tip))
+        p0, p1 = y[:-1], y[1:]
+        v0, v1 = dy[:-1] * h, dy[1:] * h
+        a0, a1 = ddy[:-1] * h * h, ddy[1:] * h * h
         d = p1 - p0
         return [p0, v0, 0.5 * a0,
                 10 * d - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1,
@@ -182,6 +188,18 @@ def _nodes(length, knots, n):
     return s, piece_nodes
 
 
+def _check_cusps(s, fp):
+    """Refuse a path on which every joint stops at once (θ′(s) = 0): it cannot be timed there."""
+    scale = np.max(np.abs(fp))
+    still = np.abs(fp) <= 1e-12 * scale
+    flips = (np.sign(fp[:-1]) * np.sign(fp[1:]) < 0) | (still[:-1] & still[1:])
+    cusp = np.all(flips, axis=1)
+    if np.any(cusp):
+        k = int(np.argmax(cusp))
+        raise PathError(f"path: all joints stop at once (θ′(s) = 0) between s={s[k]:.4f} and "
+                        f"{s[k + 1]:.4f} m, a cusp in joint space; the path cannot be timed through it")
+
+
 def path_grid(model, grid_points: int) -> PathGrid:
     """The `PathGrid` of `model` with `grid_points` intervals (cached per path and arm)."""
     n = check_grid_points(model, grid_points)
@@ -207,7 +225,12 @@ def path_grid(model, grid_points: int) -> PathGrid:
         if not np.all(np.isfinite(v)):
             k = int(np.argmax(~np.all(np.isfinite(v.reshape(len(s), -1)), axis=1)))
             raise PathError(f"path: non-finite {name} at s={s[k]:.4f} m (a singular configuration?)")
-    grid = PathGrid(s, np.diff(s), *arrays, piece_nodes=piece_nodes, eval_time_s=time.perf_counter() - t0)
+    _check_cusps(s, arrays[1])
+    tip = None
+    if hasattr(path, "tip_derivatives"):
+        tip = tuple(np.asarray(v, float) for v in path.tip_derivatives(s))
+    grid = PathGrid(s, np.diff(s), *arrays, piece_nodes=piece_nodes, eval_time_s=time.perf_counter() - t0,
+                    tip=tip)
     with _lock:
         if len(per_path) >= _KEEP:
             per_path.pop(next(iter(per_path)))

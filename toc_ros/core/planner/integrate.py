@@ -46,6 +46,7 @@ class Profile:
     junctions: list = field(default_factory=list)  # see _splice
     restart: np.ndarray | None = None  # (N+1,) nodes where x_b restarts on the MVC
     switches: list = field(default_factory=list)  # (s, "alpha->beta" | "beta->alpha")
+    touches: list = field(default_factory=list)  # nodes where the profile leaves the MVC (α -> β)
 
 
 def _pad2(v):
@@ -176,6 +177,7 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
     uR = [0.0] * N
     junctions = []
     switches = []
+    touches = []
     x = 0.0
     u = float(min(PB[0]))  # β at rest at the start
     hs = h_cells.tolist()
@@ -208,6 +210,7 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
         if feasible and hi <= xb[k + 1]:
             if on_b:
                 switches.append((float(s[k]), "alpha->beta"))
+                touches.append(k)
             kind[k] = BETA
             uL[k] = u
             u_next = (hi - K) / h
@@ -217,6 +220,7 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
         else:
             if on_b:
                 switches.append((float(s[k]), "alpha->beta"))
+                touches.append(k)
             if feasible:
                 ext_x, ext_u = hi, (hi - K) / h
             else:  # the β-step leaves the admissible region: extend at constant u
@@ -229,8 +233,12 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
             x = xb[k + 1]
             on_b = True
         xf[k + 1] = x
+        if x <= 0.0 and k + 1 < N:
+            raise PlanningError(
+                f"the motion stalls at s={s[k + 1]:.4f} m: the fastest admissible profile reaches zero "
+                f"speed before the end (the limits cannot move the arm along the path there)")
     return Profile(np.array(xf), np.array(kind), np.array(uL), np.array(uR), junctions,
-                   np.array(restart), switches)
+                   np.array(restart), switches, touches)
 
 
 def _splice(k, s, h, x0, u0, xb1, ub1, xa0, ua0, xe1, ue1):
@@ -290,26 +298,30 @@ def pieces(profile: Profile, s: np.ndarray, h_cells: np.ndarray):
 
     Returns arrays (P,): s0, length, x0, x1, u_left, u_right.
     """
-    N = len(s) - 1
     x = profile.x
     cols = [s[:-1], h_cells, x[:-1], x[1:], profile.u_left, profile.u_right]
     if profile.junctions:
-        jk = np.array([j[0] for j in profile.junctions])
-        keep = np.ones(N, bool)
-        keep[jk] = False
-        cols = [c[keep] for c in cols]
-        extra = []
+        subs = []
         for k, sig, xc, ubc, uac, x0, u0, x1, u1 in profile.junctions:
             h = h_cells[k]
-            if sig > 0.0:
-                extra.append((s[k], sig, x0, xc, u0, ubc))
-            if sig < h:
-                extra.append((s[k] + sig, h - sig, xc, x1, uac, u1))
-        extra = list(zip(*extra)) if extra else [[]] * 6
-        cols = [np.concatenate([c, np.asarray(e, float)]) for c, e in zip(cols, extra)]
-        order = np.argsort(cols[0], kind="stable")
-        cols = [c[order] for c in cols]
+            rows = [r for keep, r in ((sig > 0.0, (s[k], sig, x0, xc, u0, ubc)),
+                                      (sig < h, (s[k] + sig, h - sig, xc, x1, uac, u1))) if keep]
+            subs.append([np.array(c, float) for c in zip(*rows)])
+        cols = _replace_rows(cols, [j[0] for j in profile.junctions], subs)
     return _refine_rest(cols)
+
+
+def _replace_rows(cols, idx, subs):
+    """Replace row idx[i] (sorted) of the column arrays by the rows of subs[i]."""
+    out = []
+    for c_i, col in enumerate(cols):
+        parts, start = [], 0
+        for k, sub in zip(idx, subs):
+            parts += [col[start:k], sub[c_i]]
+            start = k + 1
+        parts.append(col[start:])
+        out.append(np.concatenate(parts))
+    return out
 
 
 def _refine_rest(cols, m: int = 8):
@@ -325,16 +337,12 @@ def _refine_rest(cols, m: int = 8):
     if len(rest) == 0:
         return cols
     g = (np.arange(m + 1) / m) ** 2
-    new = []
+    subs = []
     for p in rest:
         w = g if x0[p] <= 0.0 else 1.0 - g[::-1]
         sig = w * ell[p]
         u = uL[p] + (uR[p] - uL[p]) * w
         x = np.maximum(x0[p] + 2.0 * uL[p] * sig + (uR[p] - uL[p]) * sig * w, 0.0)
         x[0], x[-1] = x0[p], x1[p]
-        new.append((s0[p] + sig[:-1], np.diff(sig), x[:-1], x[1:], u[:-1], u[1:]))
-    keep = np.ones(len(s0), bool)
-    keep[rest] = False
-    out = [np.concatenate([c[keep]] + [n[i] for n in new]) for i, c in enumerate(cols)]
-    order = np.argsort(out[0], kind="stable")
-    return [c[order] for c in out]
+        subs.append((s0[p] + sig[:-1], np.diff(sig), x[:-1], x[1:], u[:-1], u[1:]))
+    return _replace_rows(cols, rest.tolist(), subs)

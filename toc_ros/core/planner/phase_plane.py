@@ -24,8 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bounds import Bounds
-
 
 @dataclass(frozen=True)
 class SwitchingPoint:
@@ -40,15 +38,7 @@ class SwitchingPoint:
                 "on_profile": self.on_profile}
 
 
-def mvc_control(bounds, x_mvc):
-    """u* on the MVC (mean of α and β there; 0 where the MVC is infinite)."""
-    finite = np.isfinite(x_mvc)
-    alpha, beta = bounds.alpha_beta(np.where(finite, x_mvc, 0.0))
-    return np.where(finite, 0.5 * (alpha + beta), 0.0)
-
-
-def switching_points(bounds, x_mvc, u_mvc, x_profile, tmin, tmax, friction=None, dtheta=None,
-                     knot_nodes=()):
+def switching_points(bounds, x_mvc, u_mvc, x_profile, friction=None, dtheta=None, knot_nodes=()):
     """Switching points on the MVC at the nodes of `bounds` (list of SwitchingPoint)."""
     knots = set(int(k) for k in knot_nodes)
     s = bounds.s
@@ -62,7 +52,7 @@ def switching_points(bounds, x_mvc, u_mvc, x_profile, tmin, tmax, friction=None,
         ks = np.nonzero(np.sign(a[:-1, i]) * np.sign(a[1:, i]) <= 0)[0]
         for k in ks:
             w = a[k, i] / (a[k, i] - a[k + 1, i]) if a[k, i] != a[k + 1, i] else 0.0
-            x_star = _singular_x(bounds, k, w, tmin, tmax, friction, dtheta)
+            x_star = _singular_x(bounds, k, w)
             if x_star is None:
                 continue
             sing_k.update(range(k - 3, k + 5))
@@ -98,30 +88,21 @@ def switching_points(bounds, x_mvc, u_mvc, x_profile, tmin, tmax, friction=None,
     return points
 
 
-def _singular_x(bounds, k, w, tmin, tmax, friction, dtheta):
-    """x* at the zero of a_i between nodes k, k+1 (w in [0, 1]); None if not on the MVC."""
+def _singular_x(bounds, k, w):
+    """x* at the zero of a_i between nodes k, k+1 (w in [0, 1]): the bound of row i alone,
+    tmin <= b x + d y + c <= tmax, for the limit that makes it positive; None if there is none.
+
+    (With two joints every pair of rows contains row i, so the MVC at s* is x*.)"""
     lerp = lambda v: (1 - w) * v[k] + w * v[k + 1]  # noqa: E731
     a = lerp(bounds.a)
-    # rows with a_i -> 0 exactly: evaluate the MVC of the interpolated point
-    i0 = np.argmin(np.abs(a))
-    a = a.copy()
-    a[i0] = 0.0
-    b, c, d = (lerp(v) for v in (bounds.b, bounds.c, bounds.d))
-    one = Bounds(np.zeros(1), a[None], b[None], c[None], d[None], tmin[None], tmax[None])
-    x_all = float(one.mvc()[0])
-    # the bound of row i0 alone: tmin <= b x + d y + c <= tmax
+    i = int(np.argmin(np.abs(a)))
+    b, c, d = (lerp(v)[i] for v in (bounds.b, bounds.c, bounds.d))
     cands = []
-    for lim in (tmax[i0], tmin[i0]):
-        B, D, C = b[i0], d[i0], c[i0] - lim
-        if abs(B) < 1e-300:
+    for lim in (lerp(bounds.tmax)[i], lerp(bounds.tmin)[i]):
+        if abs(b) < 1e-300:
             continue
-        disc = D * D - 4 * B * C
-        if disc < 0:
-            continue
-        for y in ((-D + np.sqrt(disc)) / (2 * B), (-D - np.sqrt(disc)) / (2 * B)):
-            if y > 0:
-                cands.append(y * y)
-    if not cands or not np.isfinite(x_all):
-        return None
-    x_star = min(cands)
-    return x_star if x_star <= x_all * (1 + 1e-6) else None
+        disc = d * d - 4 * b * (c - lim)
+        if disc >= 0:
+            roots = ((-d + np.sqrt(disc)) / (2 * b), (-d - np.sqrt(disc)) / (2 * b))
+            cands += [y * y for y in roots if y > 0]
+    return min(cands) if cands else None

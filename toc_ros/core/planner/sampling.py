@@ -60,45 +60,52 @@ def sample_phase(cols, t_start, sample_period: float, length: float):
 def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None, project=None) -> Trajectory:
     """Joint-space trajectory from sampled (s, ṡ, s̈) along the path of `grid`.
 
-    project: (tmin, tmax) to move each sample's s̈ into [α, β] at that sample's own state
-    (see `project_controls`), or None to keep s̈ as given.
+    project: (tmin, tmax) to move s̈ into [α, β] at each sample's own state where its torque
+    is beyond a limit (see `project_controls`), or None to keep s̈ as given.
     """
-    theta, fp, fpp, a, b, c = grid.evaluate(s)
+    theta, fp, fpp, a, b, c, tip = grid.evaluate(s)
     meta = dict(meta or {})
-    if project is not None:
-        sdd, info = project_controls(s, sd, sdd, a, b, c, fp, friction, *project)
-        meta.update(info)
     sd_ = sd[:, None]
     theta_dot = fp * sd_
-    theta_ddot = fp * sdd[:, None] + fpp * sd_**2
     rigid = a * sdd[:, None] + b * sd_**2 + c
-    torque = rigid
+    torque = rigid if friction is None else rigid + friction.torque(theta_dot)
+    if project is not None:
+        sdd, rigid, torque, info = project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque,
+                                                    *project)
+        meta.update(info)
+    theta_ddot = fp * sdd[:, None] + fpp * sd_**2
     if friction is not None:
-        torque = rigid + friction.torque(theta_dot)
         meta["rigid_torque"] = rigid
-    path = model.path
-    tip = path.tip(s) if hasattr(path, "tip") else None
     names = tuple(getattr(model.arm, "joint_names", [f"joint{i + 1}" for i in range(theta.shape[1])]))
     return Trajectory(t=t, theta=theta, theta_dot=theta_dot, theta_ddot=theta_ddot, torque=torque,
                       s=s, s_dot=sd, s_ddot=sdd, tip=tip, tip_speed=sd.copy() if tip is not None else None,
                       joint_names=names, meta=meta)
 
 
-def project_controls(s, sd, sdd, a, b, c, fp, friction, tmin, tmax):
-    """Move s̈ into [α(s, ṡ), β(s, ṡ)] at each sample, with friction in the sample's own direction.
+def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tmax):
+    """Move s̈ into [α(s, ṡ), β(s, ṡ)] at the samples whose torque is beyond a limit, with
+    friction in the sample's own direction.
 
     The interpolated control is within O(h²) of the limits; where the exact bounds differ
     more - at rest (T_f(0) = 0 while the plan uses the moving friction), inside the cell of
     a Coulomb sign change, and where the concave viscous term d√x bends away from the cell's
-    straight line near rest - this is the correction. Returns (s̈, facts): the largest
-    change and the worst torque / limit before it.
+    straight line near rest - this is the correction (s̈ inside [α, β] is exactly the torque
+    inside the limits). Returns (s̈, rigid torque, torque, facts): the worst torque / limit
+    before, the largest change of s̈ and the number of samples changed.
     """
-    bounds = make_bounds(s, a, b, c, tmin, tmax, friction, fp, s_dot=sd)
-    alpha, beta = bounds.alpha_beta(sd * sd)
-    out = np.where(alpha <= beta, np.clip(sdd, alpha, beta), 0.5 * (alpha + beta))
-    tau = a * sdd[:, None] + bounds.b * (sd * sd)[:, None] + bounds.d * sd[:, None] + bounds.c
-    raw_ratio = float(np.max(np.maximum(tau / tmax, tau / tmin)))
-    change = np.abs(out - sdd)
-    return out, {"unprojected_max_torque_ratio": raw_ratio,
-                 "projection_max_m_s2": float(change.max()),
-                 "projected_samples": int(np.count_nonzero(change > 1e-9 * (1.0 + np.abs(sdd))))}
+    ratio = np.max(np.maximum(torque / tmax, torque / tmin), axis=1)
+    bad = np.nonzero(ratio > 1.0)[0]
+    info = {"unprojected_max_torque_ratio": float(ratio.max()), "projection_max_m_s2": 0.0,
+            "projected_samples": int(len(bad))}
+    if len(bad) == 0:
+        return sdd, rigid, torque, info
+    bounds = make_bounds(s[bad], a[bad], b[bad], c[bad], tmin, tmax, friction, fp[bad], s_dot=sd[bad])
+    alpha, beta = bounds.alpha_beta(sd[bad] ** 2)
+    new = np.where(alpha <= beta, np.clip(sdd[bad], alpha, beta), 0.5 * (alpha + beta))
+    info["projection_max_m_s2"] = float(np.max(np.abs(new - sdd[bad])))
+    sdd, rigid, torque = sdd.copy(), rigid.copy(), torque.copy()
+    delta = (new - sdd[bad])[:, None] * a[bad]
+    sdd[bad] = new
+    rigid[bad] += delta
+    torque[bad] += delta
+    return sdd, rigid, torque, info
