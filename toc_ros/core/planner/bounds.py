@@ -136,18 +136,18 @@ def limit_arrays(limits, n: int):
         tmax = np.asarray(limits.torque_max, float).reshape(-1)
     except (AttributeError, TypeError, ValueError) as exc:
         raise InputError(f"limits: expected torque_min and torque_max per joint ({exc})") from None
-    for name, v in (("torque_min", tmin), ("torque_max", tmax)):
+    for name, v in (("torque_max", tmax), ("torque_min", tmin)):
         if v.shape != (n,):
             raise InputError(f"limits.{name}: expected {n} values (one per joint), got {v.tolist()}")
         bad = ~np.isfinite(v)
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise InputError(f"limits.{name}[{i}]: expected a finite number, got {v[i]!r}")
+            raise InputError(f"limits.{name}[{i}]: expected a finite number, got {float(v[i])!r}")
     for i in range(n):
         if not tmax[i] > 0.0:
-            raise InputError(f"limits.torque_max[{i}]: expected a number > 0 N m, got {tmax[i]!r}")
+            raise InputError(f"limits.torque_max[{i}]: expected a number > 0 N m, got {float(tmax[i])!r}")
         if not tmin[i] < 0.0:
-            raise InputError(f"limits.torque_min[{i}]: expected a number < 0 N m, got {tmin[i]!r}")
+            raise InputError(f"limits.torque_min[{i}]: expected a number < 0 N m, got {float(tmin[i])!r}")
     return tmin, tmax
 
 
