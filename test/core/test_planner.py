@@ -148,7 +148,7 @@ def test_plan_through_singular_points_agrees_with_toppra(singular_plans):
     (limits((-10.0, -10.0), (0.0, 10.0)), r"torque_max\[0\]: expected a number > 0"),
     (limits((-10.0, -10.0), (10.0, -3.0)), r"torque_max\[1\]: expected a number > 0"),
     (limits((2.0, -10.0), (10.0, 10.0)), r"torque_min\[0\]: expected a number < 0"),
-    (limits((-10.0,), (10.0,)), r"torque_min: expected 2 values"),
+    (limits((-10.0,), (10.0,)), r"torque_max: expected 2 values \(one per joint\), got \[10.0\]"),
 ])
 def test_bad_limits(lim, match):
     with pytest.raises(InputError, match=match):
