@@ -90,10 +90,14 @@ class ReferenceFollower:
         else:
             self.controller.reset(previous_error=None)
 
-    def tick(self, position) -> np.ndarray:
-        """Command (2,) for this tick from the encoder position (rad); advances one sample."""
+    def tick(self, position, index: int | None = None) -> np.ndarray:
+        """Command (2,) for this tick from the encoder position (rad); advances one sample.
+        A real-time loop passes the `index` of the sample due now (its ticks may be late or
+        missed; the reference must follow time, not the count of ticks)."""
         if self.y is None:
             raise InputError("follower.tick: no reference started")
+        if index is not None:
+            self.index = max(int(index), 0)
         y = self.y[min(self.index, len(self.y) - 1)]
         self.index += 1
         return self.controller.update(y, position)

@@ -43,6 +43,7 @@ class RunRecorder:
         self._samples: dict[int, tuple] = {}
         self._ticks: dict[int, tuple] = {}
         self._last_ns = self.start_ns - 1
+        self._max_index = -1
 
     def add_sample(self, ns: int, theta, theta_dot, torque, saturated) -> None:
         """Plant sample stamped `ns`: true θ, θ̇ (2,), the motor torque (2,) and the driver
@@ -54,6 +55,7 @@ class RunRecorder:
     def add_tick(self, index: int, ns: int, reference, position, velocity, command, saturated) -> None:
         """Controller tick number `index` (0 at the start), answering the state stamped `ns`:
         reference y, encoder position, driver velocity estimate, command, limit flags (2,)."""
+        self._max_index = max(self._max_index, int(index))
         if 0 <= index < self.n:
             self._ticks[int(index)] = (int(ns), reference, position, velocity, command, saturated)
 
@@ -63,8 +65,8 @@ class RunRecorder:
 
     @property
     def complete(self) -> bool:
-        """The last tick is in and a sample at or past the end of the motion."""
-        return (self.n - 1) in self._ticks and self._last_ns >= self.end_ns - self.period_ns // 2
+        """The last tick (or a later one) is in and a sample at or past the end of the motion."""
+        return self._max_index >= self.n - 1 and self._last_ns >= self.end_ns - self.period_ns // 2
 
     def progress(self) -> float:
         """Fraction of the motion covered by samples, 0 .. 1."""

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import queue
+import sys
 import time
 from dataclasses import dataclass
 
@@ -96,6 +97,7 @@ class ControllerNode(runtime.GraphNode):
         self.stopped = None        # reason of the last safe stop
         self.last = None           # newest State
         self.answered_ns = None    # stamp of the last state answered
+        self.start_ns = None       # stamp at which the reference's first sample was due
         self.last_command = np.zeros(2)
         self.counts = {"ticks": 0, "rejected": 0, "started": 0, "completed": 0, "safe_stops": 0,
                        "bad_states": 0}
@@ -155,12 +157,12 @@ class ControllerNode(runtime.GraphNode):
         while self.ok():
             now = time.monotonic()
             while now < deadline:
-                ready = self.reader.wait(deadline - now)
-                if ready[0]:
+                if self.reader.wait(deadline - now)[0]:
                     self._take_states()
                 now = time.monotonic()
             if not self.ok():
                 break
+            self._take_states()  # a late loop has not looked yet
             late = now - deadline
             self.stats.tick(now, late)
             self._drain_events()
@@ -208,16 +210,25 @@ class ControllerNode(runtime.GraphNode):
         st = self.last
         if st is None:
             return
-        if self.pending is not None:
+        if self.pending is not None and self._fresh(st):
             self._try_start(st)
         if self.ref is not None:
             self._control(st)
         else:
             self._send(st.ns, np.zeros(2))
 
+    def _fresh(self, st: State) -> bool:
+        """Real time: the state is recent by the clock (a reference starts on a fresh state)."""
+        age = self.get_clock().now().nanoseconds - st.ns
+        return age < self.params.settings.state_timeout_periods * self.period_ns
+
     def _control(self, st: State) -> None:
-        i = self.follower.index
-        u = self.follower.tick(st.position)
+        if self.lockstep:
+            i = self.follower.index
+            u = self.follower.tick(st.position)
+        else:  # the sample due at the state's time (ticks may be late or missed)
+            i = (st.ns - self.start_ns) // self.period_ns
+            u = self.follower.tick(st.position, i)
         self._send(st.ns, u)
         self.counts["ticks"] += 1
         k = min(i, len(self.ref.y) - 1)
@@ -250,6 +261,7 @@ class ControllerNode(runtime.GraphNode):
             return False
         follower.start(ref.y, index)
         self.follower = follower
+        self.start_ns = st.ns - index * self.period_ns
         self.ref, self.fresh, self.stopped = ref, False, None
         self.counts["started"] += 1
         where = "its first point" if index == 0 else f"sample {index} (rejoined a moving arm)"
@@ -327,3 +339,7 @@ class ControllerNode(runtime.GraphNode):
 
 def main(args=None) -> int:
     return runtime.main(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -20,6 +20,7 @@ import csv
 import json
 import os
 import queue
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,10 +66,13 @@ class EvaluatorNode(runtime.GraphNode):
         self.plan = None          # Trajectory
         self.reference = None     # TrajectoryArrays
         self.recorder = None
-        self.history = collections.deque(maxlen=20000)  # recent plant samples, for a late tick 0
+        # recent records: a motion whose plan or reference is still being read starts late
+        self.history = collections.deque(maxlen=20000)
+        self.tick_history = collections.deque(maxlen=20000)
+        self.start_ns = None      # stamp of the latest tick 0
         self.next_live = 0
         self.wall = None
-        self.plant_report = {}
+        self.reports = {}  # latest /diagnostics key-values of the plant and the controller
         self.summaries = 0
         self.events = queue.SimpleQueue()
 
@@ -100,8 +104,8 @@ class EvaluatorNode(runtime.GraphNode):
 
     def _on_diagnostics(self, msg) -> None:
         for s in msg.status:
-            if s.name == "toc_ros/plant":
-                self.plant_report = {kv.key: kv.value for kv in s.values}
+            if s.name in ("toc_ros/plant", "toc_ros/controller"):
+                self.reports[s.name.split("/")[1]] = {kv.key: kv.value for kv in s.values}
 
     # ------------------------------------------------------------------ main loop
 
@@ -126,25 +130,34 @@ class EvaluatorNode(runtime.GraphNode):
             except queue.Empty:
                 return
             setattr(self, "plan" if kind == "plan" else "reference", value)
+            if self.recorder is None and self.start_ns is not None:
+                self._start()
 
     def _tick(self, msg) -> None:
         since_ns, ns, y, pos, vel, cmd, sat = read_controller_state(msg)
-        index = int(round(since_ns / (self.period * NS)))
-        if index == 0 and since_ns == 0:
-            self._start(ns)
-        if self.recorder is not None:
-            self.recorder.add_tick(index, ns, y, pos, vel, cmd, sat)
+        tick = (int(round(since_ns / (self.period * NS))), ns, y, pos, vel, cmd, sat)
+        if since_ns == 0:
+            self.tick_history.clear()
+            self.start_ns = ns
+        self.tick_history.append(tick)
+        if since_ns == 0:
+            self.wall = time.monotonic()
+            self._start()
+        elif self.recorder is not None:
+            self.recorder.add_tick(*tick)
 
-    def _start(self, ns: int) -> None:
+    def _start(self) -> None:
+        """A recorder for the motion that started at `start_ns`, fed with what came so far."""
         if self.reference is None or self.plan is None:
-            self.get_logger().warning("a motion started before the plan and reference arrived; not scored")
-            self.recorder = None
+            self.recorder = None  # starts when both have been read
             return
+        ns = self.start_ns
         self.recorder = RunRecorder(len(self.reference), self.period, ns)
-        self.wall = time.monotonic()
         self.next_live = ns
         for sample in self.history:
             self.recorder.add_sample(*sample)
+        for tick in self.tick_history:
+            self.recorder.add_tick(*tick)
         self.get_logger().info(f"motion started at t = {ns / NS:.3f} s: {len(self.reference)} ticks")
 
     def _sample(self, sample) -> None:
@@ -166,7 +179,7 @@ class EvaluatorNode(runtime.GraphNode):
     # ------------------------------------------------------------------ end of a motion
 
     def _finish(self) -> None:
-        rec, self.recorder = self.recorder, None
+        rec, self.recorder, self.start_ns = self.recorder, None, None
         wall = time.monotonic() - self.wall
         s = self.params.settings
         try:
@@ -182,8 +195,12 @@ class EvaluatorNode(runtime.GraphNode):
                     "quantisation": True, "timing": s.timing, "loop_wall_time_s": wall,
                     "real_time_factor": out["simulated_time_s"] / wall if wall > 0 else None,
                     "samples": run.meta["samples"], "source": "ros"})
-        if "refused_commands" in self.plant_report:
-            out["refused_commands"] = int(self.plant_report["refused_commands"])
+        plant, ctrl = self.reports.get("plant", {}), self.reports.get("controller", {})
+        if "refused_commands" in plant:
+            out["refused_commands"] = int(plant["refused_commands"])
+        for who, rep in (("plant", plant), ("controller", ctrl)):
+            if "jitter_json" in rep:  # real time: period jitter as of the node's last report
+                out[f"{who}_jitter"] = json.loads(rep["jitter_json"])
         self.summaries += 1
         line = json.dumps(out, allow_nan=False)
         self.get_logger().info(f"motion complete: {line}")
@@ -237,3 +254,7 @@ def write_csv(path: Path, model, plan, run, target) -> None:
 
 def main(args=None) -> int:
     return runtime.main(EvaluatorNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -9,6 +9,7 @@ the last plan stays published. `~/replan` (std_srvs/Trigger) plans again and rep
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, replace
 
 from std_srvs.srv import Trigger
@@ -106,3 +107,7 @@ class PlannerNode(runtime.GraphNode):
 
 def main(args=None) -> int:
     return runtime.main(PlannerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

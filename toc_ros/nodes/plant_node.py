@@ -20,7 +20,9 @@ driver's limits is saturated by the driver model and flagged in plant_state. Cou
 
 from __future__ import annotations
 
+import json
 import math
+import sys
 import time
 from dataclasses import dataclass
 
@@ -138,6 +140,8 @@ class PlantNode(runtime.GraphNode):
                 now = time.monotonic()
             if not self.ok():
                 break
+            while (msg := self.reader.take(self.cmd_sub)) is not None:  # a late loop has not looked yet
+                fresh = self._command(msg)
             late = now - deadline
             self.stats.tick(now, late)
             self._step(held if fresh is None else fresh)  # a bad one is refused once, then held
@@ -198,6 +202,7 @@ class PlantNode(runtime.GraphNode):
             values["real_time_factor"] = f"{m.t / wall:.3f}" if wall > 0 else "0"
         if not self.lockstep:
             values.update({k: str(v) for k, v in self.stats.summary().items()})
+            values["jitter_json"] = json.dumps(self.stats.summary())
         level = DiagnosticStatus.WARN if m.refused else DiagnosticStatus.OK
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -209,3 +214,7 @@ class PlantNode(runtime.GraphNode):
 
 def main(args=None) -> int:
     return runtime.main(PlantNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -10,6 +10,7 @@ of any parameter reshapes the last plan and republishes.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 from trajectory_msgs.msg import JointTrajectory
@@ -84,3 +85,7 @@ class PreshaperNode(runtime.GraphNode):
 
 def main(args=None) -> int:
     return runtime.main(PreshaperNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -138,6 +138,10 @@ def main(node_cls, args=None) -> int:
         name = node.get_name() if node is not None else node_cls.__name__
         rclpy.logging.get_logger(name).error(f"refused to start: {exc}")
         code = 2
+    except Exception:
+        if node is None or node.context.ok():
+            raise
+        # a signal shut the context down while the loop was publishing: a normal end
     finally:
         try:
             if node is not None:

@@ -1,0 +1,121 @@
+#!/usr/bin/env bash
+# Run the ROS 2 node graph once: start planner, preshaper, controller, plant and evaluator,
+# wait until the evaluator reports the motion complete, print its summary, stop every node.
+# Ctrl-C at any moment stops all nodes within 2 s and exits 0.
+set -euo pipefail
+
+usage() {
+  cat <<'EOF'
+usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--torque-limit NM]
+                         [--plant ideal|friction|full] [--real-time] [--out DIR]
+                         [--summary FILE] [--timeout S]
+
+  --mode          preshaper stages / profile, as `toc-ros simulate --mode` (default preshape-friction)
+  --torque-limit  planning limits +-NM (default: the config's +-10 N m)
+  --plant         plant level (default: the config's, full)
+  --real-time     plant and controller on the wall clock at 1 kHz (default: lock-step)
+  --out DIR       node logs, params.yaml, summary.json and run.csv (default: out/launch)
+  --summary FILE  also write the end-of-motion summary there (JSON, `toc-ros simulate --json` keys)
+  --timeout S     give up when no summary comes within S seconds (default 120)
+EOF
+}
+
+repo=$(cd "$(dirname "$0")/.." && pwd)
+mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --mode) mode=${2:?--mode needs a value}; shift 2 ;;
+    --torque-limit) torque=${2:?--torque-limit needs a value}; shift 2 ;;
+    --plant) plant=${2:?--plant needs a value}; shift 2 ;;
+    --real-time) timing=realtime; shift ;;
+    --out) out=${2:?--out needs a value}; shift 2 ;;
+    --summary) summary=${2:?--summary needs a value}; shift 2 ;;
+    --timeout) timeout=${2:?--timeout needs a value}; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "launch: unknown option $1" >&2; usage >&2; exit 2 ;;
+  esac
+done
+
+if [ "${TOC_ROS_SKIP_SETUP:-0}" != 1 ]; then
+  source "$repo/scripts/setup_venv.sh"
+fi
+export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+out=${out:-$repo/out/launch}
+mkdir -p "$out/logs"
+out=$(cd "$out" && pwd)
+rm -f "$out/summary.json"
+
+args=(params --mode "$mode" --timing "$timing" --out "$out")
+[ -n "$torque" ] && args+=(--torque-limit "$torque")
+[ -n "$plant" ] && args+=(--plant "$plant")
+python -m toc_ros.nodes.launch_tools "${args[@]}" > "$out/params.yaml"
+
+if command -v ros2 >/dev/null 2>&1; then
+  runner="ros2 run toc_ros"
+else
+  runner="toc-ros-"
+fi
+
+pids=()
+names=()
+start() {
+  local node=$1 cmd
+  if [ "$runner" = "toc-ros-" ]; then cmd=("toc-ros-$node"); else cmd=(ros2 run toc_ros "$node"); fi
+  # setsid: each node leads its own process group, so a signal to the group also reaches the
+  # child of `ros2 run` (which does not forward signals), and Ctrl-C reaches only this script
+  setsid "${cmd[@]}" --ros-args --params-file "$out/params.yaml" > "$out/logs/$node.log" 2>&1 &
+  pids+=($!)
+  names+=("$node")
+}
+
+alive() { kill -0 -- "-$1" 2>/dev/null; }
+
+stop_all() {
+  local p t
+  for p in "${pids[@]}"; do kill -TERM -- "-$p" 2>/dev/null || true; done
+  for t in $(seq 1 15); do
+    local any=0
+    for p in "${pids[@]}"; do alive "$p" && any=1; done
+    [ $any = 0 ] && return 0
+    sleep 0.1
+  done
+  for p in "${pids[@]}"; do kill -KILL -- "-$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+
+interrupted=0
+trap 'interrupted=1' INT TERM
+
+echo "[launch] mode $mode, plant ${plant:-config}, limits ${torque:-config} N m, $timing; logs in $out/logs" >&2
+for node in evaluator plant controller preshaper planner; do start "$node"; done
+
+code=0
+start_s=$SECONDS
+while [ ! -f "$out/summary.json" ]; do
+  if [ $interrupted = 1 ]; then
+    echo "[launch] interrupted: stopping the nodes" >&2
+    stop_all
+    exit 0
+  fi
+  for i in "${!pids[@]}"; do
+    if ! kill -0 "${pids[$i]}" 2>/dev/null; then
+      echo "[launch] the ${names[$i]} node ended early; its log:" >&2
+      tail -n 20 "$out/logs/${names[$i]}.log" >&2
+      code=1
+      break 2
+    fi
+  done
+  if [ $((SECONDS - start_s)) -ge "$timeout" ]; then
+    echo "[launch] no summary after ${timeout} s; see $out/logs" >&2
+    code=1
+    break
+  fi
+  sleep 0.1
+done
+
+if [ $code = 0 ]; then
+  python -m toc_ros.nodes.launch_tools summary "$out/summary.json"
+  [ -n "$summary" ] && cp "$out/summary.json" "$summary"
+fi
+stop_all
+exit $code

@@ -1,0 +1,156 @@
+"""Speed of the node graph, measured in one run (not a test): `python -m toc_ros.nodes.bench`.
+
+1. The bare rclpy round trip between two processes on this machine: a JointState out, a
+   JointState back, each side blocking on its one subscription (the floor of any lock-step
+   loop; the best a 1 kHz lock-step loop can do is this rate / 1000 times real time).
+2. The lock-step loop with all five nodes in separate processes, per plant level: the
+   simulated time of the motion over its wall time, from the evaluator's summary.
+3. Real-time mode: the controller's and the plant's period jitter and overruns as they
+   report them on /diagnostics (the evaluator puts them in its summary).
+
+Prints a table, or one JSON object with --json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+from .graph import NodeGraph, isolated_env
+from .launch_tools import params as launch_params
+
+
+def _pong() -> int:
+    """Answer every joint_states message with a joint_commands message (bench helper process)."""
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from . import runtime, topics
+    from .convert import JointStateWriter, to_ns
+
+    rclpy.init()
+    node = Node("bench_pong")
+    sub = node.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, topics.LOOP,
+                                   callback_group=runtime.Bypass())
+    pub = node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
+    reader = runtime.DirectReader(node, [sub])
+    write = JointStateWriter(["joint1", "joint2"])
+    try:
+        while rclpy.ok():
+            if reader.wait(0.1)[0]:
+                while (m := reader.take(sub)) is not None:
+                    pub.publish(write(to_ns(m.header.stamp), velocity=[0.0, 0.0]))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+def roundtrip(domain_id: int, n: int = 3000) -> dict:
+    """Round trips per second between this process and a pong process."""
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from . import runtime, topics
+    from .convert import JointStateWriter, to_ns
+
+    env = isolated_env(domain_id)
+    pong = subprocess.Popen([sys.executable, "-m", "toc_ros.nodes.bench", "--pong"], env=env,
+                            start_new_session=True)
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    rclpy.init()
+    try:
+        node = Node("bench_ping")
+        sub = node.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None, topics.LOOP,
+                                       callback_group=runtime.Bypass())
+        pub = node.create_publisher(JointState, topics.JOINT_STATES, topics.LOOP)
+        reader = runtime.DirectReader(node, [sub])
+        write = JointStateWriter(["joint1", "joint2"])
+        end = time.monotonic() + 30
+        while (pub.get_subscription_count() == 0 or node.count_publishers(topics.JOINT_COMMANDS) == 0) \
+                and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        rates = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for k in range(n):
+                pub.publish(write(k, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]))
+                while True:
+                    reader.wait(1.0)
+                    m = reader.take(sub)
+                    if m is not None and to_ns(m.header.stamp) == k:
+                        break
+            rates.append(n / (time.perf_counter() - t0))
+        return {"round_trips_per_s": round(statistics.median(rates)), "bound_x_real_time":
+                round(statistics.median(rates) / 1000.0, 2)}
+    finally:
+        rclpy.try_shutdown()
+        pong.terminate()
+        pong.wait(timeout=5)
+
+
+def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = "preshape-friction",
+              timeout: float = 120.0) -> dict:
+    """One launch of the five nodes; the evaluator's summary."""
+    with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
+        with NodeGraph(tmp, domain_id) as g:
+            p = launch_params(mode, None, level, timing, tmp)["/**"]["ros__parameters"]
+            g.start_all(g.write_params(p))
+            return g.summary(timeout)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m toc_ros.nodes.bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--levels", nargs="+", default=["friction", "full"],
+                    choices=["ideal", "friction", "full"])
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--no-realtime", action="store_true")
+    ap.add_argument("--domain", type=int, default=90 + os.getpid() % 10)
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--pong", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.pong:
+        return _pong()
+    out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
+    out["roundtrip"] = roundtrip(args.domain)
+    out["lockstep"] = {}
+    for level in args.levels:
+        runs = [graph_run(args.domain, level)["real_time_factor"] for _ in range(args.repeats)]
+        out["lockstep"][level] = {"x_real_time": round(statistics.median(runs), 3),
+                                  "runs": [round(r, 3) for r in runs]}
+    if not args.no_realtime:
+        s = graph_run(args.domain, "full", "realtime")
+        out["realtime"] = {"controller": s.get("controller_jitter"), "plant": s.get("plant_jitter"),
+                           "mean_tracking_error_mm": s["mean_tracking_error_mm"]}
+    out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"machine: {out['cpus']} CPUs, load average {out['load_average_1min']} before, "
+          f"{out['load_average_1min_after']} after")
+    rt = out["roundtrip"]
+    print(f"bare rclpy round trip      {rt['round_trips_per_s']} /s  "
+          f"(lock-step bound {rt['bound_x_real_time']}x)")
+    for level, r in out["lockstep"].items():
+        print(f"lock-step, {level:<8} plant  {r['x_real_time']:.2f}x real time  (runs {r['runs']})")
+    if "realtime" in out:
+        for who in ("controller", "plant"):
+            j = out["realtime"][who] or {}
+            print(f"real time, {who:<10}      period error median {j.get('median_period_error_us')} us, "
+                  f"p99 {j.get('p99_period_error_us')} us, max {j.get('max_period_error_us')} us, "
+                  f"overruns {j.get('overruns')} of {j.get('ticks')} ticks")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,148 @@
+"""Start toc_ros nodes as processes and always stop them: used by the benchmark and the tests.
+
+Each node runs `python -m toc_ros.nodes.<name>_node` (the working tree's code when run from
+it) in its own process group, with the environment of one isolated run: a ROS_DOMAIN_ID of
+its own and discovery limited to this machine. `NodeGraph` is a context manager: leaving it
+stops every node it started (SIGTERM to the group, SIGKILL after a grace period), also when
+the body raised.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+NODES = ("evaluator", "plant", "controller", "preshaper", "planner")
+
+
+def isolated_env(domain_id: int, **extra) -> dict:
+    """Environment for one isolated run of the graph."""
+    env = dict(os.environ)
+    env.update({"ROS_DOMAIN_ID": str(domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                "PYTHONUNBUFFERED": "1"})
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+class NodeGraph:
+    """A set of node processes sharing one domain; stopped on exit.
+
+    Parameters
+    ----------
+    out_dir : where node logs go (`<node>.log`) and params files are written
+    domain_id : ROS_DOMAIN_ID of the run (0..101 on Linux)
+    env : extra environment variables
+    """
+
+    def __init__(self, out_dir, domain_id: int, env: dict | None = None):
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.env = isolated_env(domain_id, **(env or {}))
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._logs = {}
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop_all()
+        return False
+
+    def write_params(self, params: dict, name: str = "params.yaml") -> Path:
+        """A params file with one `/**` section (every node reads what it declares)."""
+        path = self.out / name
+        path.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}, sort_keys=False))
+        return path
+
+    def start(self, node: str, params_file=None, ros_args=(), key: str | None = None) -> subprocess.Popen:
+        """Start `node` ("plant", ...); `key` names the process when one node runs twice."""
+        key = key or node
+        cmd = [sys.executable, "-m", f"toc_ros.nodes.{node}_node", "--ros-args"]
+        if params_file is not None:
+            cmd += ["--params-file", str(params_file)]
+        cmd += list(ros_args)
+        log = open(self.out / f"{key}.log", "ab")
+        self._logs[key] = log
+        self.procs[key] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                           start_new_session=True)
+        return self.procs[key]
+
+    def start_all(self, params_file=None, nodes=NODES) -> None:
+        for n in nodes:
+            self.start(n, params_file)
+
+    def log(self, key: str) -> str:
+        path = self.out / f"{key}.log"
+        return path.read_text(errors="replace") if path.exists() else ""
+
+    def alive(self, key: str) -> bool:
+        p = self.procs.get(key)
+        return p is not None and p.poll() is None
+
+    def stop(self, key: str, sig=signal.SIGTERM, grace: float = 2.0) -> int | None:
+        """Signal the node's process group (sig None: already signalled); SIGKILL after
+        `grace` s. Returns the exit code."""
+        p = self.procs.pop(key, None)
+        if p is None:
+            return None
+        if sig is not None:
+            try:
+                os.killpg(p.pid, sig)
+            except ProcessLookupError:
+                pass
+        try:
+            code = p.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            code = p.wait()
+        try:
+            os.killpg(p.pid, signal.SIGKILL)  # anything the node left in its group
+        except ProcessLookupError:
+            pass
+        self._logs.pop(key).close()
+        return code
+
+    def stop_all(self, sig=signal.SIGTERM, grace: float = 2.0) -> dict:
+        keys = list(self.procs)
+        for k in keys:
+            try:
+                os.killpg(self.procs[k].pid, sig)
+            except ProcessLookupError:
+                pass
+        return {k: self.stop(k, None, grace) for k in keys}
+
+    def wait_for_file(self, path, timeout: float, what: str = "") -> Path:
+        """Wait until `path` exists; RuntimeError naming the dead node or the timeout."""
+        path = Path(path)
+        end = time.monotonic() + timeout
+        while not path.exists():
+            for k, p in self.procs.items():
+                if p.poll() is not None:
+                    raise RuntimeError(f"node {k} ended with code {p.returncode} while waiting for "
+                                       f"{what or path}; its log:\n{self.log(k)[-3000:]}")
+            if time.monotonic() > end:
+                raise RuntimeError(f"no {what or path} after {timeout} s")
+            time.sleep(0.05)
+        return path
+
+    def wait_for_log(self, key: str, text: str, timeout: float) -> None:
+        end = time.monotonic() + timeout
+        while text not in self.log(key):
+            if not self.alive(key):
+                raise RuntimeError(f"node {key} ended while waiting for {text!r}:\n{self.log(key)[-3000:]}")
+            if time.monotonic() > end:
+                raise RuntimeError(f"{key}: no {text!r} in the log after {timeout} s:\n"
+                                   f"{self.log(key)[-3000:]}")
+            time.sleep(0.05)
+
+    def summary(self, timeout: float = 60.0) -> dict:
+        """The evaluator's summary.json in the out dir (the evaluator's `output_dir` must be it)."""
+        path = self.wait_for_file(self.out / "summary.json", timeout, "evaluator summary")
+        return json.loads(path.read_text())

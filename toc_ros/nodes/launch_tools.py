@@ -1,0 +1,81 @@
+"""Helpers of scripts/launch.sh: the run's params file, and the summary table.
+
+    python -m toc_ros.nodes.launch_tools params --mode MODE [--torque-limit NM] [--plant LEVEL]
+        [--timing lockstep|realtime] [--out DIR]          > params.yaml
+    python -m toc_ros.nodes.launch_tools summary FILE     (prints the table)
+
+The params file has one `/**` section that every node reads (a node ignores the names it
+does not declare); the mode's preshaper stages come from `core.runner.MODES`, the same
+table `toc-ros simulate --mode` uses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import yaml
+
+from ..core.runner import MODES
+
+
+def params(mode: str, torque_limit: float | None, plant: str | None, timing: str, out_dir: str) -> dict:
+    p = {f"preshaper.{k}": v for k, v in MODES[mode].items()}
+    p.update({"profile": "trapezoid" if mode == "trapezoid" else "optimal", "timing": timing,
+              "mode_label": mode, "output_dir": out_dir, "wait_for_subscribers": 1})
+    if torque_limit is not None:
+        p["limits.torque_max"] = [float(torque_limit)] * 2
+        p["limits.torque_min"] = [-float(torque_limit)] * 2
+    if plant is not None:
+        p["plant.level"] = plant
+    return {"/**": {"ros__parameters": p}}
+
+
+def summary_table(s: dict) -> str:
+    pair = lambda v: " / ".join(f"{x:.2f}" for x in v)  # noqa: E731
+    rows = [
+        ("mode", f"{s.get('mode') or '?'} ({s.get('plant')} plant, {s.get('drive')} drive, "
+                 f"±{s.get('torque_limit_nm', 0):g} N m, {s.get('timing')})"),
+        ("motion time", f"{s['motion_time_s']:.3f} s"),
+        ("tracking error", f"mean {s['mean_tracking_error_mm']:.3f} mm, "
+                           f"max {s['max_tracking_error_mm']:.3f} mm"),
+        ("geometric error", f"mean {s['mean_geometric_error_mm']:.3f} mm, "
+                            f"max {s['max_geometric_error_mm']:.3f} mm"),
+        ("peak motor torque", f"{pair(s['max_abs_motor_torque_nm'])} N m (joint 1 / 2)"),
+        ("saturated", f"{100 * s['saturated_fraction']:.1f} % of the motion"),
+    ]
+    if s.get("real_time_factor"):
+        rows.append(("loop speed", f"{s['real_time_factor']:.2f}x real time ({s['simulated_time_s']:.3f} s "
+                                   f"simulated in {s['loop_wall_time_s']:.3f} s)"))
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="launch_tools")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("params")
+    p.add_argument("--mode", choices=list(MODES), default="preshape-friction")
+    p.add_argument("--torque-limit", type=float, default=None)
+    p.add_argument("--plant", choices=("ideal", "friction", "full"), default=None)
+    p.add_argument("--timing", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--out", default="")
+    s = sub.add_parser("summary")
+    s.add_argument("file")
+    args = ap.parse_args(argv)
+    if args.cmd == "params":
+        if args.torque_limit is not None and not args.torque_limit > 0:
+            print(f"launch: --torque-limit: expected a positive torque in N m, got {args.torque_limit}",
+                  file=sys.stderr)
+            return 2
+        yaml.safe_dump(params(args.mode, args.torque_limit, args.plant, args.timing, args.out), sys.stdout,
+                       sort_keys=False)
+        return 0
+    with open(args.file) as fh:
+        print(summary_table(json.load(fh)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
