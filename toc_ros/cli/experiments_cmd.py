@@ -41,9 +41,9 @@ def run(args) -> int:
     model = load_model(args.config)
     loop, backend = None, "offline"
     if args.ros:
-        from ..experiments.ros_loop import ros_closed_loop
+        from ..experiments.ros_loop import RosLoop
 
-        loop, backend = ros_closed_loop(), "ros"
+        loop, backend = RosLoop(args.out, args.config), "ros"
     outcome = run_experiments(model, args.out, settings, only, loop, backend)
     command = " ".join(["toc-ros experiments", "--out", shlex.quote(str(args.out))]
                        + (["--config", shlex.quote(args.config)] if args.config else [])

@@ -37,6 +37,31 @@ class Settings:
             raise InputError(f"experiments.trapezoid_accel: expected > 0 m/s², got {self.trapezoid_accel}")
 
 
+@dataclass(frozen=True)
+class LoopRun:
+    """One closed-loop run from a loop back end.
+
+    sim : runner.Simulation (its series draw the figures)
+    metrics : `metrics.evaluate` dict of the run (the numbers of the table)
+    offline_metrics : the offline runner's metrics of the same run, when the back end is not
+        the offline runner (for the comparison in the report); None otherwise
+    """
+
+    sim: object
+    metrics: dict
+    offline_metrics: dict | None = None
+
+
+def offline_loop(model, mode, plant, torque_limit, motion_time, accel) -> LoopRun:
+    """The offline closed loop: `runner.simulate`, as `toc-ros simulate` runs it."""
+    from ..core.metrics import evaluate
+    from ..core.runner import simulate
+
+    sim = simulate(model, mode, plant, torque_limit=torque_limit, motion_time=motion_time,
+                   trapezoid_accel=accel)
+    return LoopRun(sim, evaluate(model, sim.trajectory, sim.run, sim.reference))
+
+
 @dataclass
 class Results:
     """Everything the cases produced, by case key."""
@@ -44,6 +69,8 @@ class Results:
     plans: dict = field(default_factory=dict)  # "plan10", "plan30" -> PlanResult
     sims: dict = field(default_factory=dict)  # "pd10", ... -> runner.Simulation
     metrics: dict = field(default_factory=dict)  # same keys -> metrics.evaluate(...) dict
+    # run key -> (back end's metrics, offline runner's metrics), when the back end is not offline
+    comparisons: dict = field(default_factory=dict)
     sweep: list = field(default_factory=list)  # one dict per motion time
     identification: object = None  # identification.Identification
     openloop: object = None  # openloop.OpenLoopResult
@@ -58,7 +85,7 @@ class Context:
     model: object
     settings: Settings
     results: Results
-    closed_loop: Callable  # (model, mode, plant, torque_limit, motion_time, accel) -> Simulation
+    closed_loop: Callable  # (model, mode, plant, torque_limit, motion_time, accel) -> LoopRun
     plant: str = "full"
 
 
@@ -118,13 +145,12 @@ def plan_case(key: str, attr: str) -> Case:
 
 def sim_case(key: str, mode: str, attr: str, what: str) -> Case:
     def run(ctx: Context) -> str:
-        from ..core.metrics import evaluate
-
         limit = getattr(ctx.settings, attr)
-        sim = ctx.closed_loop(ctx.model, mode, ctx.plant, limit, None, ctx.settings.trapezoid_accel)
-        ctx.results.sims[key] = sim
-        m = evaluate(ctx.model, sim.trajectory, sim.run, sim.reference)
-        ctx.results.metrics[key] = m
+        run = ctx.closed_loop(ctx.model, mode, ctx.plant, limit, None, ctx.settings.trapezoid_accel)
+        ctx.results.sims[key] = run.sim
+        ctx.results.metrics[key] = m = run.metrics
+        if run.offline_metrics is not None:
+            ctx.results.comparisons[key] = (run.metrics, run.offline_metrics)
         return (f"tracking {m['mean_tracking_error_mm']:.3f} mm, geometric "
                 f"{m['mean_geometric_error_mm']:.3f} mm")
 
@@ -147,14 +173,14 @@ def sweep_times(t_opt: float, settings: Settings) -> np.ndarray:
 def sweep_case() -> Case:
     def point(i: int):
         def run(ctx: Context) -> str:
-            from ..core.metrics import evaluate
-
             s = ctx.settings
             t_opt = ctx.results.plans["plan10"].motion_time
             t = float(sweep_times(t_opt, s)[i])
-            sim = ctx.closed_loop(ctx.model, "trapezoid", ctx.plant, s.torque_limit, t, s.trapezoid_accel)
-            m = evaluate(ctx.model, sim.trajectory, sim.run, sim.reference)
-            traj = sim.trajectory
+            run = ctx.closed_loop(ctx.model, "trapezoid", ctx.plant, s.torque_limit, t, s.trapezoid_accel)
+            m = run.metrics
+            if run.offline_metrics is not None:
+                ctx.results.comparisons[f"sweep{i + 1}"] = (m, run.offline_metrics)
+            traj = run.sim.trajectory
             info = traj.meta["trapezoid"]
             row = {"motion_time_s": traj.duration, "requested_motion_time_s": t,
                    "optimal": i == 0,

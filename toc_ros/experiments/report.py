@@ -9,6 +9,8 @@ import os
 import platform
 from pathlib import Path
 
+import numpy as np
+
 from .. import __version__
 from .cases import describe
 from .runner import Outcome
@@ -50,6 +52,21 @@ def evaluate_rows(outcome: Outcome) -> list[dict]:
     return out
 
 
+def compare(pairs: dict) -> dict:
+    """Per run, the largest relative difference between the back end's metrics and the offline
+    runner's (over every number of `metrics.evaluate`), and which metric it is."""
+    out = {}
+    for key, (ours, offline) in pairs.items():
+        worst, name = 0.0, None
+        for k, ref in offline.items():
+            a, b = np.atleast_1d(np.asarray(ours[k], float)), np.atleast_1d(np.asarray(ref, float))
+            d = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-12)))
+            if d > worst or name is None:
+                worst, name = d, k
+        out[key] = {"max_relative_difference": worst, "metric": name}
+    return out
+
+
 def machine() -> dict:
     return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
             "cpus": os.cpu_count(), "python": platform.python_version()}
@@ -83,6 +100,7 @@ def report_dict(outcome: Outcome, config_file: str | None = None) -> dict:
         "friction_identification": (res.identification.friction.to_dict()
                                     if res.identification is not None else None),
         "open_loop": res.openloop.summary if res.openloop is not None else None,
+        "backend_vs_offline": compare(res.comparisons),
         "wall_time_s": outcome.wall_time_s,
         "steps": [{"label": label, "wall_time_s": dt} for label, dt in outcome.step_times],
         "load_average_before": list(outcome.load_before),
@@ -133,6 +151,16 @@ def markdown(rep: dict, command: str) -> str:
                          f"{r['paper_text']}. {r['why'] or 'No explanation recorded.'}")
     if not n_diff:
         lines.append("None.")
+    if rep["backend_vs_offline"]:
+        worst = max(v["max_relative_difference"] for v in rep["backend_vs_offline"].values())
+        lines += ["", "## ROS node graph vs offline runner", "",
+                  f"Every closed-loop number above comes from the node graph's evaluator. The same runs "
+                  f"on the offline runner agree to a relative {worst:.1e} at worst (over every metric "
+                  "of every run); the figures are drawn from the offline runs (the evaluator's CSV "
+                  "has no velocities). Node logs and each run's summary.json and run.csv are in ros/.",
+                  "", "| run | largest relative difference | metric |", "|---|---|---|"]
+        lines += [f"| {k} | {v['max_relative_difference']:.1e} | {v['metric']} |"
+                  for k, v in rep["backend_vs_offline"].items()]
     lines += ["", "## Runs", ""]
     lines += [f"- `{c['key']}`: {c['what']}" for c in rep["cases"]]
     if rep["sweep"]:

@@ -17,18 +17,10 @@ from pathlib import Path
 
 from ..core.errors import InputError
 from . import figures as _figures
-from .cases import CASES, Context, Results, Settings, Step, case
+from .cases import CASES, Context, Results, Settings, Step, case, offline_loop
 from .table import FIGURES, ROWS, Figure, Row
 
 FIGURE_COST = 1.5  # s, a priori wall time of one figure
-
-
-def offline_loop(model, mode, plant, torque_limit, motion_time, accel):
-    """The offline closed loop: `runner.simulate`, as `toc-ros simulate` runs it."""
-    from ..core.runner import simulate
-
-    return simulate(model, mode, plant, torque_limit=torque_limit, motion_time=motion_time,
-                    trapezoid_accel=accel)
 
 
 def select(only=None) -> tuple[list, list[Row], list[Figure]]:
@@ -67,8 +59,8 @@ class Outcome:
 class Progress:
     """Progress lines for a list of steps with a priori costs."""
 
-    def __init__(self, costs: list[float], stream=sys.stderr):
-        self.costs, self.stream = costs, stream
+    def __init__(self, costs: list[float], stream=None):
+        self.costs, self.stream = costs, stream or sys.stderr
         self.t0 = time.perf_counter()
         self.done_cost = 0.0
 
@@ -91,11 +83,11 @@ class Progress:
 
 def run_experiments(model, out_dir, settings: Settings | None = None, only=None,
                     closed_loop: Callable | None = None, backend: str = "offline",
-                    stream=sys.stderr) -> Outcome:
+                    stream=None) -> Outcome:
     """Run the set (or the cases in `only` and what they need) and draw its figures into out_dir.
 
-    closed_loop : (model, mode, plant, torque_limit, motion_time, accel) -> runner.Simulation;
-        default the offline runner. `backend` names it in the report.
+    closed_loop : (model, mode, plant, torque_limit, motion_time, accel) -> cases.LoopRun;
+        default `cases.offline_loop`. `backend` names it in the report.
     Returns the Outcome; `report.write_report(outcome)` writes results.json and results.md.
     """
     settings = settings or Settings()
@@ -113,7 +105,7 @@ def run_experiments(model, out_dir, settings: Settings | None = None, only=None,
         steps.append(Step(f"figure {f.file} ({f.paper})", FIGURE_COST,
                           lambda c, f=f: _draw(c, f, out_dir)))
     outcome = Outcome(ctx, cases, rows, figs, out_dir, backend, load_before=os.getloadavg())
-    progress = Progress([s.cost for s in steps], stream)
+    progress = Progress([s.cost for s in steps], stream or sys.stderr)
     for i, st in enumerate(steps):
         progress.start(i, st.label)
         t = time.perf_counter()
