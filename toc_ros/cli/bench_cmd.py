@@ -29,7 +29,7 @@ def register(sub):
                            f"{k}: {v[2]}." for k, v in TARGETS.items()))
     add_common(p)
     p.add_argument("target", choices=sorted(TARGETS), help="what to measure")
-    p.add_argument("--repeats", type=int, default=7, metavar="R", help="timed runs per case after one "
+    p.add_argument("--repeats", type=int, default=15, metavar="R", help="timed runs per case after one "
                    "warm-up run (default: %(default)s; the median is reported)")
     p.add_argument("--grids", default="100,500,1000,2000", metavar="N,N,...",
                    help="planner: grid sizes (default: %(default)s)")
@@ -53,9 +53,8 @@ def run(args) -> int:
 
 
 def _timed(fn, repeats: int):
-    """One warm-up call, then `repeats` calls; returns (last result, list of wall times)."""
-    fn()
-    times, out = [], None
+    """One warm-up call, then `repeats` timed calls; returns (last result, wall times in s)."""
+    out, times = fn(), []
     for _ in range(max(repeats, 1)):
         t0 = time.perf_counter()
         out = fn()
@@ -74,7 +73,7 @@ def bench_planner(args, progress) -> dict:
     """
     from ..core.errors import InputError
     from ..core.model import load_model
-    from ..core.planner import plan
+    from ..core.planner import METHODS, plan
     from ..core.planner.grid import path_grid
 
     model = load_model(args.config)
@@ -87,9 +86,9 @@ def bench_planner(args, progress) -> dict:
         t0 = time.perf_counter()
         path_grid(model, n)
         grid_time = time.perf_counter() - t0
-        for method in ("ni", "toppra"):
-            progress(f"{method} N={n} ({args.repeats} repeats)")
-            res, wall = _timed(lambda m=method, k=n: plan(model, method=m, grid_points=k), args.repeats)
+        for method in METHODS:
+            progress(f"{method} N={n}: warm-up and {args.repeats} repeats")
+            res, wall = _timed(lambda m=method, n=n: plan(model, method=m, grid_points=n), args.repeats)
             rows.append({"method": method, "grid_points": n,
                          "solve_time_s": statistics.median(wall), "solve_time_min_s": min(wall),
                          "motion_time_s": res.motion_time, "repeats": len(wall),

@@ -77,15 +77,10 @@ class PathGrid:
         The polynomial coefficients per cell are computed once per grid.
         """
         k, w = self.locate(s)
-        quintic, cubic = self._polynomials()
-        w = w[:, None]
-        qk, ck = quintic[k], cubic[k]  # (m, 6, n), (m, 4, 5n)
-        q = qk[:, 5]
-        for i in range(4, -1, -1):
-            q = qk[:, i] + w * q
-        c = ck[:, 3]
-        for i in range(2, -1, -1):
-            c = ck[:, i] + w * c
+        quintic, cubic = self._polynomials()  # (N, 6, ·), (N, 4, 5n): coefficients of w^0..w^5
+        powers = np.stack([np.ones_like(w), w, w * w, w**3, w**4, w**5], axis=1)
+        q = np.einsum("mij,mi->mj", quintic[k], powers)
+        c = np.einsum("mij,mi->mj", cubic[k], powers[:, :4])
         n = self.theta.shape[1]
         tip = q[:, n:] if self.tip is not None else None
         return (q[:, :n], *np.split(c, 5, axis=1), tip)

@@ -30,7 +30,6 @@ import numpy as np
 
 from ..errors import PlanningError
 
-BETA, ALPHA = 0, 1
 _BIG = 1e300
 _EPS_E = 1e-300
 
@@ -40,11 +39,10 @@ class Profile:
     """Result of the two sweeps on a grid of N cells."""
 
     x: np.ndarray          # (N+1,) ṡ² at the nodes
-    kind: np.ndarray       # (N,) BETA or ALPHA per cell
     u_left: np.ndarray     # (N,) control at the left node of each cell (m/s²)
     u_right: np.ndarray    # (N,) control at the right node
-    junctions: list = field(default_factory=list)  # see _splice
-    restart: np.ndarray | None = None  # (N+1,) nodes where x_b restarts on the MVC
+    junctions: list = field(default_factory=list)  # see _splice; these cells are split in `pieces`
+    restarts: list = field(default_factory=list)  # nodes where x_b restarts on the MVC
     switches: list = field(default_factory=list)  # (s, "alpha->beta" | "beta->alpha")
     touches: list = field(default_factory=list)  # nodes where the profile leaves the MVC (α -> β)
 
@@ -132,47 +130,45 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
     # ---------------------------------------------------------------- backward sweep (α)
     xb = [0.0] * (N + 1)
     ub = [0.0] * (N + 1)
-    xa = [math.inf] * (N + 1)
-    ua = [0.0] * (N + 1)
-    restart = [False] * (N + 1)
+    restarts = {}  # node -> the α-step's own (x, u) there before the restart on the MVC
     x = 0.0
     u = float(max(PA[N]))  # α at rest at the end
     ub[N] = u
-    for k in range(N - 1, -1, -1):
+    k = N
+    for row in reversed(back[:N]):
+        k -= 1
         if visc:
-            H0, L0, D0, R0, H1, L1, D1, R1, h, m, um = back[k]
+            H0, L0, D0, R0, H1, L1, D1, R1, h, m, um = row
         else:
-            H0, L0, R0, H1, L1, R1, h, m, um = back[k]
+            H0, L0, R0, H1, L1, R1, h, m, um = row
         Kp = x - h * u
         hi0 = H0 + R0 * Kp
         hi1 = H1 + R1 * Kp
-        lo0 = L0 + R0 * Kp
-        lo1 = L1 + R1 * Kp
-        if visc:
-            y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x))
-            hi0, hi1, lo0, lo1 = hi0 - D0 * y, hi1 - D1 * y, lo0 - D0 * y, lo1 - D1 * y
-        hi = hi0 if hi0 < hi1 else hi1
-        if lo0 <= hi and lo1 <= hi and 0.0 <= hi <= m:
+        y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x)) if visc else 0.0
+        # each joint's own interval is never empty (L < H): only the other joint's lo can cut
+        if hi0 - D0 * y < hi1 - D1 * y:
+            hi, feasible = hi0 - D0 * y, L1 + R1 * Kp - D1 * y <= hi0 - D0 * y
+        else:
+            hi, feasible = hi1 - D1 * y, L0 + R0 * Kp - D0 * y <= hi1 - D1 * y
+        if feasible and 0.0 <= hi <= m:
             x = hi
             u = (Kp - hi) / h
-            xa[k] = x
-            ua[k] = u
         else:
-            if lo0 <= hi and lo1 <= hi and hi >= 0.0:  # above the MVC by rounding only
-                xa[k], ua[k] = hi, (Kp - hi) / h
-            elif not Kp > m + h * um:
+            if feasible and hi >= 0.0:  # above the MVC by rounding only
+                restarts[k] = (hi, (Kp - hi) / h)
+            elif Kp > m + h * um:  # the α-curve has risen above the MVC
+                restarts[k] = (math.inf, 0.0)
+            else:
                 raise PlanningError(
                     f"the motion cannot come to rest at the end: maximum deceleration backward from "
                     f"the end falls to zero speed at s={s[k]:.4f} m (the limits cannot decelerate "
                     f"the arm there)")
             x, u = m, um
-            restart[k] = True
         xb[k] = x
         ub[k] = u
 
     # ---------------------------------------------------------------- forward sweep (β)
     xf = [0.0] * (N + 1)
-    kind = [BETA] * N
     uL = [0.0] * N
     uR = [0.0] * N
     junctions = []
@@ -183,9 +179,8 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
     hs = h_cells.tolist()
     on_b = False
     for k in range(N):
-        if on_b and not restart[k]:  # on an α-arc of x_b: reuse the backward step
-            kind[k] = ALPHA
-            uL[k] = ua[k]
+        if on_b and k not in restarts:  # on an α-arc of x_b: reuse the backward step
+            uL[k] = ub[k]
             uR[k] = ub[k + 1]
             x = xb[k + 1]
             xf[k + 1] = x
@@ -200,18 +195,16 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
         K = x + h * u
         hi0 = H0 + R0 * K
         hi1 = H1 + R1 * K
-        lo0 = L0 + R0 * K
-        lo1 = L1 + R1 * K
-        if visc:
-            y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x))
-            hi0, hi1, lo0, lo1 = hi0 - D0 * y, hi1 - D1 * y, lo0 - D0 * y, lo1 - D1 * y
-        hi = hi0 if hi0 < hi1 else hi1
-        feasible = lo0 <= hi and lo1 <= hi and hi >= 0.0
+        y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x)) if visc else 0.0
+        if hi0 - D0 * y < hi1 - D1 * y:
+            hi, feasible = hi0 - D0 * y, L1 + R1 * K - D1 * y <= hi0 - D0 * y
+        else:
+            hi, feasible = hi1 - D1 * y, L0 + R0 * K - D0 * y <= hi1 - D1 * y
+        feasible = feasible and hi >= 0.0
         if feasible and hi <= xb[k + 1]:
             if on_b:
                 switches.append((float(s[k]), "alpha->beta"))
                 touches.append(k)
-            kind[k] = BETA
             uL[k] = u
             u_next = (hi - K) / h
             uR[k] = u_next
@@ -225,11 +218,9 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
                 ext_x, ext_u = hi, (hi - K) / h
             else:  # the β-step leaves the admissible region: extend at constant u
                 ext_x, ext_u = K + h * u, u
-            junctions.append(_splice(k, s, h, x, u, ext_x, ext_u, xa[k], ua[k], xb[k + 1], ub[k + 1]))
+            xa, ua = restarts.get(k, (xb[k], ub[k]))
+            junctions.append(_splice(k, s, h, x, u, ext_x, ext_u, xa, ua, xb[k + 1], ub[k + 1]))
             switches.append((junctions[-1][1] + float(s[k]), "beta->alpha"))
-            kind[k] = ALPHA
-            uL[k] = ua[k]
-            uR[k] = ub[k + 1]
             x = xb[k + 1]
             on_b = True
         xf[k + 1] = x
@@ -237,8 +228,8 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
             raise PlanningError(
                 f"the motion stalls at s={s[k + 1]:.4f} m: the fastest admissible profile reaches zero "
                 f"speed before the end (the limits cannot move the arm along the path there)")
-    return Profile(np.array(xf), np.array(kind), np.array(uL), np.array(uR), junctions,
-                   np.array(restart), switches, touches)
+    return Profile(np.array(xf), np.array(uL), np.array(uR), junctions, sorted(restarts), switches,
+                   touches)
 
 
 def _splice(k, s, h, x0, u0, xb1, ub1, xa0, ua0, xe1, ue1):
