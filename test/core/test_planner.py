@@ -190,3 +190,14 @@ def test_profile_that_cannot_move_is_reported():
 
     with pytest.raises(PlanningError, match=r"stalls at s=0\.\d+ m"):
         plan(ToyModel(Pushed(), model.path), limits=limits(-3.0, 2.0), grid_points=100)
+
+
+def test_path_with_a_joint_space_cusp_is_refused():
+    """θ1 = s - s³/2 turns back at s = √(2/3) while θ2 stands still: θ′ = 0, no timing exists."""
+    from planner_toys import PolyPath
+
+    from toc_ros.core.errors import PathError
+
+    model = ToyModel(Serial2R(), PolyPath([0.0, 0.0], [[1.0, 0.0], [0.0, 0.0], [-0.5, 0.0]], 1.0))
+    with pytest.raises(PathError, match=r"all joints stop at once .* between s=0\.81\d+ and 0\.8\d+ m"):
+        plan(model, limits=limits((-30.0, -12.0), (30.0, 12.0)), grid_points=200)

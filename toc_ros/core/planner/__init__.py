@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..trajectory import Trajectory
 from .bounds import hold_check, limit_arrays, make_bounds
 from .grid import path_grid
 from .integrate import optimal_profile, pieces
@@ -46,10 +47,11 @@ REFINE = 8  # sub-cells per cell around an MVC touch
 
 @dataclass(frozen=True)
 class PhaseData:
-    """The phase plane of a plan, at the N + 1 grid nodes.
+    """The phase plane of a plan at the integration nodes (the grid's N + 1 nodes, the graded
+    rest cells and any refinement around MVC touches; m nodes).
 
-    s : (N+1,) m; s_dot : (N+1,) m/s, the optimal ṡ(s); s_dot_mvc : (N+1,) m/s, the velocity
-    limit curve (inf where nothing limits ṡ); t : (N+1,) s, the time law at the nodes;
+    s : (m,) m; s_dot : (m,) m/s, the optimal ṡ(s); s_dot_mvc : (m,) m/s, the velocity limit
+    curve (inf where nothing limits ṡ); t : (m,) s, the time law at the nodes;
     switching_points : the MVC's switching points with their kind; switches : the control
     switches of the optimal profile, (s, "alpha->beta" | "beta->alpha").
     """
@@ -66,7 +68,7 @@ class PhaseData:
 class PlanResult:
     """A time-optimal plan: the sampled trajectory plus how it was obtained."""
 
-    trajectory: object
+    trajectory: Trajectory
     motion_time: float
     phase: PhaseData
     method: str
@@ -96,7 +98,7 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     Returns
     -------
     PlanResult; `solve_time_s` covers limits to sampled trajectory, `meta["grid_time_s"]`
-    the one-off evaluation of the path dynamics on the grid (0 when cached).
+    the evaluation of the path dynamics on the grid (once per model and N; then a lookup).
 
     Raises
     ------
@@ -112,8 +114,11 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
         raise InputError(f"planner.sample_period: expected a number in (0, 0.1] s, got {sample_period!r}")
     if limits is None:
         limits = model.config.limits
-    cached = _is_cached(model, grid_points)
-    grid = path_grid(model, grid_points)
+    tg = time.perf_counter()
+    grid = path_grid(model, grid_points)  # cached per (path, arm, N): limit-independent
+    grid_time = time.perf_counter() - tg
+    if grid.a.shape[1] > 2:
+        raise InputError(f"model: the planner handles one or two joints, got {grid.a.shape[1]}")
     tmin, tmax = limit_arrays(limits, grid.a.shape[1])
     hold_check(grid.s, grid.c, tmin, tmax)
     if method == "ni":
@@ -145,7 +150,6 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     phase = PhaseData(s_nodes, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,
                       tuple(sw), switches)
     solve = time.perf_counter() - t0
-    grid_time = 0.0 if cached else grid.eval_time_s
     result_meta = {"grid_time_s": grid_time, "pieces": len(cols[0]), **extra}
     log.debug("plan %s N=%d: T=%.5f s in %.2f ms", method, grid_points, motion_time, solve * 1e3)
     return PlanResult(traj, motion_time, phase, method, int(grid_points), solve - grid_time, result_meta)
@@ -191,16 +195,6 @@ def _solve_ni(grid, tmin, tmax, friction):
         s = np.insert(s, at, extra)
         fp, a, b, c = (np.insert(v, at, e, axis=0) for v, e in ((fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
         h = np.diff(s)
-
-
-def _is_cached(model, grid_points) -> bool:
-    from . import grid as _g
-
-    try:
-        per_path = _g._cache.get(model.path)
-    except TypeError:
-        return False
-    return bool(per_path) and (id(model.arm), grid_points) in per_path
 
 
 def _node_times(cols, t_start, s_nodes):

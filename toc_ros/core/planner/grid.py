@@ -38,19 +38,20 @@ MIN_INTERVALS_PER_PIECE = 8
 
 @dataclass(frozen=True)
 class PathGrid:
-    """Path and dynamics at the N + 1 grid nodes (arrays (N+1,) or (N+1, n))."""
+    """Path and dynamics at the grid nodes (M = N + 2 END_GRADING - 1 of them; arrays (M,) or
+    (M, n))."""
 
     s: np.ndarray
-    h: np.ndarray  # (N,) cell lengths
+    h: np.ndarray  # (M-1,) cell lengths
     theta: np.ndarray
     dtheta: np.ndarray
     ddtheta: np.ndarray
     a: np.ndarray
     b: np.ndarray
     c: np.ndarray
-    piece_nodes: np.ndarray  # node indices of the spline knots (0 and N included)
+    piece_nodes: np.ndarray  # node indices of the spline knots (0 and M-1 included)
     eval_time_s: float
-    tip: tuple | None = None  # tip position, dP/ds, d²P/ds² at the nodes (each (N+1, 2)) if known
+    tip: tuple | None = None  # tip position, dP/ds, d²P/ds² at the nodes (each (M, 2)) if known
 
     @property
     def n_intervals(self) -> int:
@@ -185,10 +186,14 @@ def _nodes(length, knots, n):
 
 def _check_cusps(s, fp):
     """Refuse a path on which every joint stops at once (θ′(s) = 0): it cannot be timed there."""
-    scale = np.max(np.abs(fp))
-    still = np.abs(fp) <= 1e-12 * scale
-    flips = (np.sign(fp[:-1]) * np.sign(fp[1:]) < 0) | (still[:-1] & still[1:])
-    cusp = np.all(flips, axis=1)
+    fp = np.where(np.abs(fp) <= 1e-12 * np.max(np.abs(fp)), 0.0, fp)
+    flip = np.sign(fp[:-1]) * np.sign(fp[1:]) <= 0  # reverses in the cell, or stands at an end
+    cusp = np.all(flip, axis=1)
+    if np.any(cusp):  # the joints that reverse must do so at the same place in the cell
+        with np.errstate(invalid="ignore", divide="ignore"):
+            w = np.where(flip, fp[:-1] / (fp[:-1] - fp[1:]), np.nan)  # nan: a joint at rest
+        spread = np.nanmax(w, axis=1, initial=0.0) - np.nanmin(w, axis=1, initial=1.0)
+        cusp &= spread < 0.1
     if np.any(cusp):
         k = int(np.argmax(cusp))
         raise PathError(f"path: all joints stop at once (θ′(s) = 0) between s={s[k]:.4f} and "

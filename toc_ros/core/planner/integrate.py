@@ -144,12 +144,14 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
         Kp = x - h * u
         hi0 = H0 + R0 * Kp
         hi1 = H1 + R1 * Kp
-        y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x)) if visc else 0.0
+        if visc:
+            y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x))
+            hi0, hi1, L0, L1 = hi0 - D0 * y, hi1 - D1 * y, L0 - D0 * y, L1 - D1 * y
         # each joint's own interval is never empty (L < H): only the other joint's lo can cut
-        if hi0 - D0 * y < hi1 - D1 * y:
-            hi, feasible = hi0 - D0 * y, L1 + R1 * Kp - D1 * y <= hi0 - D0 * y
+        if hi0 < hi1:
+            hi, feasible = hi0, L1 + R1 * Kp <= hi0
         else:
-            hi, feasible = hi1 - D1 * y, L0 + R0 * Kp - D0 * y <= hi1 - D1 * y
+            hi, feasible = hi1, L0 + R0 * Kp <= hi1
         if feasible and 0.0 <= hi <= m:
             x = hi
             u = (Kp - hi) / h
@@ -185,8 +187,10 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
             x = xb[k + 1]
             xf[k + 1] = x
             continue
-        if on_b:  # at an MVC node of x_b: try to accelerate again
+        if on_b:  # at an MVC node of x_b: leave the MVC, accelerate again (α -> β)
             u = float(np.min(PB[k] - Q[k] * x - D[k] * math.sqrt(x)))
+            switches.append((float(s[k]), "alpha->beta"))
+            touches.append(k)
         if visc:
             H0, L0, D0, R0, H1, L1, D1, R1 = fwd[k + 1]
         else:
@@ -195,25 +199,20 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
         K = x + h * u
         hi0 = H0 + R0 * K
         hi1 = H1 + R1 * K
-        y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x)) if visc else 0.0
-        if hi0 - D0 * y < hi1 - D1 * y:
-            hi, feasible = hi0 - D0 * y, L1 + R1 * K - D1 * y <= hi0 - D0 * y
+        if visc:
+            y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x))
+            hi0, hi1, L0, L1 = hi0 - D0 * y, hi1 - D1 * y, L0 - D0 * y, L1 - D1 * y
+        if hi0 < hi1:
+            hi, feasible = hi0, L1 + R1 * K <= hi0 and hi0 >= 0.0
         else:
-            hi, feasible = hi1 - D1 * y, L0 + R0 * K - D0 * y <= hi1 - D1 * y
-        feasible = feasible and hi >= 0.0
+            hi, feasible = hi1, L0 + R0 * K <= hi1 and hi1 >= 0.0
         if feasible and hi <= xb[k + 1]:
-            if on_b:
-                switches.append((float(s[k]), "alpha->beta"))
-                touches.append(k)
             uL[k] = u
             u_next = (hi - K) / h
             uR[k] = u_next
             x, u = hi, u_next
             on_b = False
         else:
-            if on_b:
-                switches.append((float(s[k]), "alpha->beta"))
-                touches.append(k)
             if feasible:
                 ext_x, ext_u = hi, (hi - K) / h
             else:  # the β-step leaves the admissible region: extend at constant u

@@ -69,7 +69,8 @@ def switching_points(bounds, x_mvc, u_mvc, x_profile, friction=None, dtheta=None
     # tangent points: 2u* - dx_mvc/ds from + to -
     if np.count_nonzero(finite) > 2:
         slope = np.full_like(x_mvc, np.nan)
-        slope[1:-1] = (x_mvc[2:] - x_mvc[:-2]) / (s[2:] - s[:-2])
+        with np.errstate(invalid="ignore"):  # inf - inf where nothing limits ṡ
+            slope[1:-1] = (x_mvc[2:] - x_mvc[:-2]) / (s[2:] - s[:-2])
         F = 2.0 * u_mvc - slope
         ok = np.isfinite(F[:-1]) & np.isfinite(F[1:])
         for k in np.nonzero(ok & (F[:-1] > 0) & (F[1:] <= 0))[0]:
