@@ -11,8 +11,9 @@ control itself is the straight line between the pointwise controls at the cell's
 (the trapezoidal rule integrates exactly that line), so s̈ at a sample is that line
 evaluated at the sample's s. The torque recomputed from (θ, θ̇, θ̈) is then at the limit
 within O(h²) everywhere, switch instants included (a sample at a switch takes the piece
-that starts there: s̈ is right-continuous). Last, s̈ is moved into [α, β] at the sample's
-own state (`project_controls`); the change is recorded in the trajectory's meta.
+that starts there: s̈ is right-continuous). Last, where a sample's torque is still beyond a
+limit, its s̈ is moved into [α, β] at that sample's own state (`project_controls`); the
+worst ratio before and the largest change are recorded in the trajectory's meta.
 
 Samples are at t_j = j Δt up to the first t_j >= T; a sample at or after T is at rest at
 the end (s̈ = 0), so every sample lies on the uniform clock.
