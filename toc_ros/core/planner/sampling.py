@@ -94,10 +94,10 @@ def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tma
     inside the limits). Returns (s̈, rigid torque, torque, facts): the worst torque / limit
     before, the largest change of s̈ and the number of samples changed.
     """
-    ratio = np.max(np.maximum(torque / tmax, torque / tmin), axis=1)
-    bad = np.nonzero(ratio > 1.0)[0]
-    info = {"unprojected_max_torque_ratio": float(ratio.max()), "projection_max_m_s2": 0.0,
-            "projected_samples": int(len(bad))}
+    bad = np.nonzero(np.any((torque > tmax) | (torque < tmin), axis=1))[0]
+    worst = torque[bad] if len(bad) else torque
+    info = {"unprojected_max_torque_ratio": float(np.max(np.maximum(worst / tmax, worst / tmin))),
+            "projection_max_m_s2": 0.0, "projected_samples": int(len(bad))}
     if len(bad) == 0:
         return sdd, rigid, torque, info
     bounds = make_bounds(s[bad], a[bad], b[bad], c[bad], tmin, tmax, friction, fp[bad], s_dot=sd[bad])
