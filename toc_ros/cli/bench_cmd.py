@@ -20,6 +20,7 @@ TARGETS = {
              "plant level, against real time"),
     "plant": ("toc_ros.cli.plant_bench", "bench_plant", "the simulated plant per level against real "
               "time, and its memory over 60 s"),
+    "all": (__name__, "bench_all", "every other target in turn, in this one process"),
 }
 
 
@@ -50,6 +51,19 @@ def run(args) -> int:
         for line in result.get("table", []):
             print(line)
     return 0
+
+
+def bench_all(args, progress) -> dict:
+    """Every other target in registry order; rows tagged with their target, tables concatenated."""
+    results, rows, table = {}, [], []
+    for name, (module, func, _) in TARGETS.items():
+        if name == "all":
+            continue
+        res = getattr(importlib.import_module(module), func)(args, lambda m, n=name: progress(f"{n}: {m}"))
+        results[name] = res
+        rows += [{"target": name, **r} for r in res.get("rows", [])]
+        table += [f"== {name}", *res.get("table", []), ""]
+    return {"rows": rows, "targets": results, "table": table}
 
 
 def _timed(fn, repeats: int):
