@@ -19,7 +19,7 @@ def register(sub):
                        "results.md (our numbers beside the paper's) and the figures into DIR. "
                        "Progress goes to stderr.")
     add_common(p)
-    p.add_argument("--out", metavar="DIR", default="experiments",
+    p.add_argument("--out", metavar="DIR", default="out/experiments",
                    help="output directory (default: %(default)s)")
     p.add_argument("--ros", action="store_true",
                    help="run the closed-loop cases through the ROS node graph in lock-step")

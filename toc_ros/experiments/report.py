@@ -142,8 +142,9 @@ def markdown(rep: dict, command: str) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for i, r in enumerate(rows, 1):
-        lines.append(f"| {i} | {r['quantity']} | {r['unit']} | {r['paper_text']} | {_num(r['ours'])} | "
-                     f"{r['expected']} | {STATUS_TEXT[r['status']]} | {r['note']} |")
+        cells = [str(i), r["quantity"], r["unit"], r["paper_text"], _num(r["ours"]), r["expected"],
+                 STATUS_TEXT[r["status"]], r["note"]]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     lines += ["", f"## Rows that differ from the paper by more than expected ({n_diff})", ""]
     for i, r in enumerate(rows, 1):
         if r["status"] in ("differs", "failed"):

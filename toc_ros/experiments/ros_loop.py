@@ -31,12 +31,16 @@ class RosUnavailable(TocError, RuntimeError):
 class RosLoop:
     """Loop back end: one lock-step launch of the node graph per closed-loop run.
 
+    `overhead_s` is the a priori cost of a launch beyond the offline run (for progress).
+
     Parameters
     ----------
     out_dir : the experiments' output directory (runs go into out_dir/ros/NN_mode)
     config_file : the YAML config the nodes load (None: the default)
     domain_id : ROS_DOMAIN_ID of the runs (default: one from 20..59 by process id)
     """
+
+    overhead_s = 12.0  # s: five node processes start, discover each other and plan
 
     def __init__(self, out_dir, config_file: str | None = None, domain_id: int | None = None,
                  timeout: float = RUN_TIMEOUT):

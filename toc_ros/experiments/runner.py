@@ -12,7 +12,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..core.errors import InputError
@@ -100,7 +100,9 @@ def run_experiments(model, out_dir, settings: Settings | None = None, only=None,
     cases, rows, figs = select(only)
     results = Results(path_length=float(model.path.length))
     ctx = Context(model, settings, results, closed_loop or offline_loop, plant)
-    steps: list[Step] = [st for c in cases for st in c.steps(settings)]
+    overhead = float(getattr(ctx.closed_loop, "overhead_s", 0.0))  # a back end's cost per run
+    steps: list[Step] = [replace(st, cost=st.cost + overhead) if c.closed_loop else st
+                         for c in cases for st in c.steps(settings)]
     for f in figs:
         steps.append(Step(f"figure {f.file} ({f.paper})", FIGURE_COST,
                           lambda c, f=f: _draw(c, f, out_dir)))

@@ -121,7 +121,7 @@ ROWS: tuple[Row, ...] = (
         "1.1 m over 1.17 s"),
     Row("peak_tip_speed", "peak tip speed, ±10 N m", "m/s", ("plan10",), _traj_max("tip_speed"), 1.8, "1.8",
         rel(0.1), "depends on where the path bends (our path is a reconstruction of Fig 12)"),
-    Row("peak_tip_accel", "peak tip acceleration |s̈| of the optimal, ±10 N m", "m/s²", ("plan10",),
+    Row("peak_tip_accel", "peak tip acceleration (largest s̈) of the optimal, ±10 N m", "m/s²", ("plan10",),
         _traj_max("s_ddot"), 8.0, "8.0", rel(0.2),
         "the paper sets the trapezoid's acceleration to this; we keep the paper's 8.0 m/s² for the trapezoid",
         "the acceleration the torque limits allow depends on the arm's inertia along the path; our path "
