@@ -75,7 +75,6 @@ class Results:
     identification: object = None  # identification.Identification
     openloop: object = None  # openloop.OpenLoopResult
     path_length: float = 0.0  # m
-    timings: dict = field(default_factory=dict)  # step label -> wall time, s
 
 
 @dataclass
