@@ -136,7 +136,8 @@ ROWS: tuple[Row, ...] = (
         "our PD's error is almost all lag along the path (geometric/tracking = {pd10_geom_share:.2f}, "
         "paper 0.41); a lag along the path leaves the path only where it bends, and our path is gentle "
         "(max curvature {max_curvature:.1f} 1/m). The real arm adds errors across the path that our plant "
-        "has no source for (base-frame structural modes, link flexibility, encoder mounting)"),
+        "has no source for (the base frame's structural modes, which limited the paper's gains; link "
+        "flexibility)"),
     Row("pd10_peak_torque", "pd: peak actual torque (applied, 5 ms mean), ±10 N m", "N m", ("pd10",),
         _m("pd10", "max_abs_applied_torque_nm"), 15.0, "≈ 15 (overshoot after each switch)", abs_(3.0),
         "rigid-body torque of the actual motion; the nominal never exceeds 10"),
@@ -192,8 +193,8 @@ ROWS: tuple[Row, ...] = (
         "with the acceleration fixed at 8 m/s², our trapezoid's largest torque is the one that "
         "accelerates the arm from rest ({trap_peak_min:.1f} to {trap_peak_max:.1f} N m over the sweep); the "
         "speed-dependent torque while cruising does grow ({cruise_ratio:.1f}× from the longest to the "
-        "optimal time, next row) but stays below it on our gentle path. On the paper's path the "
-        "speed-dependent (centripetal) torque dominates"),
+        "optimal time, next row) but stays below it on our gentle path. That the paper's required "
+        "torque grows steeply means that there the speed-dependent part dominates"),
     Row("sweep_cruise_torque", "trapezoid sweep: max torque while cruising, optimal time / longest",
         "×", ("sweep",), _sweep_ratio("max_cruise_torque_nm"), None, "–", NONE,
         "the speed-dependent part of the required torque"),
