@@ -5,8 +5,10 @@ keeps the order of `runner.run_closed_loop` exactly: `controller.reset()` when t
 starts, then at tick i `command = controller.update(y_i, p_i)` with p_i the encoder position
 of the state for that tick; after the last sample y is held (the arm holds the end point).
 Starting needs the arm at the reference's first point; a controller restarted in the middle
-of a motion may instead rejoin the reference at the sample nearest the arm, if the arm is
-moving and that sample is within the tolerance.
+of a motion may instead rejoin the reference at the sample whose nominal position is nearest
+the arm, if the arm is moving and that sample is within the rejoin tolerance. (The nominal
+θ_d, not y, fixes the time: the preshaped y runs ahead of the nominal by the correction z,
+some mrad at peak torque, which would put the rejoin several samples late.)
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ class ReferenceFollower:
     rejoin_speed : float
         Smallest joint speed, rad/s, at which a moving arm may rejoin a reference mid-way
         (inf: never).
+    rejoin_tolerance : float
+        Largest |p − y_k| per joint, rad, at the sample a moving arm rejoins.
 
     Examples
     --------
@@ -39,14 +43,17 @@ class ReferenceFollower:
     ([0.0, 0.0], [1.0, 0.0], True)
     """
 
-    def __init__(self, controller, start_tolerance: float, rejoin_speed: float = np.inf):
-        if not (np.isfinite(start_tolerance) and start_tolerance > 0):
-            raise ConfigError(f"start_tolerance: expected a positive angle in rad, got {start_tolerance!r}")
+    def __init__(self, controller, start_tolerance: float, rejoin_speed: float = np.inf,
+                 rejoin_tolerance: float = 0.02):
+        for name, v in (("start_tolerance", start_tolerance), ("rejoin_tolerance", rejoin_tolerance)):
+            if not (np.isfinite(v) and v > 0):
+                raise ConfigError(f"{name}: expected a positive angle in rad, got {v!r}")
         if not rejoin_speed > 0:
             raise ConfigError(f"rejoin_speed: expected a positive speed in rad/s, got {rejoin_speed!r}")
         self.controller = controller
         self.start_tolerance = float(start_tolerance)
         self.rejoin_speed = float(rejoin_speed)
+        self.rejoin_tolerance = float(rejoin_tolerance)
         self.y = None
         self.index = 0
 
@@ -59,20 +66,23 @@ class ReferenceFollower:
         """True once every sample of the reference has been commanded (then y is held)."""
         return self.y is not None and self.index >= len(self.y)
 
-    def start_index(self, y, position, velocity, rejoin: bool = True) -> int:
+    def start_index(self, y, position, velocity, rejoin: bool = True, nominal=None) -> int:
         """Tick at which reference `y` can start for an arm at `position` (rad) moving at
-        `velocity` (rad/s): 0 at its first point, or (with `rejoin`) the nearest sample for
-        a moving arm rejoining it. Raises InputError with the reason otherwise."""
+        `velocity` (rad/s): 0 at its first point, or (with `rejoin`) the sample whose
+        `nominal` position (m, 2) — default y — is nearest a moving arm. Raises InputError
+        with the reason otherwise."""
         y = np.asarray(y, float)
         p = np.asarray(position, float)
         gap = np.abs(p - y[0])
-        if np.all(gap <= self.start_tolerance):
-            return 0
-        if rejoin and np.max(np.abs(velocity)) >= self.rejoin_speed:
-            dist = np.max(np.abs(y - p), axis=1)
+        moving = np.max(np.abs(velocity)) >= self.rejoin_speed
+        if rejoin and moving:  # a moving arm is somewhere along it, not at its start
+            path = y if nominal is None else np.asarray(nominal, float)
+            dist = np.max(np.abs(path - p), axis=1)
             k = int(np.argmin(dist))
-            if dist[k] <= self.start_tolerance:
+            if dist[k] <= self.rejoin_tolerance:
                 return k
+        elif np.all(gap <= self.start_tolerance):
+            return 0
         raise InputError(f"first point {np.round(y[0], 6).tolist()} rad is {np.round(gap, 6).tolist()} "
                          f"rad from the arm at {np.round(p, 6).tolist()} rad (start tolerance "
                          f"{self.start_tolerance:g} rad)")

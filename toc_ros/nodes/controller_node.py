@@ -53,6 +53,8 @@ class ControllerSettings:
     rejoin_speed: float = spec(0.05, doc="a controller (re)started while the arm moves faster than "
                                "this rejoins a reference at its nearest sample", unit="rad/s", lo=0.0,
                                lo_open=True)
+    rejoin_tolerance: float = spec(0.02, doc="largest distance of each joint from the reference "
+                                   "sample a moving arm rejoins", unit="rad", lo=0.0, lo_open=True)
     state_timeout_periods: int = spec(10, doc="realtime: joint_states silent this many control "
                                       "periods stops the arm", lo=1)
     lockstep_timeout: float = spec(1.0, doc="lockstep: joint_states silent this long (wall time) "
@@ -92,6 +94,7 @@ class ControllerNode(runtime.GraphNode):
         self.lockstep = s.timing == "lockstep"
         self.follower = self._make_follower()
         self.ref = None            # RefData being followed
+        self.done = None           # the last one completed (lock-step), so a repeat is ignored
         self.pending = None        # RefData waiting for a state to start on
         self.fresh = True          # no reference followed yet: a moving arm may be rejoined
         self.stopped = None        # reason of the last safe stop
@@ -113,6 +116,8 @@ class ControllerNode(runtime.GraphNode):
         self.state_sub = self.create_subscription(JointState, topics.JOINT_STATES, lambda m: None,
                                                   topics.LOOP, callback_group=runtime.Bypass())
         self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
+        self.plan = None           # the latest plan: its nominal positions time a rejoin
         self.reader = runtime.DirectReader(self, [self.state_sub])
 
     # ------------------------------------------------------------------ executor thread
@@ -131,6 +136,12 @@ class ControllerNode(runtime.GraphNode):
         else:
             self.events.put(("reference", RefData(a.positions, a.velocities, a.effort)))
         self.reader.wake()
+
+    def _on_plan(self, msg: JointTrajectory) -> None:
+        try:
+            self.events.put(("plan", read_trajectory(msg, self.names, "planned_trajectory")))
+        except TocError:
+            pass  # only used to time a rejoin; the preshaper reports a bad plan
 
     # ------------------------------------------------------------------ main loop
 
@@ -203,7 +214,7 @@ class ControllerNode(runtime.GraphNode):
             self.counts["completed"] += 1
             self.get_logger().info(f"reference done after {self.follower.index} ticks; holding the "
                                    "final state (lock-step: simulated time stops)")
-            self.ref = None
+            self.ref, self.done = None, self.ref
             self.follower.stop()
 
     def _tick_realtime(self) -> None:
@@ -248,13 +259,13 @@ class ControllerNode(runtime.GraphNode):
     def _try_start(self, st: State) -> bool:
         ref = self.pending
         need = self.params.settings.wait_for_subscribers
-        if need and self.count_subscribers(topics.CONTROLLER_STATE) < need:
+        if need and self.state_pub.get_subscription_count() < need:  # matched, not just known
             return False
         self.pending = None
         follower = self._make_follower()  # current gains and tolerances
         try:
             index = follower.start_index(ref.y, st.position, st.velocity,
-                                         rejoin=self.fresh and self.ref is None)
+                                         rejoin=self.fresh and self.ref is None, nominal=self._nominal(ref))
         except InputError as exc:
             self.counts["rejected"] += 1
             self._reason(f"rejected reference_trajectory: {exc}; keeping the last valid one", error=True)
@@ -278,13 +289,18 @@ class ControllerNode(runtime.GraphNode):
                 return
             if kind == "reference":
                 self._new_reference(value)
+            elif kind == "plan":
+                self.plan = value
             elif kind == "rejected":
                 self.counts["rejected"] += 1
                 self._reason(f"rejected {value}; keeping the last valid one", error=True)
 
     def _new_reference(self, ref: RefData) -> None:
-        if self.ref is not None and np.array_equal(ref.y, self.ref.y):
-            return  # the same reference again (a restarted preshaper): keep going
+        for same in (self.ref, self.done):
+            if same is not None and np.array_equal(ref.y, same.y):
+                # the same reference again (a restarted preshaper): keep going / stay put
+                self.get_logger().info("reference_trajectory received again, unchanged: ignored")
+                return
         self.pending = ref
         st = self.last
         if self.lockstep and st is not None and st.ns != self.answered_ns:
@@ -298,17 +314,25 @@ class ControllerNode(runtime.GraphNode):
         silent = time.monotonic() - self.last.wall
         if silent > limit:
             self.follower.stop()
-            self.ref, self.pending = None, None
+            self.ref, self.pending, self.done = None, None, None
             self.counts["safe_stops"] += 1
             self.stopped = f"joint_states silent for {1e3 * silent:.1f} ms (limit {1e3 * limit:.1f} ms)"
             self._send(self.last.ns, np.zeros(2))
             self._reason(f"safe stop: {self.stopped}; zero command sent, waiting for a new "
                          "reference_trajectory", error=True)
 
+    def _nominal(self, ref: RefData):
+        """θ_d along the reference, from the plan it was shaped from (its velocities are the
+        plan's, sample for sample; the settle time holds the end), or None."""
+        p = self.plan
+        if p is None or len(p) > len(ref.y) or not np.array_equal(p.velocities, ref.velocity[:len(p)]):
+            return None
+        return np.concatenate([p.positions, np.repeat(p.positions[-1:], len(ref.y) - len(p), axis=0)])
+
     def _make_follower(self) -> ReferenceFollower:
         cfg, s = self.params.config, self.params.settings
         return ReferenceFollower(PDController.from_config(cfg.controller, self.mode), s.start_tolerance,
-                                 s.rejoin_speed)
+                                 s.rejoin_speed, s.rejoin_tolerance)
 
     def _reason(self, text: str, error: bool = False) -> None:
         self.last_reason = text

@@ -70,6 +70,7 @@ class EvaluatorNode(runtime.GraphNode):
         self.history = collections.deque(maxlen=20000)
         self.tick_history = collections.deque(maxlen=20000)
         self.start_ns = None      # stamp of the latest tick 0
+        self.scored = None        # (plan, reference) of the motion being recorded
         self.next_live = 0
         self.wall = None
         self.reports = {}  # latest /diagnostics key-values of the plant and the controller
@@ -131,7 +132,7 @@ class EvaluatorNode(runtime.GraphNode):
                 return
             setattr(self, "plan" if kind == "plan" else "reference", value)
             if self.recorder is None and self.start_ns is not None:
-                self._start()
+                self._start()  # a motion was waiting for these
 
     def _tick(self, msg) -> None:
         since_ns, ns, y, pos, vel, cmd, sat = read_controller_state(msg)
@@ -152,6 +153,7 @@ class EvaluatorNode(runtime.GraphNode):
             self.recorder = None  # starts when both have been read
             return
         ns = self.start_ns
+        self.scored = (self.plan, self.reference)  # what this motion is scored against
         self.recorder = RunRecorder(len(self.reference), self.period, ns)
         self.next_live = ns
         for sample in self.history:
@@ -167,9 +169,9 @@ class EvaluatorNode(runtime.GraphNode):
         if rec is None:
             return
         rec.add_sample(ns, theta, theta_dot, torque, sat)
-        if ns >= self.next_live and self.plan is not None:
+        if ns >= self.next_live:
             t = (ns - rec.start_ns) / NS
-            track, geom = metrics.tip_errors(self.model, theta[None], metrics.nominal_at(self.plan, [t]))
+            track, geom = metrics.tip_errors(self.model, theta[None], metrics.nominal_at(self.scored[0], [t]))
             live = Vector3Stamped()
             live.header.stamp = stamp(ns)
             live.vector.x, live.vector.y, live.vector.z = float(track[0]), float(geom[0]), t
@@ -182,10 +184,11 @@ class EvaluatorNode(runtime.GraphNode):
         rec, self.recorder, self.start_ns = self.recorder, None, None
         wall = time.monotonic() - self.wall
         s = self.params.settings
+        plan, reference = self.scored
         try:
-            run = rec.result(self.model, self.plan.duration, lockstep=s.timing == "lockstep")
-            ref = SimpleNamespace(T_d=self.reference.effort)  # metrics.evaluate reads T_d only
-            out = metrics.evaluate(self.model, self.plan, run, ref)
+            run = rec.result(self.model, plan.duration, lockstep=s.timing == "lockstep")
+            ref = SimpleNamespace(T_d=reference.effort)  # metrics.evaluate reads T_d only
+            out = metrics.evaluate(self.model, plan, run, ref)
         except TocError as exc:
             self.get_logger().error(f"motion not scored: {exc}")
             return
@@ -206,7 +209,7 @@ class EvaluatorNode(runtime.GraphNode):
         self.get_logger().info(f"motion complete: {line}")
         self._publish_summary(out)
         if s.output_dir:
-            self._write(Path(s.output_dir), out, run)
+            self._write(Path(s.output_dir), out, run, plan, reference.effort)
 
     def _publish_summary(self, out: dict) -> None:
         values = [KeyValue(key="motion_complete", value="true"), KeyValue(key="json", value=json.dumps(out))]
@@ -217,10 +220,10 @@ class EvaluatorNode(runtime.GraphNode):
                                        hardware_id="toc_ros", message="motion complete", values=values)]
         self.diag_pub.publish(msg)
 
-    def _write(self, out_dir: Path, summary: dict, run) -> None:
+    def _write(self, out_dir: Path, summary: dict, run, plan, target) -> None:
         try:
             out_dir.mkdir(parents=True, exist_ok=True)
-            write_csv(out_dir / "run.csv", self.model, self.plan, run, self.reference.effort)
+            write_csv(out_dir / "run.csv", self.model, plan, run, target)
             tmp = out_dir / ".summary.json.tmp"
             tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
             os.replace(tmp, out_dir / "summary.json")  # appears whole, for whoever waits on it

@@ -26,7 +26,7 @@ def isolated_env(domain_id: int, **extra) -> dict:
     """Environment for one isolated run of the graph."""
     env = dict(os.environ)
     env.update({"ROS_DOMAIN_ID": str(domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                "PYTHONUNBUFFERED": "1"})
+                "PYTHONUNBUFFERED": "1", "RCUTILS_LOGGING_BUFFERED_STREAM": "0"})
     env.update({k: str(v) for k, v in extra.items()})
     return env
 
@@ -86,6 +86,10 @@ class NodeGraph:
         p = self.procs.get(key)
         return p is not None and p.poll() is None
 
+    def send_signal(self, key: str, sig) -> None:
+        """Send `sig` to the node's process group (e.g. SIGSTOP/SIGCONT to freeze a node)."""
+        os.killpg(self.procs[key].pid, sig)
+
     def stop(self, key: str, sig=signal.SIGTERM, grace: float = 2.0) -> int | None:
         """Signal the node's process group (sig None: already signalled); SIGKILL after
         `grace` s. Returns the exit code."""
@@ -128,7 +132,8 @@ class NodeGraph:
                     raise RuntimeError(f"node {k} ended with code {p.returncode} while waiting for "
                                        f"{what or path}; its log:\n{self.log(k)[-3000:]}")
             if time.monotonic() > end:
-                raise RuntimeError(f"no {what or path} after {timeout} s")
+                tails = "".join(f"\n--- {k}.log\n{self.log(k)[-1500:]}" for k in self.procs)
+                raise RuntimeError(f"no {what or path} after {timeout} s{tails}")
             time.sleep(0.05)
         return path
 

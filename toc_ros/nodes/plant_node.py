@@ -53,6 +53,9 @@ class PlantSettings:
     republish_period: float = spec(0.25, doc="lockstep: resend the current state this often (wall "
                                    "time) while no command answers it", unit="s", lo=0.0, lo_open=True)
     publish_clock: bool = spec(True, doc="lockstep: publish /clock at every step")
+    wait_for_subscribers: int = spec(0, doc="lockstep: take no step before plant_state has this many "
+                                     "matched subscriptions (the evaluator), so that a run is "
+                                     "recorded from its first step", lo=0)
     diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
                                      lo=0.0, lo_open=True)
 
@@ -106,7 +109,11 @@ class PlantNode(runtime.GraphNode):
         resend = time.monotonic() + s.republish_period
         next_diag = time.monotonic()
         while self.ok():
-            ready = self.reader.wait(min(0.05, max(0.0, resend - time.monotonic())))
+            if self.truth_pub.get_subscription_count() < s.wait_for_subscribers:
+                ready = [False]  # commands stay queued until the recorder listens
+                time.sleep(0.01)
+            else:
+                ready = self.reader.wait(min(0.05, max(0.0, resend - time.monotonic())))
             if ready[0]:
                 want = self.k * self.period_ns
                 while (msg := self.reader.take(self.cmd_sub)) is not None:

@@ -1,0 +1,107 @@
+"""Fixtures of the ROS tests: an isolated domain per test, in-process probe nodes, node processes.
+
+Every test gets a ROS_DOMAIN_ID of its own (different per test and per pytest process), with
+discovery limited to this machine and ROS_PYTHON_CHECK_FIELDS=1, so that a wrongly typed
+message field fails at once. Node processes are started through `NodeGraph`, whose exit
+stops all of them (process groups, SIGKILL after a grace period) even when the test failed.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from toc_ros.nodes.graph import NodeGraph  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+_domains = itertools.count()
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if "test/ros" in str(item.fspath).replace(os.sep, "/"):
+            item.add_marker(pytest.mark.ros)
+
+
+@pytest.fixture
+def domain_id(monkeypatch):
+    """A domain of this test's own: 1..100, different per test and per pytest process."""
+    d = 1 + (os.getpid() * 7 + next(_domains)) % 100
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_PYTHON_CHECK_FIELDS", "1")
+    monkeypatch.setenv("PYTHONPATH", str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    monkeypatch.chdir(REPO)  # `python -m toc_ros.nodes...` runs the working tree's code
+    return d
+
+
+class Probe:
+    """In-process helper node with its own context and executor: publish, collect, wait."""
+
+    def __init__(self, name: str = "probe"):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.inbox: dict[str, list] = {}
+
+    def listen(self, msg_type, topic: str, qos):
+        box = self.inbox.setdefault(topic, [])
+        self.node.create_subscription(msg_type, topic, box.append, qos)
+        return box
+
+    def publisher(self, msg_type, topic: str, qos):
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def spin_until(self, predicate, timeout: float, what: str = "condition"):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+            value = predicate()
+            if value:
+                return value
+        raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def add(self, node) -> None:
+        self.executor.add_node(node)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        for n in list(self.executor.get_nodes()):
+            n.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe(domain_id):
+    p = Probe()
+    yield p
+    p.close()
+
+
+@pytest.fixture
+def graph(domain_id, tmp_path):
+    with NodeGraph(tmp_path / "graph", domain_id, env={"ROS_PYTHON_CHECK_FIELDS": "1"}) as g:
+        yield g
+
+
+@pytest.fixture(scope="session")
+def python():
+    return sys.executable

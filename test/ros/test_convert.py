@@ -1,0 +1,103 @@
+"""Messages <-> arrays: exact round trips, and every malformed trajectory refused naming the field."""
+
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration
+from sensor_msgs.msg import JointState
+
+from toc_ros.core.errors import InputError
+from toc_ros.core.planner import plan
+from toc_ros.nodes import convert
+
+NAMES = ["joint1", "joint2"]
+
+
+@pytest.fixture(scope="module")
+def trajectory(model):
+    return plan(model, grid_points=300).trajectory
+
+
+def test_plan_round_trip_is_exact(trajectory):
+    msg = convert.trajectory_to_msg(trajectory)
+    back = convert.msg_to_trajectory(msg, NAMES)
+    for f in ("theta", "theta_dot", "theta_ddot", "torque"):
+        assert np.array_equal(getattr(back, f), getattr(trajectory, f)), f
+    # times go through integer ns: within one rounding of k ms
+    assert np.max(np.abs(back.t - trajectory.t)) < 1e-15 * len(trajectory)
+    assert back.duration == pytest.approx(trajectory.duration, abs=1e-12)
+
+
+def test_permuted_joint_names_are_put_in_configured_order(trajectory):
+    msg = convert.trajectory_to_msg(trajectory)
+    msg.joint_names = ["joint2", "joint1"]
+    for p in msg.points:
+        p.positions = [p.positions[1], p.positions[0]]
+    back = convert.read_trajectory(msg, NAMES, "planned_trajectory")
+    assert np.array_equal(back.positions, trajectory.theta)
+    assert np.array_equal(back.velocities[:, 0], trajectory.theta_dot[:, 1])  # not swapped back
+
+
+def _bad(trajectory, edit):
+    msg = convert.trajectory_to_msg(trajectory)
+    edit(msg)
+    return msg
+
+
+def _set_time(msg, k, seconds):
+    msg.points[k].time_from_start = Duration(sec=int(seconds), nanosec=int(round((seconds % 1) * 1e9)))
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda m: setattr(m, "joint_names", ["joint1", "elbow"]), r"joint_names: .*unknown \['elbow'\]"),
+    (lambda m: setattr(m, "joint_names", ["joint1"]), r"joint_names: .*missing \['joint2'\]"),
+    (lambda m: setattr(m, "points", []), r"points: expected at least 2 points, got 0"),
+    (lambda m: setattr(m.points[3], "positions", [0.1]), r"points\[3\]\.positions: expected 2 values"),
+    (lambda m: setattr(m.points[4], "effort", []), r"points\[4\]\.effort: expected 2 values .*got 0"),
+    (lambda m: setattr(m.points[5], "velocities", [math.nan, 0.0]), r"points\[5\]\.velocities: non-finite"),
+    (lambda m: setattr(m.points[6], "accelerations", [math.inf, 0.0]),
+     r"points\[6\]\.accelerations: non-finite"),
+    (lambda m: _set_time(m, 7, 0.005), r"points\[7\]\.time_from_start: expected a time after points\[6\]"),
+    (lambda m: _set_time(m, 2, 0.001), r"points\[2\]\.time_from_start: .*increase strictly"),
+])
+def test_malformed_trajectory_is_refused_naming_the_field(trajectory, edit, match):
+    with pytest.raises(InputError, match=match):
+        convert.msg_to_trajectory(_bad(trajectory, edit), NAMES, "planned_trajectory")
+
+
+def test_joint_state_reader_checks_names_sizes_and_values():
+    msg = convert.joint_state(NAMES, 5, position=[1.0, 2.0], velocity=[0.5, -0.5])
+    pos, vel = convert.read_joint_state(msg, NAMES, ("position", "velocity"), "joint_states")
+    assert pos.tolist() == [1.0, 2.0] and vel.tolist() == [0.5, -0.5]
+    swapped = convert.joint_state(["joint2", "joint1"], 5, position=[2.0, 1.0])
+    assert convert.read_joint_state(swapped, NAMES, ("position",), "x")[0].tolist() == [1.0, 2.0]
+    with pytest.raises(InputError, match=r"joint_states: effort: expected 2 values .*got 0"):
+        convert.read_joint_state(msg, NAMES, ("effort",), "joint_states")
+    nan = JointState(name=NAMES, position=[math.nan, 0.0])
+    with pytest.raises(InputError, match=r"joint_commands: position: non-finite"):
+        convert.read_joint_state(nan, NAMES, ("position",), "joint_commands")
+    assert math.isnan(convert.read_joint_state(nan, NAMES, ("position",), "x", finite=False)[0][0])
+    with pytest.raises(InputError, match=r"name: .*unknown \['wrist'\]"):
+        convert.read_joint_state(JointState(name=["joint1", "wrist"], position=[0.0, 0.0]), NAMES,
+                                 ("position",), "joint_states")
+
+
+def test_writers_reuse_one_message_and_records_read_back():
+    w = convert.JointStateWriter(NAMES)
+    a = w(3_000_000, velocity=np.array([1.0, 2.0]))
+    b = w(4_000_000, effort=np.array([3.0, 4.0]))
+    assert a is b and convert.to_ns(b.header.stamp) == 4_000_000
+    assert list(b.velocity) == [] and list(b.effort) == [3.0, 4.0]
+    ps = convert.PlantStateWriter(NAMES)(7_000_000, 0.007, np.array([1.0, 2.0]), np.array([0.1, 0.2]),
+                                         np.array([5.0, -5.0]), np.array([False, True]))
+    ns, th, thd, tq, sat = convert.read_plant_state(ps)
+    assert ns == 7_000_000 and th.tolist() == [1.0, 2.0] and tq.tolist() == [5.0, -5.0]
+    assert sat.tolist() == [False, True]
+    cs = convert.ControllerStateWriter(NAMES, "velocity")(
+        9_000_000, 0.002, [1.0, 2.0], [0.0, 0.0], [3.0, 4.0], [0.9, 2.1], [0.1, 0.1], [5.0, 6.0],
+        [True, False])
+    since, ns, y, pos, vel, cmd, sat = convert.read_controller_state(cs)
+    assert (since, ns) == (2_000_000, 9_000_000)
+    assert y.tolist() == [1.0, 2.0] and cmd.tolist() == [5.0, 6.0] and sat.tolist() == [True, False]
+    assert np.allclose(list(cs.points[2].positions), [0.1, -0.1])  # error = y - encoder

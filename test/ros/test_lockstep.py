@@ -1,0 +1,93 @@
+"""The five nodes in separate processes, lock-step: the run's metrics equal the offline runner's.
+
+Both sides make the same calls in the same order (plan -> preshape -> reset the PD and the
+plant -> update/step per tick), so the numbers agree to rounding; the issue asks for the
+mean tracking error within 1 µm, and the other metrics are held to comparable tolerances.
+
+Restarts: the simulation is frozen (SIGSTOP to the plant; lock-step time stops with it)
+while a node is restarted, so that the restart falls inside the motion however slowly the
+new process starts. A restarted preshaper republishes the same reference and the run is
+undisturbed; a restarted controller rejoins the moving arm and the graph reaches the same
+final state.
+"""
+
+import signal
+
+import pytest
+
+from toc_ros.core.metrics import evaluate
+from toc_ros.core.runner import simulate
+from toc_ros.nodes.launch_tools import params
+
+KEYS_MM = ("mean_tracking_error_mm", "max_tracking_error_mm", "mean_geometric_error_mm",
+           "max_geometric_error_mm", "final_tracking_error_mm")
+
+
+def run_params(out, level="full", **extra):
+    p = params("preshape-friction", None, level, "lockstep", str(out))["/**"]["ros__parameters"]
+    p.update(extra)
+    return p
+
+
+@pytest.fixture(scope="module")
+def offline(model):
+    out = {}
+    for level in ("full", "friction"):
+        sim = simulate(model, "preshape-friction", level)
+        out[level] = evaluate(model, sim.trajectory, sim.run, sim.reference)
+    return out
+
+
+def test_lockstep_metrics_equal_the_offline_runner(graph, offline):
+    graph.start_all(graph.write_params(run_params(graph.out)))
+    got = graph.summary(timeout=90)
+    want = offline["full"]
+    assert got["samples"] == 1475 and got["timing"] == "lockstep"
+    assert abs(got["mean_tracking_error_mm"] - want["mean_tracking_error_mm"]) < 1e-3  # 1 µm
+    for k in KEYS_MM:
+        assert got[k] == pytest.approx(want[k], abs=1e-6), k
+    for k in ("max_abs_motor_torque_nm", "rms_torque_difference_nm", "mean_joint_error_mrad"):
+        assert got[k] == pytest.approx(want[k], rel=1e-9, abs=1e-9), k
+    assert got["saturated_fraction"] == want["saturated_fraction"]
+    assert got["motion_time_s"] == pytest.approx(want["motion_time_s"], abs=1e-12)
+    assert got["refused_commands"] == 0
+    assert (graph.out / "run.csv").read_text().count("\n") == 1 + 1474
+
+
+def _freeze_after_start(graph):
+    graph.wait_for_log("controller", "started reference_trajectory", 60)
+    graph.send_signal("plant", signal.SIGSTOP)
+
+
+def test_restarted_preshaper_leaves_the_run_undisturbed(graph, offline):
+    # while the plant is frozen, joint_states are silent: keep the watchdog out of the way
+    graph.start_all(graph.write_params(run_params(graph.out, "friction", lockstep_timeout=60.0)))
+    _freeze_after_start(graph)
+    try:
+        graph.stop("preshaper", signal.SIGTERM)
+        graph.start("preshaper", graph.out / "params.yaml", key="preshaper2")
+        graph.wait_for_log("preshaper2", "published reference_trajectory", 60)
+        graph.wait_for_log("controller", "received again, unchanged", 30)
+    finally:
+        graph.send_signal("plant", signal.SIGCONT)
+    got = graph.summary(timeout=90)
+    assert got["mean_tracking_error_mm"] == pytest.approx(offline["friction"]["mean_tracking_error_mm"],
+                                                          abs=1e-9)
+    assert graph.log("controller").count("started reference_trajectory") == 1
+
+
+def test_restarted_controller_rejoins_and_reaches_the_same_final_state(graph, offline):
+    graph.start_all(graph.write_params(run_params(graph.out, "friction")))
+    _freeze_after_start(graph)
+    try:
+        graph.stop("controller", signal.SIGKILL)  # no goodbye: the plant waits on its step
+        graph.start("controller", graph.out / "params.yaml", key="controller2")
+    finally:
+        graph.send_signal("plant", signal.SIGCONT)  # it resends its state; the new controller rejoins
+    got = graph.summary(timeout=90)
+    log = graph.log("controller2")
+    assert "rejoined a moving arm" in log, log
+    # rejoined at the right sample: the run is as good as an undisturbed one (the PD's memory
+    # of the last error is lost, a transient of well under 10 µm), and ends at the same point
+    assert got["mean_tracking_error_mm"] < offline["friction"]["mean_tracking_error_mm"] + 0.01
+    assert got["final_tracking_error_mm"] < offline["friction"]["final_tracking_error_mm"] + 0.01

@@ -1,0 +1,158 @@
+"""Planner and preshaper nodes in one process with a probe: content against the core, parameters.
+
+The plan's duration must equal the core planner's, the reference the core preshaper's (the
+same numbers, to rounding of the message times), and parameter changes must be validated
+with a reason and acted on (replan, reshape).
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from toc_ros.core.errors import ConfigError
+from toc_ros.core.planner import plan
+from toc_ros.core.runner import make_preshaper
+from toc_ros.nodes import convert, topics
+from toc_ros.nodes.planner_node import PlannerNode
+from toc_ros.nodes.preshaper_node import PreshaperNode
+
+NAMES = ["joint1", "joint2"]
+
+
+def _latest(box):
+    return box[-1] if box else None
+
+
+@pytest.fixture
+def planner(probe):
+    node = PlannerNode(context=probe.context)
+    probe.add(node)
+    return node
+
+
+def test_plan_duration_equals_the_core_planner(probe, planner, model):
+    plans = probe.listen(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    msg = probe.spin_until(lambda: _latest(plans), 20, "planned_trajectory")
+    core = plan(model)  # the node's defaults: ni, 1000 grid points, the config's limits
+    got = convert.msg_to_trajectory(msg, NAMES)
+    assert len(got) == len(core.trajectory)
+    assert got.duration == pytest.approx(core.trajectory.duration, abs=1e-12)
+    assert np.array_equal(got.theta, core.trajectory.theta)
+    assert np.array_equal(got.torque, core.trajectory.torque)
+
+
+def test_planner_parameters_replan_or_refuse_with_the_reason(probe, planner, model):
+    plans = probe.listen(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    probe.spin_until(lambda: plans, 20, "first plan")
+    ok = planner.set_parameters_atomically([Parameter("limits.torque_max", value=[30, 30]),
+                                            Parameter("limits.torque_min", value=[-30.0, -30.0])])
+    assert ok.successful, ok.reason
+    msg = probe.spin_until(lambda: len(plans) >= 2 and plans[-1], 20, "replanned trajectory")
+    limits = replace(model.config.limits, torque_max=(30.0, 30.0), torque_min=(-30.0, -30.0))
+    t30 = plan(model, limits=limits).trajectory.duration
+    assert convert.msg_to_trajectory(msg, NAMES).duration == pytest.approx(t30, abs=1e-12)
+    # the paper's trapezoid cannot reach the optimal ±30 N m time: the planner's reason comes back
+    r = planner.set_parameters([Parameter("profile", value="trapezoid")])[0]
+    assert not r.successful and "trapezoid.motion_time" in r.reason
+    r = planner.set_parameters([Parameter("limits.torque_max", value=[-1.0, 30.0])])[0]
+    assert not r.successful and "limits.torque_max[0]" in r.reason
+    r = planner.set_parameters([Parameter("method", value="simplex")])[0]
+    assert not r.successful and "one of 'ni', 'toppra'" in r.reason
+    r = planner.set_parameters([Parameter("config_file", value="/nonexistent.yaml")])[0]
+    assert not r.successful and "cannot read" in r.reason
+    assert planner.get_parameter("profile").value == "optimal"
+    probe.spin_for(0.3)
+    assert len(plans) == 2  # refused changes publish nothing
+
+
+def test_parameters_carry_descriptions_ranges_and_read_only(probe, planner):
+    d = planner.describe_parameters(["limits.torque_max", "grid_points", "config_file"])
+    assert "upper torque limit per motor [N m]" in d[0].description
+    assert d[0].additional_constraints == "2 values" and not d[0].read_only
+    assert d[1].integer_range[0].from_value == 10
+    pre = PreshaperNode(context=probe.context)
+    probe.add(pre)
+    d = pre.describe_parameters(["controller.mode", "controller.kp", "runner.settle_time"])[0]
+    assert d.read_only and "one of velocity, torque" in d.additional_constraints
+    r = pre.set_parameters([Parameter("controller.mode", value="torque")])[0]
+    assert not r.successful and "read-only" in r.reason
+
+
+def test_invalid_start_values_are_refused_naming_the_field(probe):
+    bad = [Parameter("limits.torque_max", value=[10.0, 10.0, 10.0])]
+    with pytest.raises(ConfigError, match=r"limits\.torque_max: expected a list of 2 items"):
+        PlannerNode(context=probe.context, parameter_overrides=bad)
+    bad = [Parameter("limits.torque_min", value="minus ten")]
+    with pytest.raises(ConfigError, match=r"limits\.torque_min: expected a list, got 'minus ten'"):
+        PlannerNode(context=probe.context, parameter_overrides=bad)
+    with pytest.raises(ConfigError, match=r"grid_points"):
+        PlannerNode(context=probe.context, parameter_overrides=[Parameter("grid_points", value=3)])
+
+
+def test_params_file_values_apply_and_integers_count_as_floats(probe, tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    limits.torque_max: [30, 30]\n"
+                 "    limits.torque_min: [-30, -30]\n    grid_points: 500\n")
+    node = PlannerNode(context=probe.context, cli_args=["--ros-args", "--params-file", str(f)])
+    assert node.params.config.limits.torque_max == (30.0, 30.0)
+    assert node.params.settings.grid_points == 500
+    node.destroy_node()
+
+
+def test_reference_equals_the_core_preshaper(probe, planner, model):
+    pre = PreshaperNode(context=probe.context)
+    probe.add(pre)
+    refs = probe.listen(JointTrajectory, topics.REFERENCE, topics.LATCHED)
+    msg = probe.spin_until(lambda: _latest(refs), 30, "reference_trajectory")
+    traj = plan(model).trajectory
+    core = make_preshaper(model, "preshape-friction").shape(traj, model.config.runner.settle_time)
+    got = convert.read_trajectory(msg, NAMES, "reference_trajectory")
+    assert len(got) == len(core)
+    assert np.max(np.abs(got.positions - core.y)) == 0.0
+    assert np.max(np.abs(got.effort - core.T_d)) == 0.0
+    assert np.max(np.abs(got.velocities - core.theta_dot_d)) == 0.0
+    assert np.max(np.abs(got.t - core.t)) < 1e-12
+
+    # every stage off: positions and velocities of the plan pass through unchanged
+    r = pre.set_parameters_atomically([Parameter(f"preshaper.{k}", value=False) for k in
+                                       ("friction_compensation", "feedforward", "invert_controller")])
+    assert r.successful, r.reason
+    msg = probe.spin_until(lambda: len(refs) >= 2 and refs[-1], 20, "PD-only reference")
+    got = convert.read_trajectory(msg, NAMES, "reference_trajectory")
+    n = len(traj)
+    assert np.array_equal(got.positions[:n], traj.theta)
+    assert np.array_equal(got.velocities[:n], traj.theta_dot)
+    assert np.all(got.positions[n:] == traj.theta[-1])  # the settle time, at rest at the end
+
+
+def test_malformed_plan_is_rejected_and_the_last_reference_kept(probe, planner, model):
+    pre = PreshaperNode(context=probe.context)
+    probe.add(pre)
+    refs = probe.listen(JointTrajectory, topics.REFERENCE, topics.LATCHED)
+    probe.spin_until(lambda: refs, 30, "reference_trajectory")
+    good = convert.read_trajectory(refs[-1], NAMES, "reference_trajectory")
+    bad_pub = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    bad = convert.trajectory_to_msg(plan(model, grid_points=300).trajectory)
+    bad.points[10].positions = [0.0]
+    bad_pub.publish(bad)
+    probe.spin_for(1.0)
+    assert len(refs) == 1  # nothing new published
+    r = pre.set_parameters([Parameter("runner.settle_time", value=0.1)])[0]  # reshapes the last good plan
+    assert r.successful, r.reason
+    msg = probe.spin_until(lambda: len(refs) >= 2 and refs[-1], 20, "reshaped reference")
+    assert len(msg.points) == len(good) - 200
+
+
+def test_replan_service_republishes(probe, planner):
+    plans = probe.listen(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    probe.spin_until(lambda: plans, 20, "first plan")
+    client = probe.node.create_client(Trigger, "/planner/replan")
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(Trigger.Request())
+    probe.spin_until(future.done, 20, "replan response")
+    assert future.result().success and "time-optimal" in future.result().message
+    probe.spin_until(lambda: len(plans) >= 2, 10, "republished plan")
