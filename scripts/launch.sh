@@ -36,9 +36,20 @@ while [ $# -gt 0 ]; do
   esac
 done
 
+# Ctrl-C / SIGTERM only set a flag; helper commands run in a session of their own (setsid -w)
+# so that the terminal's SIGINT cannot cut them short (no half-done install, no traceback),
+# and the flag is acted on between steps.
+interrupted=0
+trap 'interrupted=1' INT TERM
+quit_if_interrupted() { if [ $interrupted = 1 ]; then echo "[launch] interrupted" >&2; exit 0; fi; }
+
 if [ "${TOC_ROS_SKIP_SETUP:-0}" != 1 ]; then
-  source "$repo/scripts/setup_venv.sh"
+  setsid -w bash "$repo/scripts/setup_venv.sh"
+  # what setup_venv.sh exports when sourced
+  export AMENT_PREFIX_PATH="$repo/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+  export PATH="$repo/.venv/bin:$PATH"
 fi
+quit_if_interrupted
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 out=${out:-$repo/out/launch}
 mkdir -p "$out/logs"
@@ -48,7 +59,8 @@ rm -f "$out/summary.json"
 args=(params --mode "$mode" --timing "$timing" --out "$out")
 [ -n "$torque" ] && args+=(--torque-limit "$torque")
 [ -n "$plant" ] && args+=(--plant "$plant")
-python -m toc_ros.nodes.launch_tools "${args[@]}" > "$out/params.yaml"
+setsid -w python -m toc_ros.nodes.launch_tools "${args[@]}" > "$out/params.yaml"
+quit_if_interrupted
 
 if command -v ros2 >/dev/null 2>&1; then
   runner="ros2 run toc_ros"
@@ -77,14 +89,11 @@ stop_all() {
     local any=0
     for p in "${pids[@]}"; do alive "$p" && any=1; done
     [ $any = 0 ] && return 0
-    sleep 0.1
+    sleep 0.1 || true  # (a Ctrl-C ends the sleep; the flag is checked next)
   done
   for p in "${pids[@]}"; do kill -KILL -- "-$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
 }
-
-interrupted=0
-trap 'interrupted=1' INT TERM
 
 echo "[launch] mode $mode, plant ${plant:-config}, limits ${torque:-config} N m, $timing; logs in $out/logs" >&2
 for node in evaluator plant controller preshaper planner; do start "$node"; done
@@ -110,11 +119,11 @@ while [ ! -f "$out/summary.json" ]; do
     code=1
     break
   fi
-  sleep 0.1
+  sleep 0.1 || true  # (a Ctrl-C ends the sleep; the flag is checked next)
 done
 
 if [ $code = 0 ]; then
-  python -m toc_ros.nodes.launch_tools summary "$out/summary.json"
+  setsid -w python -m toc_ros.nodes.launch_tools summary "$out/summary.json"
   [ -n "$summary" ] && cp "$out/summary.json" "$summary"
 fi
 stop_all

@@ -1,0 +1,198 @@
+"""Faults and bad input, each against real node processes (the issue's list).
+
+- malformed reference trajectories are rejected with the field named, the controller keeps
+  its last valid one and keeps running; a first point away from the arm is rejected;
+- joint_states silent for more than the limit: safe stop (zero command, reported), and the
+  controller resumes only on a new trajectory (real time: 10 periods; lock-step: wall time);
+- non-finite, malformed and out-of-range commands at the plant: refused or saturated as the
+  driver would, and counted;
+- SIGINT and SIGTERM end every node cleanly.
+"""
+
+import copy
+import re
+import signal
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from toc_ros.core.planner import plan
+from toc_ros.core.preshaper import Reference, extend_at_rest
+from toc_ros.core.runner import make_preshaper
+from toc_ros.nodes import convert, topics
+
+NAMES = ["joint1", "joint2"]
+
+
+@pytest.fixture(scope="module")
+def reference_msg(model):
+    traj = plan(model).trajectory
+    settle = model.config.runner.settle_time
+    ref = make_preshaper(model, "preshape-friction").shape(traj, settle)
+    return convert.reference_to_msg(ref, extend_at_rest(traj, settle).theta_ddot, NAMES)
+
+
+def hold_msg(position, n=3000, period=1e-3):
+    """A reference holding `position` for n samples (a trajectory that starts where the arm is)."""
+    y = np.repeat(np.asarray(position, float)[None], n, axis=0)
+    z = np.zeros_like(y)
+    ref = Reference(np.arange(n) * period, y, y, z, z, z, z, "velocity", n * period)
+    return convert.reference_to_msg(ref, z, NAMES)
+
+
+def statuses(box, name):
+    return [s for m in box for s in m.status if s.name == name]
+
+
+def values(status) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_bad_references_are_rejected_naming_the_field_and_the_run_goes_on(graph, probe, reference_msg):
+    params = graph.write_params({"plant.level": "ideal", "lockstep_timeout": 0.5})
+    graph.start("plant", params)
+    graph.start("controller", params)
+    pub = probe.publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
+    states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
+    probe.spin_until(lambda: states, 60, "the plant's first state")
+
+    def bad(edit):
+        msg = copy.deepcopy(reference_msg)
+        edit(msg)
+        return msg
+
+    def set_time(m, k, sec):
+        m.points[k].time_from_start = convert.duration(sec)
+
+    pub.publish(reference_msg)
+    graph.wait_for_log("controller", "started reference_trajectory", 30)
+    cases = [
+        (lambda m: setattr(m, "joint_names", ["joint1", "shoulder"]), "joint_names: expected the joints"),
+        (lambda m: setattr(m, "points", []), "points: expected at least 2 points, got 0"),
+        (lambda m: setattr(m.points[3], "positions", [1.0]), "points[3].positions: expected 2 values"),
+        (lambda m: setattr(m.points[4], "effort", [float("nan"), 0.0]), "points[4].effort: non-finite"),
+        (lambda m: set_time(m, 9, 0.002), "points[9].time_from_start: expected a time after points[8]"),
+        (lambda m: set_time(m, 9, 0.0095), "points[9].time_from_start: expected samples every 0.001 s"),
+    ]
+    for edit, reason in cases:
+        pub.publish(bad(edit))
+        graph.wait_for_log("controller", reason, 20)
+    graph.wait_for_log("controller", "reference done after 1474 ticks", 60)  # the valid one ran on
+    assert graph.log("controller").count("keeping the last valid one") >= len(cases)
+
+    # the arm is now at the end of the path: a (new) trajectory starting at its beginning is refused
+    def nudge(m):
+        p = m.points[5]
+        p.positions = [p.positions[0] + 1e-6, p.positions[1]]
+
+    pub.publish(bad(nudge))
+    graph.wait_for_log("controller", "rejected reference_trajectory: first point", 20)
+
+    # lock-step watchdog: a motion runs (a long hold where the arm is), then the plant freezes
+    probe.spin_for(0.3)
+    pos = convert.read_joint_state(states[-1], NAMES, ("position",), "joint_states")[0]
+    pub.publish(hold_msg(pos, n=20000))
+    graph.wait_for_log("controller", "started reference_trajectory of 20000 points", 20)
+    graph.send_signal("plant", signal.SIGSTOP)
+    try:
+        graph.wait_for_log("controller", "safe stop: joint_states silent", 10)
+    finally:
+        graph.send_signal("plant", signal.SIGCONT)
+    assert graph.alive("controller") and graph.alive("plant")
+
+
+def test_silent_joint_states_stop_the_arm_until_a_new_trajectory(graph, probe, reference_msg):
+    params = graph.write_params({"plant.level": "friction", "timing": "realtime", "diagnostics_period": 0.2})
+    graph.start("plant", params)
+    graph.start("controller", params)
+    cmds = probe.listen(JointState, topics.JOINT_COMMANDS, topics.LOOP)
+    states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
+    diags = probe.listen(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
+    probe.spin_until(lambda: len(cmds) > 100 and len(states) > 100, 60, "the real-time loop running")
+    pub = probe.publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
+    pub.publish(reference_msg)
+    graph.wait_for_log("controller", "started reference_trajectory", 30)
+    probe.spin_for(0.3)  # mid-motion
+    assert max(abs(v) for m in cmds[-50:] for v in m.velocity) > 0.1  # it is driving the arm
+    graph.send_signal("plant", signal.SIGSTOP)
+    try:
+        graph.wait_for_log("controller", "safe stop: joint_states silent", 10)
+    finally:
+        graph.send_signal("plant", signal.SIGCONT)
+    silent_ms = float(re.search(r"joint_states silent for ([0-9.]+) ms", graph.log("controller")).group(1))
+    assert 10.0 < silent_ms < 200.0  # the 10-period limit, seen at the controller's next ticks
+    n = len(cmds)
+    probe.spin_for(0.5)  # the plant runs again; the controller must not resume on its own
+    after = cmds[n + 20:]  # (past what was queued)
+    assert len(after) > 100 and all(v == 0.0 for m in after for v in m.velocity)
+    err = [s for s in statuses(diags, "toc_ros/controller") if s.level == DiagnosticStatus.ERROR]
+    assert err and "joint_states silent" in err[-1].message
+    assert values(err[-1])["state"] == "stopped"
+    # real time: jitter and overruns are reported
+    v = values(statuses(diags, "toc_ros/controller")[-1])
+    for key in ("median_period_error_us", "p99_period_error_us", "max_period_error_us", "overruns"):
+        assert np.isfinite(float(v[key])), key
+
+    # only a new trajectory resumes: one starting where the arm now is
+    probe.spin_for(0.2)
+    pos = convert.read_joint_state(states[-1], NAMES, ("position",), "joint_states")[0]
+    pub.publish(hold_msg(pos))
+    graph.wait_for_log("controller", "started reference_trajectory of 3000 points", 20)
+    probe.spin_until(lambda: [s for s in statuses(diags, "toc_ros/controller")[-1:]
+                              if values(s)["state"] == "running"], 10, "controller running again")
+
+
+def test_plant_refuses_bad_commands_and_saturates_large_ones(graph, probe, model):
+    params = graph.write_params({"plant.level": "friction", "diagnostics_period": 0.2})
+    graph.start("plant", params)
+    states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
+    truth = probe.listen(JointTrajectory, topics.PLANT_STATE, topics.RECORD)
+    diags = probe.listen(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
+    cmd = probe.publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
+    probe.spin_until(lambda: states, 60, "state 0")
+
+    def answer(k, msg):
+        msg.header.stamp = convert.stamp(k * 1_000_000)
+        cmd.publish(msg)
+        probe.spin_until(lambda: any(convert.to_ns(s.header.stamp) == (k + 1) * 1_000_000 for s in states),
+                         10, f"state {k + 1}")
+
+    answer(0, JointState(name=NAMES, velocity=[float("nan"), 0.0]))      # non-finite: refused
+    answer(1, JointState(name=NAMES, velocity=[1e3, -1e3]))              # far beyond the driver limits
+    answer(2, JointState(name=["a", "b"], velocity=[0.0, 0.0]))           # unknown joints: refused
+    answer(3, JointState(name=NAMES, effort=[1.0, 1.0]))                  # velocity missing: refused
+    answer(4, JointState(name=NAMES, velocity=[0.0, 0.0]))                # fine
+    probe.spin_for(0.1)
+
+    rec = {convert.to_ns(m.header.stamp) // 1_000_000: convert.read_plant_state(m) for m in truth}
+    # step 0 -> 1 held the last valid command (none yet: zero), the arm stayed at rest
+    assert np.all(rec[1][3] == 0.0) and not rec[1][4].any()
+    # step 1 -> 2: the driver's current limit caps the torque, and the limit is flagged
+    cap = np.array(model.config.driver.current_limit) * np.array(model.config.motor.torque_constant)
+    assert rec[2][4].all()
+    assert np.all(np.abs(rec[2][3]) <= cap + 1e-9) and np.allclose(np.abs(rec[2][3]), cap)
+    # steps 2 -> 3 and 3 -> 4: refused commands hold the last valid one (the saturating one)
+    assert rec[3][4].all() and rec[4][4].all()
+    ok = probe.spin_until(lambda: [s for s in statuses(diags, "toc_ros/plant")
+                                   if values(s).get("refused_commands") == "3"], 10, "refusal count")
+    v = values(ok[-1])
+    assert v["malformed_commands"] == "2" and ok[-1].level == DiagnosticStatus.WARN
+    assert "holding the last valid command" in graph.log("plant")
+
+
+def test_sigint_and_sigterm_end_every_node_cleanly(graph):
+    graph.start_all(graph.write_params({"plant.level": "ideal"}))
+    graph.wait_for_log("plant", "arm at the path start", 60)
+    graph.wait_for_log("preshaper", "published reference_trajectory", 60)
+    graph.wait_for_log("controller", "reference done", 60)
+    for node, sig in (("evaluator", signal.SIGINT), ("plant", signal.SIGINT), ("planner", signal.SIGINT),
+                      ("controller", signal.SIGTERM), ("preshaper", signal.SIGTERM)):
+        t0 = time.monotonic()
+        code = graph.stop(node, sig, grace=2.0)
+        assert code == 0, f"{node} after {sig.name}: exit {code}\n{graph.log(node)}"
+        assert time.monotonic() - t0 < 2.0, node
+        assert "Traceback" not in graph.log(node), graph.log(node)

@@ -1,0 +1,105 @@
+"""scripts/launch.sh end to end, its Ctrl-C, and a node started the way `ros2 run` starts it.
+
+These use the installed package (the console scripts and the <prefix>/lib/toc_ros
+launchers), as a user of the README does; scripts/test.sh installs it before the tests.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from ament_index_python.packages import get_package_prefix
+from trajectory_msgs.msg import JointTrajectory
+
+from toc_ros.nodes import topics
+
+REPO = Path(__file__).resolve().parents[2]
+SIMULATE_KEYS = {"mean_tracking_error_mm", "max_tracking_error_mm", "mean_geometric_error_mm",
+                 "max_geometric_error_mm", "motion_time_s", "max_abs_motor_torque_nm", "saturated_fraction",
+                 "mode", "plant", "torque_limit_nm"}
+
+
+@pytest.fixture
+def launch_env(domain_id):
+    env = dict(os.environ)
+    bindir = str(Path(sys.executable).parent)
+    env.update({"TOC_ROS_SKIP_SETUP": "1", "PATH": bindir + os.pathsep + env.get("PATH", ""),
+                "AMENT_PREFIX_PATH": sys.prefix, "RCUTILS_LOGGING_BUFFERED_STREAM": "0"})
+    return env
+
+
+def leftovers(marker: str) -> list[int]:
+    """Pids of processes whose command line mentions `marker`."""
+    found = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if marker in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                    found.append(int(d.name))
+            except OSError:
+                pass
+    return found
+
+
+def test_launch_runs_the_motion_and_prints_the_summary(launch_env, tmp_path):
+    out, summary = tmp_path / "run", tmp_path / "summary.json"
+    p = subprocess.run(["bash", str(REPO / "scripts/launch.sh"), "--plant", "ideal", "--mode", "preshape",
+                        "--torque-limit", "12", "--out", str(out), "--summary", str(summary),
+                        "--timeout", "90"], env=launch_env, capture_output=True, text=True, timeout=150)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "tracking error" in p.stdout and "motion time" in p.stdout
+    s = json.loads(summary.read_text())
+    assert SIMULATE_KEYS <= set(s)
+    assert (s["mode"], s["plant"], s["torque_limit_nm"]) == ("preshape", "ideal", 12.0)
+    assert s["mean_tracking_error_mm"] < 0.1  # preshaping on the ideal plant tracks closely
+    assert (out / "run.csv").is_file() and (out / "params.yaml").is_file()
+    assert not leftovers(str(out / "params.yaml"))
+
+
+@pytest.mark.parametrize("when", ["starting", "running"])
+def test_ctrl_c_stops_everything_within_2_s(launch_env, tmp_path, when):
+    out = tmp_path / "run"
+    p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
+                          "--out", str(out)], env=launch_env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        end = time.monotonic() + 60
+        log = out / "logs" / "controller.log"
+        while not (leftovers(str(out / "params.yaml")) if when == "starting"  # nodes importing
+                   else log.exists() and "started reference_trajectory" in log.read_text()):
+            assert time.monotonic() < end and p.poll() is None, f"no nodes {when}"
+            time.sleep(0.02)
+        t0 = time.monotonic()
+        os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
+        stdout, stderr = p.communicate(timeout=10)
+        took = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 0, stderr
+    assert took < 2.0, f"stopped after {took:.2f} s"
+    assert "Traceback" not in stdout + stderr
+    time.sleep(0.2)
+    assert not leftovers(str(out / "params.yaml"))
+
+
+def test_a_node_starts_through_its_ros2_run_launcher(graph, probe, monkeypatch):
+    if not os.environ.get("AMENT_PREFIX_PATH"):  # scripts/test.sh sets it; pytest alone may not
+        monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
+    exe = Path(get_package_prefix("toc_ros")) / "lib" / "toc_ros" / "planner"
+    p = subprocess.Popen([str(exe), "--ros-args", "-p", "limits.torque_max:=[30.0, 30.0]",
+                          "-p", "limits.torque_min:=[-30.0, -30.0]"], env=graph.env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        plans = probe.listen(JointTrajectory, topics.PLANNED, topics.LATCHED)
+        msg = probe.spin_until(lambda: plans and plans[-1], 60, "the plan from lib/toc_ros/planner")
+        assert 0.6 < msg.points[-1].time_from_start.sec + msg.points[-1].time_from_start.nanosec * 1e-9 < 0.75
+    finally:
+        os.killpg(p.pid, signal.SIGINT)
+        out, _ = p.communicate(timeout=10)
+    assert p.returncode == 0 and b"Traceback" not in out
