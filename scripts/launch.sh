@@ -84,6 +84,7 @@ alive() { kill -0 -- "-$1" 2>/dev/null; }
 
 stop_all() {
   local p t
+  [ ${#pids[@]} = 0 ] && return 0
   for p in "${pids[@]}"; do kill -TERM -- "-$p" 2>/dev/null || true; done
   for t in $(seq 1 15); do
     local any=0
@@ -95,6 +96,7 @@ stop_all() {
   wait 2>/dev/null || true
 }
 
+trap stop_all EXIT  # whatever ends this script (an error included) ends the nodes too
 echo "[launch] mode $mode, plant ${plant:-config}, limits ${torque:-config} N m, $timing; logs in $out/logs" >&2
 for node in evaluator plant controller preshaper planner; do start "$node"; done
 

@@ -46,8 +46,17 @@ def leftovers(marker: str) -> list[int]:
     return found
 
 
-def test_launch_runs_the_motion_and_prints_the_summary(launch_env, tmp_path):
-    out, summary = tmp_path / "run", tmp_path / "summary.json"
+@pytest.fixture
+def out(tmp_path):
+    """The launch's out dir; any node process still mentioning it afterwards is killed."""
+    out = tmp_path / "run"
+    yield out
+    for pid in leftovers(str(out / "params.yaml")):
+        os.kill(pid, signal.SIGKILL)
+
+
+def test_launch_runs_the_motion_and_prints_the_summary(launch_env, out, tmp_path):
+    summary = tmp_path / "summary.json"
     p = subprocess.run(["bash", str(REPO / "scripts/launch.sh"), "--plant", "ideal", "--mode", "preshape",
                         "--torque-limit", "12", "--out", str(out), "--summary", str(summary),
                         "--timeout", "90"], env=launch_env, capture_output=True, text=True, timeout=150)
@@ -62,8 +71,7 @@ def test_launch_runs_the_motion_and_prints_the_summary(launch_env, tmp_path):
 
 
 @pytest.mark.parametrize("when", ["starting", "running"])
-def test_ctrl_c_stops_everything_within_2_s(launch_env, tmp_path, when):
-    out = tmp_path / "run"
+def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
     p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
                           "--out", str(out)], env=launch_env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -81,11 +89,11 @@ def test_ctrl_c_stops_everything_within_2_s(launch_env, tmp_path, when):
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
+        stray = leftovers(str(out / "params.yaml"))
+    assert not stray, f"orphan node processes {stray}"
     assert p.returncode == 0, stderr
     assert took < 2.0, f"stopped after {took:.2f} s"
     assert "Traceback" not in stdout + stderr
-    time.sleep(0.2)
-    assert not leftovers(str(out / "params.yaml"))
 
 
 def test_a_node_starts_through_its_ros2_run_launcher(graph, probe, monkeypatch):
