@@ -86,8 +86,8 @@ def test_recorder_rebuilds_the_run_from_records_in_any_order(reference):
         sat = run.saturated[k - 1] if k else np.zeros(2, bool)
         records.append(("s", ns, run.theta[k], run.theta_dot[k], torque, sat))
         if k < len(run.command):
-            records.append(("t", k, ns, run.reference[k], run.position[k], run.velocity[k], run.command[k],
-                            np.zeros(2, bool)))
+            records.append(("t", k, ns, run.reference[k], run.command[k], np.zeros(2, bool), run.position[k],
+                            run.velocity[k]))
     last = records.pop()  # the final sample: the motion is not complete without it
     rng = np.random.default_rng(3)
     for i in rng.permutation(len(records)):
@@ -100,7 +100,9 @@ def test_recorder_rebuilds_the_run_from_records_in_any_order(reference):
     np.testing.assert_allclose(got.t, run.t, atol=1e-12)
     for name in ("theta", "theta_dot", "torque", "command", "saturated"):
         assert np.array_equal(getattr(got, name), getattr(run, name)), name
+    # the last sample answers no tick: it repeats the last tick's reference and encoder reading
     assert np.array_equal(got.reference[:-1], run.reference[:-1])
+    assert np.array_equal(got.position[:-1], run.position[:-1])
 
 
 def test_recorder_names_a_missing_sample(reference):
@@ -110,8 +112,7 @@ def test_recorder_names_a_missing_sample(reference):
         if k != 17:
             rec.add_sample(k * 1_000_000, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2, bool))
         if k < len(ref):
-            rec.add_tick(k, k * 1_000_000, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2),
-                         np.zeros(2, bool))
+            rec.add_tick(k, k * 1_000_000, np.zeros(2), np.zeros(2), np.zeros(2, bool))
     assert rec.complete
     with pytest.raises(InputError, match=r"1 of \d+ samples missing, first at t = 0\.0170 s"):
         rec.result(None, 0.1)

@@ -89,11 +89,18 @@ def test_writers_reuse_one_message_and_records_read_back():
     b = w(4_000_000, effort=np.array([3.0, 4.0]))
     assert a is b and convert.to_ns(b.header.stamp) == 4_000_000
     assert list(b.velocity) == [] and list(b.effort) == [3.0, 4.0]
-    ps = convert.PlantStateWriter(NAMES)(7_000_000, 0.007, np.array([1.0, 2.0]), np.array([0.1, 0.2]),
-                                         np.array([5.0, -5.0]), np.array([False, True]))
-    ns, th, thd, tq, sat = convert.read_plant_state(ps)
-    assert ns == 7_000_000 and th.tolist() == [1.0, 2.0] and tq.tolist() == [5.0, -5.0]
-    assert sat.tolist() == [False, True]
+    batch = convert.PlantStateBatch(NAMES, 3)
+    assert batch.take() is None
+    one = np.array([1.0, 2.0])
+    assert not batch.add(7_000_000, one, 0.1 * one, np.array([5.0, -5.0]), np.array([False, True]))
+    assert not batch.add(7_000_000, one, one, one, np.array([False, False]))  # the same state again
+    assert not batch.add(8_000_000, 2 * one, one, one, np.array([False, False]))
+    assert batch.add(9_000_000, 3 * one, one, one, np.array([True, True]))  # full
+    samples = convert.read_plant_state(batch.take())
+    assert [s[0] for s in samples] == [7_000_000, 8_000_000, 9_000_000] and batch.take() is None
+    ns, th, thd, tq, sat = samples[0]
+    assert th.tolist() == [1.0, 2.0] and tq.tolist() == [5.0, -5.0] and sat.tolist() == [False, True]
+    assert samples[2][4].tolist() == [True, True]
     cs = convert.ControllerStateWriter(NAMES, "velocity")(
         9_000_000, 0.002, [1.0, 2.0], [0.0, 0.0], [3.0, 4.0], [0.9, 2.1], [0.1, 0.1], [5.0, 6.0],
         [True, False])

@@ -168,7 +168,7 @@ def test_plant_refuses_bad_commands_and_saturates_large_ones(graph, probe, model
     answer(4, JointState(name=NAMES, velocity=[0.0, 0.0]))                # fine
     probe.spin_for(0.1)
 
-    rec = {convert.to_ns(m.header.stamp) // 1_000_000: convert.read_plant_state(m) for m in truth}
+    rec = {s[0] // 1_000_000: s for m in truth for s in convert.read_plant_state(m)}
     # step 0 -> 1 held the last valid command (none yet: zero), the arm stayed at rest
     assert np.all(rec[1][3] == 0.0) and not rec[1][4].any()
     # step 1 -> 2: the driver's current limit caps the torque, and the limit is flagged

@@ -2,10 +2,10 @@
 
 The node graph splits the offline runner's loop over processes: the plant reports each
 sample (true state, the torque and driver limits of the period just ended) stamped with its
-time, the controller reports each tick (reference, command, its own limit) stamped with the
-time of the state it answered and counted from the start of the reference. Records arrive
-in any order; `RunRecorder` keys them by integer nanoseconds and, once the motion and its
-settle time are covered, lays them out as `run_closed_loop` does, so that
+time, the controller each tick's command (with the reference it followed and whether its
+limit clipped) stamped with the time of the state it answered, counted from the start of
+the reference. Records arrive in any order; `RunRecorder` keys them by integer nanoseconds
+and, once the motion and its settle time are covered, lays them out as `run_closed_loop` does, so that
 `metrics.evaluate` gives the offline numbers for a lock-step run.
 
 In real time the plant's samples are not exactly one period apart and a tick may answer an
@@ -52,9 +52,11 @@ class RunRecorder:
             self._samples[int(ns)] = (theta, theta_dot, torque, saturated)
             self._last_ns = max(self._last_ns, int(ns))
 
-    def add_tick(self, index: int, ns: int, reference, position, velocity, command, saturated) -> None:
+    def add_tick(self, index: int, ns: int, reference, command, saturated, position=None,
+                 velocity=None) -> None:
         """Controller tick number `index` (0 at the start), answering the state stamped `ns`:
-        reference y, encoder position, driver velocity estimate, command, limit flags (2,)."""
+        reference y, command, limit flags (2,); optionally the encoder position and the
+        driver's velocity estimate it read (else the run reports the true state there)."""
         self._max_index = max(self._max_index, int(index))
         if 0 <= index < self.n:
             self._ticks[int(index)] = (int(ns), reference, position, velocity, command, saturated)
@@ -76,7 +78,7 @@ class RunRecorder:
         """The run as `run_closed_loop` returns it. With `lockstep`, every sample must be
         there, exactly one period apart (InputError naming the first gap otherwise). The
         last sample, which no tick answers, repeats the last tick's reference and encoder
-        readings."""
+        readings; encoder readings not recorded are the true state."""
         ns = np.array(sorted(self._samples), np.int64)
         ns = ns[ns <= self.end_ns + self.period_ns // 2]
         if lockstep:
@@ -108,7 +110,9 @@ class RunRecorder:
             if tick is None:
                 raise InputError("recorder: no controller tick recorded")
             last = tick
-            reference[i], position[i], velocity[i] = tick[1], tick[2], tick[3]
+            reference[i] = tick[1]
+            position[i] = theta[i] if tick[2] is None else tick[2]
+            velocity[i] = theta_dot[i] if tick[3] is None else tick[3]
             if i < m:
                 command[i] = tick[4]
                 ctrl_sat[i] = tick[5] if int(k) in by_state else False

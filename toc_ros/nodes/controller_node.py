@@ -64,6 +64,9 @@ class ControllerSettings:
                                      "from its first tick", lo=0)
     diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
                                      lo=0.0, lo_open=True)
+    state_publish_period: float = spec(0.01, doc="control time between controller_state messages "
+                                       "(the first and last tick of a reference always; 0: every "
+                                       "tick)", unit="s", lo=0.0)
 
 
 @dataclass
@@ -85,7 +88,8 @@ class ControllerNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("controller", **kwargs)
         self.params = NodeParameters(self, ("controller",), ControllerSettings,
-                                     read_only=("controller.mode", "controller.period", "timing"))
+                                     read_only=("controller.mode", "controller.period", "timing",
+                                                "controller.command_limit", "controller.torque_limit"))
         cfg, s = self.params.config, self.params.settings
         self.names = list(cfg.arm.joint_names)
         self.mode = cfg.controller.mode
@@ -242,6 +246,9 @@ class ControllerNode(runtime.GraphNode):
             u = self.follower.tick(st.position, i)
         self._send(st.ns, u)
         self.counts["ticks"] += 1
+        every = max(1, int(round(self.params.settings.state_publish_period / self.period)))
+        if i % every and i != len(self.ref.y) - 1:
+            return
         k = min(i, len(self.ref.y) - 1)
         self.state_pub.publish(self.state_msg(st.ns, i * self.period, self.ref.y[k], self.ref.velocity[k],
                                               self.ref.effort[k], st.position, st.velocity, u,

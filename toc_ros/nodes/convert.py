@@ -228,33 +228,53 @@ def read_joint_state(msg: JointState, joint_names, fields, where: str,
 # per-tick records of the plant and the controller (JointTrajectory, documented points)
 
 
-class PlantStateWriter:
-    """plant_state: the simulator's ground truth, one point: positions θ, velocities θ̇ (true),
-    effort the motor torque averaged over the period just ended, accelerations 1.0 where a
-    driver limit acted in that period, else 0.0; time_from_start the simulated time."""
+class PlantStateBatch:
+    """plant_state: the simulator's ground truth, a batch of samples per message (one
+    publish per `size` steps instead of one per step). Each point is one sample: positions
+    θ, velocities θ̇ (true state), effort the motor torque averaged over the period that
+    ended at the sample, accelerations 1.0 where a driver limit acted in that period, else
+    0.0; header.stamp is the first sample's stamp and time_from_start the offset from it."""
 
-    def __init__(self, joint_names):
-        self.msg = JointTrajectory()
-        self.msg.joint_names = list(joint_names)
-        self.point = JointTrajectoryPoint()
-        self.msg.points = [self.point]
+    def __init__(self, joint_names, size: int):
+        self.names = list(joint_names)
+        self.size = int(size)
+        self.rows = []
+        self.last_ns = None
 
-    def __call__(self, ns: int, t: float, theta, theta_dot, torque, saturated) -> JointTrajectory:
-        _set_stamp(self.msg.header, ns)
-        p = self.point
-        p.positions = _values(theta)
-        p.velocities = _values(theta_dot)
-        p.accelerations = array("d", [1.0 if x else 0.0 for x in saturated])
-        p.effort = _values(torque)
-        p.time_from_start.sec, p.time_from_start.nanosec = divmod(seconds_to_ns(t), NS)
-        return self.msg
+    def add(self, ns: int, theta, theta_dot, torque, saturated) -> bool:
+        """Add a sample (a state sent again is not added again); True when the batch is full."""
+        if ns == self.last_ns:
+            return False
+        self.last_ns = ns
+        self.rows.append((int(ns), theta.tolist(), theta_dot.tolist(), torque.tolist(),
+                          [1.0 if x else 0.0 for x in saturated]))
+        return len(self.rows) >= self.size
+
+    def take(self) -> JointTrajectory | None:
+        """The message of the samples so far (None if there are none); starts a new batch."""
+        if not self.rows:
+            return None
+        msg = JointTrajectory()
+        msg.joint_names = self.names
+        ns0 = self.rows[0][0]
+        _set_stamp(msg.header, ns0)
+        points = []
+        for ns, th, thd, tq, sat in self.rows:
+            p = JointTrajectoryPoint()
+            p.positions, p.velocities, p.effort, p.accelerations = (array("d", th), array("d", thd),
+                                                                    array("d", tq), array("d", sat))
+            p.time_from_start.sec, p.time_from_start.nanosec = divmod(ns - ns0, NS)
+            points.append(p)
+        msg.points = points
+        self.rows = []
+        return msg
 
 
-def read_plant_state(msg: JointTrajectory):
-    """(ns, θ, θ̇, torque, saturated) of a plant_state message (joint order as published)."""
-    p = msg.points[0]
-    return (to_ns(msg.header.stamp), np.asarray(p.positions, float), np.asarray(p.velocities, float),
-            np.asarray(p.effort, float), np.asarray(p.accelerations, float) > 0.5)
+def read_plant_state(msg: JointTrajectory) -> list[tuple]:
+    """Samples (ns, θ, θ̇, torque, saturated) of a plant_state message (joint order as published)."""
+    ns0 = to_ns(msg.header.stamp)
+    return [(ns0 + to_ns(p.time_from_start), np.asarray(p.positions, float), np.asarray(p.velocities, float),
+             np.asarray(p.effort, float), np.asarray(p.accelerations, float) > 0.5) for p in msg.points]
 
 
 class ControllerStateWriter:

@@ -1,11 +1,14 @@
 """evaluator: the run's tracking and geometric errors, computed as the offline runner does.
 
 Subscribes planned_trajectory and reference_trajectory (latched), plant_state (the true
-state, torque and driver limits per step) and controller_state (reference, encoder,
-command and controller limit per tick); it only listens, so it is never in the loop's
-path. A motion starts with the controller's tick 0; its records go into a
-`core.recorder.RunRecorder`, and when the reference (settle time included) is covered the
-run is scored with `core.metrics.evaluate`, the function behind `toc-ros simulate --json`.
+state, torque and driver limits, in batches of samples), joint_commands (each tick's
+command) and controller_state (which marks where a motion starts: stamp − time_from_start);
+it only listens, so it is never in the loop's path. A tick's reference is the reference
+sample due at it, and the controller's limit is taken as active where the command sits at
+±`controller.command_limit` (`torque_limit` in torque mode), where the PD's clip puts it.
+The records go into a `core.recorder.RunRecorder`, and when the reference (settle time
+included) is covered, the run is scored with `core.metrics.evaluate`, the function behind
+`toc-ros simulate --json`.
 
 Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
 error, both m; z = time since the start, s) every `live_period` s of simulated time. At the
@@ -29,15 +32,25 @@ from types import SimpleNamespace
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core import metrics
 from ..core.config import spec
+from ..core.controller import PDGains
 from ..core.errors import TocError
 from ..core.model import build_model
 from ..core.recorder import RunRecorder
 from . import runtime, topics
-from .convert import msg_to_trajectory, read_controller_state, read_plant_state, read_trajectory, stamp
+from .convert import (
+    msg_to_trajectory,
+    read_controller_state,
+    read_joint_state,
+    read_plant_state,
+    read_trajectory,
+    stamp,
+    to_ns,
+)
 from .params import NodeParameters
 
 NS = 1_000_000_000
@@ -47,8 +60,9 @@ NS = 1_000_000_000
 class EvaluatorSettings:
     timing: str = spec("lockstep", doc="lockstep: every sample must be there, one period apart; "
                        "realtime: samples as they came", choices=("lockstep", "realtime"))
-    live_period: float = spec(0.01, doc="simulated time between tracking_error messages", unit="s",
-                              lo=0.0, lo_open=True)
+    live_period: float = spec(0.05, doc="simulated time between tracking_error messages (each costs "
+                              "a closest-point search on the path, ~1.5 ms)", unit="s", lo=0.0,
+                              lo_open=True)
     output_dir: str = spec("", doc="directory for summary.json and run.csv of each motion ('' = none)")
     mode_label: str = spec("", doc="name of the run's mode for the summary (pd, preshape, "
                            "preshape-friction, trapezoid; '' = unknown)")
@@ -58,23 +72,28 @@ class EvaluatorNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("evaluator", **kwargs)
         self.params = NodeParameters(self, ("limits", "plant", "controller"), EvaluatorSettings,
-                                     read_only=("controller.period", "timing"))
+                                     read_only=("controller.*", "timing"))
         cfg = self.params.config
         self.model = build_model(cfg)
         self.names = list(cfg.arm.joint_names)
         self.period = cfg.controller.period
+        self.period_ns = int(round(self.period * NS))
+        self.field = "velocity" if cfg.controller.mode == "velocity" else "effort"
+        self.limit = PDGains.from_config(cfg.controller).limit
         self.plan = None          # Trajectory
         self.reference = None     # TrajectoryArrays
         self.recorder = None
         # recent records: a motion whose plan or reference is still being read starts late
         self.history = collections.deque(maxlen=20000)
-        self.tick_history = collections.deque(maxlen=20000)
-        self.start_ns = None      # stamp of the latest tick 0
+        self.commands = collections.deque(maxlen=20000)
+        self.start_ns = None      # where the latest motion started
+        self.finished_start = None  # ... and the last one scored
         self.scored = None        # (plan, reference) of the motion being recorded
         self.next_live = 0
         self.wall = None
         self.reports = {}  # latest /diagnostics key-values of the plant and the controller
         self.summaries = 0
+        self.bad_commands = 0
         self.events = queue.SimpleQueue()
 
         self.live_pub = self.create_publisher(Vector3Stamped, topics.TRACKING_ERROR, topics.STATUS)
@@ -82,12 +101,14 @@ class EvaluatorNode(runtime.GraphNode):
         bypass = runtime.Bypass()
         self.plant_sub = self.create_subscription(JointTrajectory, topics.PLANT_STATE, lambda m: None,
                                                   topics.RECORD, callback_group=bypass)
+        self.cmd_sub = self.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None,
+                                                topics.RECORD, callback_group=bypass)
         self.ctrl_sub = self.create_subscription(JointTrajectory, topics.CONTROLLER_STATE, lambda m: None,
                                                  topics.RECORD, callback_group=bypass)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATUS)
-        self.reader = runtime.DirectReader(self, [self.plant_sub, self.ctrl_sub])
+        self.reader = runtime.DirectReader(self, [self.ctrl_sub, self.cmd_sub, self.plant_sub])
 
     # ------------------------------------------------------------------ executor thread
 
@@ -112,15 +133,21 @@ class EvaluatorNode(runtime.GraphNode):
 
     def run(self) -> None:
         self.start_background_executor()
+        take = self.reader.take
         while self.ok():
             ready = self.reader.wait(0.1)
             self._drain_events()
-            if ready[1]:
-                while (msg := self.reader.take(self.ctrl_sub)) is not None:
-                    self._tick(msg)
             if ready[0]:
-                while (msg := self.reader.take(self.plant_sub)) is not None:
-                    self._sample(read_plant_state(msg))
+                while (msg := take(self.ctrl_sub)) is not None:
+                    since_ns, ns = read_controller_state(msg)[:2]
+                    self._motion_at(ns - since_ns)
+            if ready[1]:
+                while (msg := take(self.cmd_sub)) is not None:
+                    self._command(msg)
+            if ready[2]:
+                while (msg := take(self.plant_sub)) is not None:
+                    for sample in read_plant_state(msg):
+                        self._sample(sample)
             if self.recorder is not None and self.recorder.complete:
                 self._finish()
 
@@ -134,18 +161,15 @@ class EvaluatorNode(runtime.GraphNode):
             if self.recorder is None and self.start_ns is not None:
                 self._start()  # a motion was waiting for these
 
-    def _tick(self, msg) -> None:
-        since_ns, ns, y, pos, vel, cmd, sat = read_controller_state(msg)
-        tick = (int(round(since_ns / (self.period * NS))), ns, y, pos, vel, cmd, sat)
-        if since_ns == 0:
-            self.tick_history.clear()
-            self.start_ns = ns
-        self.tick_history.append(tick)
-        if since_ns == 0:
-            self.wall = time.monotonic()
-            self._start()
-        elif self.recorder is not None:
-            self.recorder.add_tick(*tick)
+    def _motion_at(self, start_ns: int) -> None:
+        """controller_state says a motion started at `start_ns` (a rejoin keeps the start; in
+        real time the estimate wanders within a period)."""
+        for known in (self.start_ns, self.finished_start):
+            if known is not None and abs(start_ns - known) < self.period_ns:
+                return
+        self.start_ns = start_ns
+        self.wall = time.monotonic()
+        self._start()
 
     def _start(self) -> None:
         """A recorder for the motion that started at `start_ns`, fed with what came so far."""
@@ -158,9 +182,30 @@ class EvaluatorNode(runtime.GraphNode):
         self.next_live = ns
         for sample in self.history:
             self.recorder.add_sample(*sample)
-        for tick in self.tick_history:
-            self.recorder.add_tick(*tick)
+        for ns_u in self.commands:
+            self._tick(*ns_u)
         self.get_logger().info(f"motion started at t = {ns / NS:.3f} s: {len(self.reference)} ticks")
+
+    def _command(self, msg) -> None:
+        try:
+            (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands")
+        except TocError as exc:  # the plant refuses it; nothing to record
+            self.bad_commands += 1
+            if self.bad_commands <= 3:
+                self.get_logger().warning(f"not recorded: {exc}")
+            return
+        ns = to_ns(msg.header.stamp)
+        self.commands.append((ns, u))
+        if self.recorder is not None:
+            self._tick(ns, u)
+
+    def _tick(self, ns: int, u) -> None:
+        rec = self.recorder
+        if ns < rec.start_ns:
+            return
+        index = (ns - rec.start_ns) // self.period_ns
+        y = self.scored[1].positions[min(index, rec.n - 1)]
+        rec.add_tick(index, ns, y, u, np.abs(u) >= self.limit)
 
     def _sample(self, sample) -> None:
         ns, theta, theta_dot, torque, sat = sample
@@ -181,7 +226,8 @@ class EvaluatorNode(runtime.GraphNode):
     # ------------------------------------------------------------------ end of a motion
 
     def _finish(self) -> None:
-        rec, self.recorder, self.start_ns = self.recorder, None, None
+        rec, self.recorder = self.recorder, None
+        self.finished_start, self.start_ns = self.start_ns, None
         wall = time.monotonic() - self.wall
         s = self.params.settings
         plan, reference = self.scored
@@ -232,8 +278,8 @@ class EvaluatorNode(runtime.GraphNode):
 
 
 def write_csv(path: Path, model, plan, run, target) -> None:
-    """The run as CSV: per tick the time, reference, true and encoder positions, command,
-    target and motor torque, limit flags, and the tip errors (mm)."""
+    """The run as CSV: per tick the time, reference, true position, command, target and motor
+    torque, limit flags, and the tip errors (mm)."""
     err = metrics.error_series(model, plan, run)
     n = len(run.command)
     idx = np.minimum(np.arange(n), len(target) - 1)
@@ -241,7 +287,6 @@ def write_csv(path: Path, model, plan, run, target) -> None:
     for j in range(2):
         cols[f"reference{j + 1}_rad"] = run.reference[:n, j]
         cols[f"theta{j + 1}_rad"] = run.theta[:n, j]
-        cols[f"encoder{j + 1}_rad"] = run.position[:n, j]
         cols[f"command{j + 1}"] = run.command[:, j]
         cols[f"target_torque{j + 1}_nm"] = target[idx, j]
         cols[f"motor_torque{j + 1}_nm"] = run.torque[:, j]

@@ -38,7 +38,7 @@ from ..core.model import build_model
 from ..core.plant import Plant
 from ..core.timing import PeriodStats
 from . import runtime, topics
-from .convert import JointStateWriter, PlantStateWriter, read_joint_state, to_ns
+from .convert import JointStateWriter, PlantStateBatch, read_joint_state, to_ns
 from .params import NodeParameters
 
 SECTIONS = ("plant", "motor", "driver", "encoder")
@@ -53,6 +53,8 @@ class PlantSettings:
     republish_period: float = spec(0.25, doc="lockstep: resend the current state this often (wall "
                                    "time) while no command answers it", unit="s", lo=0.0, lo_open=True)
     publish_clock: bool = spec(True, doc="lockstep: publish /clock at every step")
+    record_batch: int = spec(10, doc="samples per plant_state message (sent when full, and at once "
+                             "when the simulation waits)", lo=1, hi=1000)
     wait_for_subscribers: int = spec(0, doc="lockstep: take no step before plant_state has this many "
                                      "matched subscriptions (the evaluator), so that a run is "
                                      "recorded from its first step", lo=0)
@@ -80,7 +82,7 @@ class PlantNode(runtime.GraphNode):
         self.wall0 = None
 
         self.state_msg = JointStateWriter(self.names)
-        self.truth_msg = PlantStateWriter(self.names)
+        self.truth = PlantStateBatch(self.names, s.record_batch)
         self.clock_msg = Clock()
         self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, topics.LOOP)
         self.truth_pub = self.create_publisher(JointTrajectory, topics.PLANT_STATE, topics.RECORD)
@@ -108,12 +110,20 @@ class PlantNode(runtime.GraphNode):
         self._publish()
         resend = time.monotonic() + s.republish_period
         next_diag = time.monotonic()
+        gated = s.wait_for_subscribers > 0
         while self.ok():
-            if self.truth_pub.get_subscription_count() < s.wait_for_subscribers:
-                ready = [False]  # commands stay queued until the recorder listens
-                time.sleep(0.01)
+            if gated:
+                if self.truth_pub.get_subscription_count() < s.wait_for_subscribers:
+                    time.sleep(0.01)  # commands stay queued until the recorder listens
+                    ready = [False]
+                else:  # the recorder came after the state was sent: send it again, for it
+                    gated = False
+                    self._publish()
+                    continue
             else:
                 ready = self.reader.wait(min(0.05, max(0.0, resend - time.monotonic())))
+                if not ready[0]:
+                    self._flush()  # the simulation waits: what it has done so far goes out
             if ready[0]:
                 want = self.k * self.period_ns
                 while (msg := self.reader.take(self.cmd_sub)) is not None:
@@ -196,7 +206,13 @@ class PlantNode(runtime.GraphNode):
             c = self.clock_msg.clock
             c.sec, c.nanosec = divmod(ns, 1_000_000_000)
             self.clock_pub.publish(self.clock_msg)
-        self.truth_pub.publish(self.truth_msg(ns, m.t, m.theta, m.theta_dot, m.torque, m.saturated))
+        if self.truth.add(ns, m.theta, m.theta_dot, m.torque, m.saturated):
+            self._flush()
+
+    def _flush(self) -> None:
+        msg = self.truth.take()
+        if msg is not None:
+            self.truth_pub.publish(msg)
 
     def _diagnostics(self) -> None:
         m = self.m
