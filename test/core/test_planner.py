@@ -201,3 +201,18 @@ def test_path_with_a_joint_space_cusp_is_refused():
     model = ToyModel(Serial2R(), PolyPath([0.0, 0.0], [[1.0, 0.0], [0.0, 0.0], [-0.5, 0.0]], 1.0))
     with pytest.raises(PathError, match=r"all joints stop at once .* between s=0\.81\d+ and 0\.8\d+ m"):
         plan(model, limits=limits((-30.0, -12.0), (30.0, 12.0)), grid_points=200)
+
+
+def test_end_knot_rounding_inside_the_path_gives_no_empty_cells():
+    # regression: this path's last spline knot came out a few ulps below the path length, the
+    # grid kept it as an interior edge and the integration divided by a zero-length cell
+    from toc_ros.core.config import config_from_dict, load_config, to_dict
+    from toc_ros.core.model import build_model
+
+    data = to_dict(load_config())
+    data["path"]["waypoints"] = [[0.5101, 0.2676], [0.5909, 0.4425], [0.4233, 0.4072],
+                                 [0.1318, 0.3574], [-0.1217, 0.6861]]
+    model = build_model(config_from_dict(data))
+    result = plan(model, grid_points=1000)
+    assert np.all(np.diff(result.phase.s) > 0.0)
+    assert math.isfinite(result.motion_time) and result.trajectory.t[-1] == result.motion_time

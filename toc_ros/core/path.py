@@ -74,6 +74,7 @@ class TipPath:
         self._u_of_s = CubicHermiteSpline(s_tab, u, 1.0 / np.linalg.norm(self._d1(u), axis=-1))
         self.length = float(s_tab[-1])
         self.knots_s = self.s_of_u(self._u_knots)
+        self.knots_s[[0, -1]] = 0.0, self.length  # exact ends, not the Hermite's rounding
         self._check()
 
     # ---------------------------------------------------------------- parametrisation

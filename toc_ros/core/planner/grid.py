@@ -163,7 +163,8 @@ def _nodes(length, knots, n):
     edges = np.array([0.0, length])
     if knots is not None:
         k = np.asarray(knots, float)
-        edges = np.unique(np.concatenate([[0.0], k[(k > 0.0) & (k < length)], [length]]))
+        tol = 1e-9 * length  # end knots may round a few ulps inside [0, length]
+        edges = np.unique(np.concatenate([[0.0], k[(k > tol) & (k < length - tol)], [length]]))
     pieces = np.diff(edges)
     share = pieces / length * n
     counts = np.maximum(np.floor(share).astype(int), 1)
