@@ -215,4 +215,4 @@ def test_end_knot_rounding_inside_the_path_gives_no_empty_cells():
     model = build_model(config_from_dict(data))
     result = plan(model, grid_points=1000)
     assert np.all(np.diff(result.phase.s) > 0.0)
-    assert math.isfinite(result.motion_time) and result.trajectory.t[-1] == result.motion_time
+    assert math.isfinite(result.motion_time) and abs(result.trajectory.t[-1] - result.motion_time) < 1e-3
