@@ -89,18 +89,23 @@ def test_writers_reuse_one_message_and_records_read_back():
     b = w(4_000_000, effort=np.array([3.0, 4.0]))
     assert a is b and convert.to_ns(b.header.stamp) == 4_000_000
     assert list(b.velocity) == [] and list(b.effort) == [3.0, 4.0]
-    batch = convert.PlantStateBatch(NAMES, 3)
+    batch = convert.PlantRecord(NAMES, 3)
     assert batch.take() is None
-    one = np.array([1.0, 2.0])
-    assert not batch.add(7_000_000, one, 0.1 * one, np.array([5.0, -5.0]), np.array([False, True]))
-    assert not batch.add(7_000_000, one, one, one, np.array([False, False]))  # the same state again
-    assert not batch.add(8_000_000, 2 * one, one, one, np.array([False, False]))
-    assert batch.add(9_000_000, 3 * one, one, one, np.array([True, True]))  # full
-    samples = convert.read_plant_state(batch.take())
-    assert [s[0] for s in samples] == [7_000_000, 8_000_000, 9_000_000] and batch.take() is None
-    ns, th, thd, tq, sat = samples[0]
-    assert th.tolist() == [1.0, 2.0] and tq.tolist() == [5.0, -5.0] and sat.tolist() == [False, True]
-    assert samples[2][4].tolist() == [True, True]
+    one, no = np.array([1.0, 2.0]), np.array([False, False])
+    assert not batch.add(7_000_000, -1, one, 0.1 * one, np.array([5.0, -5.0]), np.array([False, True]),
+                         (0.0, 0.0))
+    assert not batch.add(7_000_000, -1, one, one, one, no, (0.0, 0.0))  # the same state again
+    assert not batch.add(8_000_000, 7_000_000, 2 * one, one, one, no, (0.5, -0.5))
+    assert batch.add(9_000_000, 8_000_000, 3 * one, one, one, np.array([True, True]), (1.5, 2.5))  # full
+    msg = batch.take()
+    assert batch.take() is None
+    rows = convert.read_record(msg, NAMES)
+    assert rows.shape == (3, 12) and rows[:, 0].tolist() == [7e6, 8e6, 9e6] and rows[2, 1] == 8e6
+    assert rows[0, 2:4].tolist() == [1.0, 2.0] and rows[0, 6:8].tolist() == [5.0, -5.0]
+    assert rows[0, 8:10].tolist() == [0.0, 1.0] and rows[2, 10:12].tolist() == [1.5, 2.5]
+    assert msg.layout.dim[1].label.split(",")[2:4] == ["theta.joint1", "theta.joint2"]
+    with pytest.raises(InputError, match=r"plant_state: layout: expected the columns stamp_ns"):
+        convert.read_record(msg, ["joint2", "joint1"])
     cs = convert.ControllerStateWriter(NAMES, "velocity")(
         9_000_000, 0.002, [1.0, 2.0], [0.0, 0.0], [3.0, 4.0], [0.9, 2.1], [0.1, 0.1], [5.0, 6.0],
         [True, False])

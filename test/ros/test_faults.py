@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from toc_ros.core.planner import plan
@@ -150,7 +151,7 @@ def test_plant_refuses_bad_commands_and_saturates_large_ones(graph, probe, model
     params = graph.write_params({"plant.level": "friction", "diagnostics_period": 0.2})
     graph.start("plant", params)
     states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
-    truth = probe.listen(JointTrajectory, topics.PLANT_STATE, topics.RECORD)
+    truth = probe.listen(Float64MultiArray, topics.PLANT_STATE, topics.RECORD)
     diags = probe.listen(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
     cmd = probe.publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
     probe.spin_until(lambda: states, 60, "state 0")
@@ -168,15 +169,25 @@ def test_plant_refuses_bad_commands_and_saturates_large_ones(graph, probe, model
     answer(4, JointState(name=NAMES, velocity=[0.0, 0.0]))                # fine
     probe.spin_for(0.1)
 
-    rec = {s[0] // 1_000_000: s for m in truth for s in convert.read_plant_state(m)}
+    rec = {int(r[0]) // 1_000_000: r for m in truth for r in convert.read_record(m, NAMES)}
+    def torque(k):
+        return rec[k][6:8]
+
+    def limit(k):
+        return rec[k][8:10] > 0.5
+
+    def command(k):
+        return rec[k][10:12]
+
     # step 0 -> 1 held the last valid command (none yet: zero), the arm stayed at rest
-    assert np.all(rec[1][3] == 0.0) and not rec[1][4].any()
+    assert np.all(torque(1) == 0.0) and not limit(1).any() and np.all(command(1) == 0.0)
     # step 1 -> 2: the driver's current limit caps the torque, and the limit is flagged
     cap = np.array(model.config.driver.current_limit) * np.array(model.config.motor.torque_constant)
-    assert rec[2][4].all()
-    assert np.all(np.abs(rec[2][3]) <= cap + 1e-9) and np.allclose(np.abs(rec[2][3]), cap)
+    assert limit(2).all() and command(2).tolist() == [1e3, -1e3]
+    assert np.all(np.abs(torque(2)) <= cap + 1e-9) and np.allclose(np.abs(torque(2)), cap)
     # steps 2 -> 3 and 3 -> 4: refused commands hold the last valid one (the saturating one)
-    assert rec[3][4].all() and rec[4][4].all()
+    assert limit(3).all() and limit(4).all() and command(4).tolist() == [1e3, -1e3]
+    assert [int(rec[k][1]) for k in (1, 2, 3, 4)] == [0, 1_000_000, 2_000_000, 3_000_000]
     ok = probe.spin_until(lambda: [s for s in statuses(diags, "toc_ros/plant")
                                    if values(s).get("refused_commands") == "3"], 10, "refusal count")
     v = values(ok[-1])

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..core.errors import InputError
@@ -228,53 +229,66 @@ def read_joint_state(msg: JointState, joint_names, fields, where: str,
 # per-tick records of the plant and the controller (JointTrajectory, documented points)
 
 
-class PlantStateBatch:
-    """plant_state: the simulator's ground truth, a batch of samples per message (one
-    publish per `size` steps instead of one per step). Each point is one sample: positions
-    θ, velocities θ̇ (true state), effort the motor torque averaged over the period that
-    ended at the sample, accelerations 1.0 where a driver limit acted in that period, else
-    0.0; header.stamp is the first sample's stamp and time_from_start the offset from it."""
+QUANTITIES = ("theta", "theta_dot", "torque", "driver_limit", "command")
+
+
+def record_columns(joint_names) -> list[str]:
+    """Column names of a plant_state row."""
+    return ["stamp_ns", "command_stamp_ns"] + [f"{q}.{n}" for q in QUANTITIES for n in joint_names]
+
+
+class PlantRecord:
+    """plant_state: the simulator's record for the evaluator, `size` samples per message.
+
+    A std_msgs/Float64MultiArray of shape (samples, columns); `layout.dim[1].label` lists
+    the columns: stamp_ns (the sample's time), command_stamp_ns (stamp of the command applied
+    over the period that ended at the sample, i.e. of the state it answered; -1 before the
+    first), then per joint theta, theta_dot (true state, rad, rad/s), torque (motor torque
+    averaged over that period, N m), driver_limit (1 where a driver limit acted in it) and
+    command (the command applied in it: the controller's, or the last valid one the plant
+    held instead of a refused one). Nanoseconds are exact in float64 up to 104 days.
+    """
 
     def __init__(self, joint_names, size: int):
-        self.names = list(joint_names)
+        self.columns = record_columns(joint_names)
         self.size = int(size)
-        self.rows = []
+        self.rows: list[list[float]] = []
         self.last_ns = None
 
-    def add(self, ns: int, theta, theta_dot, torque, saturated) -> bool:
+    def add(self, ns: int, command_ns: int, theta, theta_dot, torque, saturated, command) -> bool:
         """Add a sample (a state sent again is not added again); True when the batch is full."""
         if ns == self.last_ns:
             return False
         self.last_ns = ns
-        self.rows.append((int(ns), theta.tolist(), theta_dot.tolist(), torque.tolist(),
-                          [1.0 if x else 0.0 for x in saturated]))
+        self.rows.append([float(ns), float(command_ns), *theta.tolist(), *theta_dot.tolist(),
+                          *torque.tolist(), *(1.0 if x else 0.0 for x in saturated), *command])
         return len(self.rows) >= self.size
 
-    def take(self) -> JointTrajectory | None:
+    def take(self) -> Float64MultiArray | None:
         """The message of the samples so far (None if there are none); starts a new batch."""
         if not self.rows:
             return None
-        msg = JointTrajectory()
-        msg.joint_names = self.names
-        ns0 = self.rows[0][0]
-        _set_stamp(msg.header, ns0)
-        points = []
-        for ns, th, thd, tq, sat in self.rows:
-            p = JointTrajectoryPoint()
-            p.positions, p.velocities, p.effort, p.accelerations = (array("d", th), array("d", thd),
-                                                                    array("d", tq), array("d", sat))
-            p.time_from_start.sec, p.time_from_start.nanosec = divmod(ns - ns0, NS)
-            points.append(p)
-        msg.points = points
+        n, m = len(self.rows), len(self.columns)
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label="sample", size=n, stride=n * m),
+                          MultiArrayDimension(label=",".join(self.columns), size=m, stride=m)]
+        msg.data = array("d", [v for row in self.rows for v in row])
         self.rows = []
         return msg
 
 
-def read_plant_state(msg: JointTrajectory) -> list[tuple]:
-    """Samples (ns, θ, θ̇, torque, saturated) of a plant_state message (joint order as published)."""
-    ns0 = to_ns(msg.header.stamp)
-    return [(ns0 + to_ns(p.time_from_start), np.asarray(p.positions, float), np.asarray(p.velocities, float),
-             np.asarray(p.effort, float), np.asarray(p.accelerations, float) > 0.5) for p in msg.points]
+def read_record(msg: Float64MultiArray, joint_names, where: str = "plant_state") -> np.ndarray:
+    """The (samples, columns) array of a plant_state message; InputError when its columns are
+    not `record_columns(joint_names)`."""
+    want = record_columns(joint_names)
+    dims = msg.layout.dim
+    if len(dims) != 2 or dims[1].label.split(",") != want:
+        got = dims[1].label if len(dims) == 2 else f"{len(dims)} dimensions"
+        raise InputError(f"{where}: layout: expected the columns {','.join(want)}, got {got}")
+    data = np.asarray(msg.data, float)
+    if data.size != dims[0].size * dims[1].size:
+        raise InputError(f"{where}: data: expected {dims[0].size} x {dims[1].size} values, got {data.size}")
+    return data.reshape(dims[0].size, dims[1].size)
 
 
 class ControllerStateWriter:

@@ -1,11 +1,12 @@
 """evaluator: the run's tracking and geometric errors, computed as the offline runner does.
 
-Subscribes planned_trajectory and reference_trajectory (latched), plant_state (the true
-state, torque and driver limits, in batches of samples), joint_commands (each tick's
-command) and controller_state (which marks where a motion starts: stamp − time_from_start);
-it only listens, so it is never in the loop's path. A tick's reference is the reference
-sample due at it, and the controller's limit is taken as active where the command sits at
-±`controller.command_limit` (`torque_limit` in torque mode), where the PD's clip puts it.
+Subscribes planned_trajectory and reference_trajectory (latched), plant_state (per sample
+the true state, torque and driver limits, and the command applied with the stamp of the
+state it answered; in batches) and controller_state (which marks where a motion starts:
+stamp − time_from_start); it only listens, so it is never in the loop's path. A tick's
+reference is the reference sample due at it, and the controller's limit is taken as active
+where the command sits at ±`controller.command_limit` (`torque_limit` in torque mode),
+where the PD's clip puts it.
 The records go into a `core.recorder.RunRecorder`, and when the reference (settle time
 included) is covered, the run is scored with `core.metrics.evaluate`, the function behind
 `toc-ros simulate --json`.
@@ -32,7 +33,7 @@ from types import SimpleNamespace
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
-from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core import metrics
@@ -42,15 +43,7 @@ from ..core.errors import TocError
 from ..core.model import build_model
 from ..core.recorder import RunRecorder
 from . import runtime, topics
-from .convert import (
-    msg_to_trajectory,
-    read_controller_state,
-    read_joint_state,
-    read_plant_state,
-    read_trajectory,
-    stamp,
-    to_ns,
-)
+from .convert import msg_to_trajectory, read_controller_state, read_record, read_trajectory, stamp
 from .params import NodeParameters
 
 NS = 1_000_000_000
@@ -60,7 +53,7 @@ NS = 1_000_000_000
 class EvaluatorSettings:
     timing: str = spec("lockstep", doc="lockstep: every sample must be there, one period apart; "
                        "realtime: samples as they came", choices=("lockstep", "realtime"))
-    live_period: float = spec(0.05, doc="simulated time between tracking_error messages (each costs "
+    live_period: float = spec(0.1, doc="simulated time between tracking_error messages (each costs "
                               "a closest-point search on the path, ~1.5 ms)", unit="s", lo=0.0,
                               lo_open=True)
     output_dir: str = spec("", doc="directory for summary.json and run.csv of each motion ('' = none)")
@@ -78,14 +71,12 @@ class EvaluatorNode(runtime.GraphNode):
         self.names = list(cfg.arm.joint_names)
         self.period = cfg.controller.period
         self.period_ns = int(round(self.period * NS))
-        self.field = "velocity" if cfg.controller.mode == "velocity" else "effort"
         self.limit = PDGains.from_config(cfg.controller).limit
         self.plan = None          # Trajectory
         self.reference = None     # TrajectoryArrays
         self.recorder = None
         # recent records: a motion whose plan or reference is still being read starts late
         self.history = collections.deque(maxlen=20000)
-        self.commands = collections.deque(maxlen=20000)
         self.start_ns = None      # where the latest motion started
         self.finished_start = None  # ... and the last one scored
         self.scored = None        # (plan, reference) of the motion being recorded
@@ -93,22 +84,19 @@ class EvaluatorNode(runtime.GraphNode):
         self.wall = None
         self.reports = {}  # latest /diagnostics key-values of the plant and the controller
         self.summaries = 0
-        self.bad_commands = 0
         self.events = queue.SimpleQueue()
 
         self.live_pub = self.create_publisher(Vector3Stamped, topics.TRACKING_ERROR, topics.STATUS)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
         bypass = runtime.Bypass()
-        self.plant_sub = self.create_subscription(JointTrajectory, topics.PLANT_STATE, lambda m: None,
+        self.plant_sub = self.create_subscription(Float64MultiArray, topics.PLANT_STATE, lambda m: None,
                                                   topics.RECORD, callback_group=bypass)
-        self.cmd_sub = self.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None,
-                                                topics.RECORD, callback_group=bypass)
         self.ctrl_sub = self.create_subscription(JointTrajectory, topics.CONTROLLER_STATE, lambda m: None,
                                                  topics.RECORD, callback_group=bypass)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATUS)
-        self.reader = runtime.DirectReader(self, [self.ctrl_sub, self.cmd_sub, self.plant_sub])
+        self.reader = runtime.DirectReader(self, [self.ctrl_sub, self.plant_sub])
 
     # ------------------------------------------------------------------ executor thread
 
@@ -142,12 +130,8 @@ class EvaluatorNode(runtime.GraphNode):
                     since_ns, ns = read_controller_state(msg)[:2]
                     self._motion_at(ns - since_ns)
             if ready[1]:
-                while (msg := take(self.cmd_sub)) is not None:
-                    self._command(msg)
-            if ready[2]:
                 while (msg := take(self.plant_sub)) is not None:
-                    for sample in read_plant_state(msg):
-                        self._sample(sample)
+                    self._record(msg)
             if self.recorder is not None and self.recorder.complete:
                 self._finish()
 
@@ -180,41 +164,32 @@ class EvaluatorNode(runtime.GraphNode):
         self.scored = (self.plan, self.reference)  # what this motion is scored against
         self.recorder = RunRecorder(len(self.reference), self.period, ns)
         self.next_live = ns
-        for sample in self.history:
-            self.recorder.add_sample(*sample)
-        for ns_u in self.commands:
-            self._tick(*ns_u)
+        for row in self.history:
+            self._add(row)
         self.get_logger().info(f"motion started at t = {ns / NS:.3f} s: {len(self.reference)} ticks")
 
-    def _command(self, msg) -> None:
+    def _record(self, msg) -> None:
         try:
-            (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands")
-        except TocError as exc:  # the plant refuses it; nothing to record
-            self.bad_commands += 1
-            if self.bad_commands <= 3:
-                self.get_logger().warning(f"not recorded: {exc}")
+            rows = read_record(msg, self.names)
+        except TocError as exc:
+            self.get_logger().error(f"dropped {exc}")
             return
-        ns = to_ns(msg.header.stamp)
-        self.commands.append((ns, u))
-        if self.recorder is not None:
-            self._tick(ns, u)
+        for row in rows:
+            self.history.append(row)
+            if self.recorder is not None:
+                self._add(row)
 
-    def _tick(self, ns: int, u) -> None:
+    def _add(self, row) -> None:
+        """One plant_state row: the sample, and the tick whose command led to it."""
         rec = self.recorder
-        if ns < rec.start_ns:
-            return
-        index = (ns - rec.start_ns) // self.period_ns
-        y = self.scored[1].positions[min(index, rec.n - 1)]
-        rec.add_tick(index, ns, y, u, np.abs(u) >= self.limit)
-
-    def _sample(self, sample) -> None:
-        ns, theta, theta_dot, torque, sat = sample
-        self.history.append(sample)
-        rec = self.recorder
-        if rec is None:
-            return
+        ns, cmd_ns = int(row[0]), int(row[1])
+        theta, theta_dot, torque, sat, u = row[2:4], row[4:6], row[6:8], row[8:10] > 0.5, row[10:12]
         rec.add_sample(ns, theta, theta_dot, torque, sat)
-        if ns >= self.next_live:
+        if cmd_ns >= rec.start_ns:
+            index = (cmd_ns - rec.start_ns) // self.period_ns
+            y = self.scored[1].positions[min(index, rec.n - 1)]
+            rec.add_tick(index, cmd_ns, y, u, np.abs(u) >= self.limit)
+        if ns >= self.next_live and ns >= rec.start_ns:
             t = (ns - rec.start_ns) / NS
             track, geom = metrics.tip_errors(self.model, theta[None], metrics.nominal_at(self.scored[0], [t]))
             live = Vector3Stamped()

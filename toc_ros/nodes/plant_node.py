@@ -1,8 +1,9 @@
 """plant: the simulated arm, motors, driver and encoders (`core.plant.Plant`).
 
 Subscribes joint_commands, publishes joint_states (encoder position, the driver's velocity
-estimate, the motor torque of the period just ended), plant_state (the true state, for the
-evaluator) and, in lock-step, /clock. The arm starts at rest at the start of the path.
+estimate, the motor torque of the period just ended), plant_state (the record the evaluator
+scores: true state, torque, driver limits and the command applied, `record_batch` samples a
+message) and, in lock-step, /clock. The arm starts at rest at the start of the path.
 
 Timing (`timing`, read-only):
 
@@ -30,7 +31,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
+from std_msgs.msg import Float64MultiArray
 
 from ..core.config import spec
 from ..core.errors import InputError
@@ -38,7 +39,7 @@ from ..core.model import build_model
 from ..core.plant import Plant
 from ..core.timing import PeriodStats
 from . import runtime, topics
-from .convert import JointStateWriter, PlantStateBatch, read_joint_state, to_ns
+from .convert import JointStateWriter, PlantRecord, read_joint_state, to_ns
 from .params import NodeParameters
 
 SECTIONS = ("plant", "motor", "driver", "encoder")
@@ -82,10 +83,11 @@ class PlantNode(runtime.GraphNode):
         self.wall0 = None
 
         self.state_msg = JointStateWriter(self.names)
-        self.truth = PlantStateBatch(self.names, s.record_batch)
+        self.truth = PlantRecord(self.names, s.record_batch)
+        self.applied = (-1, (0.0, 0.0))  # stamp and value of the command in the last period
         self.clock_msg = Clock()
         self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, topics.LOOP)
-        self.truth_pub = self.create_publisher(JointTrajectory, topics.PLANT_STATE, topics.RECORD)
+        self.truth_pub = self.create_publisher(Float64MultiArray, topics.PLANT_STATE, topics.RECORD)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
         self.cmd_sub = self.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None,
@@ -130,7 +132,7 @@ class PlantNode(runtime.GraphNode):
                     if to_ns(msg.header.stamp) != want:
                         self.counts["stale_commands"] += 1
                         continue
-                    self._step(self._command(msg))
+                    self._step(*self._command(msg))
                     want = self.k * self.period_ns
                     resend = time.monotonic() + s.republish_period
             now = time.monotonic()
@@ -144,7 +146,7 @@ class PlantNode(runtime.GraphNode):
 
     def _run_realtime(self) -> None:
         period = self.plant.period
-        held, fresh = (0.0, 0.0), None  # the last valid command; one received since the last tick
+        held, fresh = (-1, (0.0, 0.0)), None  # the last valid command; one received since the last tick
         self._publish()
         deadline = time.monotonic() + period
         next_diag = deadline
@@ -161,8 +163,8 @@ class PlantNode(runtime.GraphNode):
                 fresh = self._command(msg)
             late = now - deadline
             self.stats.tick(now, late)
-            self._step(held if fresh is None else fresh)  # a bad one is refused once, then held
-            if fresh is not None and all(map(math.isfinite, fresh)):
+            self._step(*(held if fresh is None else fresh))  # a bad one is refused once, then held
+            if fresh is not None and all(map(math.isfinite, fresh[1])):
                 held = fresh
             fresh = None
             deadline += period * (1 + int(late / period) if late >= period else 1)
@@ -173,7 +175,8 @@ class PlantNode(runtime.GraphNode):
     # ------------------------------------------------------------------ steps
 
     def _command(self, msg: JointState):
-        """The command a joint_commands message carries; NaN (refused by the plant) when malformed."""
+        """(stamp, command) of a joint_commands message; NaN (refused by the plant) when malformed."""
+        ns = to_ns(msg.header.stamp)
         try:
             (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands", finite=False)
         except InputError as exc:
@@ -181,18 +184,22 @@ class PlantNode(runtime.GraphNode):
             if self.counts["malformed_commands"] <= 5 or self.counts["malformed_commands"] % 1000 == 0:
                 self.last_reason = f"refused {exc}"
                 self.get_logger().warning(f"{self.last_reason} (holding the last valid command)")
-            return NAN2
-        return float(u[0]), float(u[1])
+            return ns, NAN2
+        return ns, (float(u[0]), float(u[1]))
 
-    def _step(self, command) -> None:
+    def _step(self, command_ns: int, command) -> None:
         if self.wall0 is None:
             self.wall0 = time.monotonic()
         refused = self.m.refused
         self.m = self.plant.step(command)
         self.k += 1
         self.counts["steps"] += 1
-        if self.m.refused > refused and not math.isnan(command[0]):
-            self.last_reason = f"refused a non-finite command {list(command)} (holding the last valid one)"
+        if self.m.refused > refused:
+            if not math.isnan(command[0]):
+                self.last_reason = f"refused a non-finite command {list(command)} (holding the last one)"
+            self.applied = (command_ns, self.applied[1])
+        else:
+            self.applied = (command_ns, command)
         if np.any(self.m.saturated):
             self.counts["saturated_steps"] += 1
         self._publish()
@@ -206,7 +213,7 @@ class PlantNode(runtime.GraphNode):
             c = self.clock_msg.clock
             c.sec, c.nanosec = divmod(ns, 1_000_000_000)
             self.clock_pub.publish(self.clock_msg)
-        if self.truth.add(ns, m.theta, m.theta_dot, m.torque, m.saturated):
+        if self.truth.add(ns, self.applied[0], m.theta, m.theta_dot, m.torque, m.saturated, self.applied[1]):
             self._flush()
 
     def _flush(self) -> None:
