@@ -216,3 +216,106 @@ def test_end_knot_rounding_inside_the_path_gives_no_empty_cells():
     result = plan(model, grid_points=1000)
     assert np.all(np.diff(result.phase.s) > 0.0)
     assert math.isfinite(result.motion_time) and abs(result.trajectory.t[-1] - result.motion_time) < 1e-3
+
+
+# ---------------------------------------------------------------- regressions at dynamic singularities
+
+KNOT_ROUNDING_PATH = [[0.5101, 0.2676], [0.5909, 0.4425], [0.4233, 0.4072], [0.1318, 0.3574],
+                      [-0.1217, 0.6861]]
+
+
+def _five_bar(waypoints):
+    """The five-bar with the arm of the first calibration (pinned here, whatever the default
+    config holds) on a path through `waypoints`."""
+    from toc_ros.core.config import config_from_dict, load_config, to_dict
+    from toc_ros.core.model import build_model
+
+    data = to_dict(load_config())
+    data["path"]["waypoints"] = waypoints
+    arm = data["arm"]
+    for link, (mass, inertia) in zip(arm["links"], [(5.4, 0.082), (5.4, 0.082), (3.3, 0.068), (3.3, 0.068)]):
+        link["mass"], link["inertia"] = mass, inertia
+    arm["rotor_inertia"], arm["payload_mass"], arm["gravity"] = [0.082, 0.082], 1.36, [0.0, 0.0]
+    return build_model(config_from_dict(data))
+
+
+def test_singular_switch_points_on_the_five_bar_respect_the_limits():
+    # regression: the sweeps restarted and left the MVC at the node beside s*, where the MVC
+    # lies above the profile and its control (the other joint's limit) is not the profile's;
+    # the trapezoidal steps rang around s* and the sample after it, above the MVC, was moved to
+    # the midpoint of [β, α]: 1.11 x the limit at s = 0.796 m (t = 1.126 s)
+    # the optimum on this path touches the MVC at three dynamic singularities (a_1 = 0 at
+    # s = 0.184 and 0.796 m, a_2 = 0 at 0.538 m)
+    model = _five_bar(KNOT_ROUNDING_PATH)
+    lim = model.config.limits
+    res = plan(model, grid_points=1000)
+    on = [p for p in res.phase.switching_points if p.kind == "singular" and p.on_profile]
+    assert [round(p.s, 3) for p in on] == [0.184, 0.538, 0.796]
+    for sample_period in (1e-3, 1e-4):  # the 1 kHz clock and a dense one (not sample luck)
+        traj = res.trajectory if sample_period == 1e-3 else plan(
+            model, grid_points=1000, sample_period=sample_period).trajectory
+        usage = torque_ratio(model, traj, lim)
+        assert usage["max_torque_ratio"] <= 1.001
+        assert usage["saturated_fraction"] >= 0.98
+    # at s = 0.538 and 0.796 m the profile runs through (s*, x*) itself, a node of the refined grid
+    for p in on[1:]:
+        k = int(np.argmin(np.abs(res.phase.s - p.s)))
+        assert res.phase.s[k] == pytest.approx(p.s, abs=1e-9)
+        assert res.phase.s_dot[k] == pytest.approx(res.phase.s_dot_mvc[k], rel=1e-9)
+    ref = plan(model, grid_points=2000, method="toppra")
+    assert res.motion_time == pytest.approx(ref.motion_time, rel=5e-3)
+
+
+class _WrappedAngles:
+    """A path whose sample() wraps θ to [-π, π), as the five-bar's inverse kinematics does."""
+
+    def __init__(self, path):
+        self.path, self.length = path, path.length
+
+    def sample(self, s):
+        ps = self.path.sample(s)
+        return type(ps)(ps.s, np.mod(ps.theta + np.pi, 2 * np.pi) - np.pi, ps.dtheta, ps.ddtheta)
+
+
+def test_path_whose_angles_wrap_plans_as_the_unwrapped_one():
+    # regression: between two nodes either side of the wrap the quintic interpolant of θ swept
+    # through a whole turn (the trajectory's θ jumped by 2π)
+    d = np.array([1.0, -2.2])
+    line = LinePath(np.array([3.0, 0.3]), d, 1.0)  # joint 1 crosses π at s = 0.14
+    lim = limits((-25.0, -10.0), (25.0, 10.0))
+    plain = plan(ToyModel(Serial2R(), line), limits=lim, grid_points=500)
+    model = ToyModel(Serial2R(), _WrappedAngles(line))
+    res = plan(model, limits=lim, grid_points=500)
+    assert res.motion_time == pytest.approx(plain.motion_time, rel=1e-12)
+    assert np.max(np.abs(np.diff(res.trajectory.theta, axis=0))) < 0.05  # continuous
+    assert torque_ratio(model, res.trajectory, lim)["max_torque_ratio"] <= 1.001
+
+
+def test_five_bar_path_through_the_angle_wrap_respects_the_limits():
+    # regression: both joint angles cross ±π on this path (the inverse kinematics wraps them);
+    # the samples inside those cells had θ off by up to 2π and the torques recomputed from
+    # them reached 3.46 x the limit
+    model = _five_bar([[-0.0201, 0.481], [-0.258, 0.3475], [-0.3469, 0.0896], [-0.4395, -0.167],
+                       [-0.3839, -0.4341]])
+    res = plan(model, grid_points=1000, sample_period=1e-4)
+    assert torque_ratio(model, res.trajectory, model.config.limits)["max_torque_ratio"] <= 1.001
+
+
+def test_samples_above_the_mvc_take_the_least_overshoot():
+    from toc_ros.core.planner.sampling import _least_overshoot
+
+    rng = np.random.default_rng(3)
+    tmin, tmax = np.array([-10.0, -8.0]), np.array([12.0, 10.0])
+    a = rng.normal(size=(200, 2)) * np.array([[1e-3, 3.0]])  # joint 1 near a dynamic singularity
+    torque = rng.uniform(-12.0, 12.0, size=(200, 2))
+    u0 = rng.normal(size=200)
+    u = _least_overshoot(u0, a, torque, tmin, tmax)
+
+    def worst(v):
+        tau = torque + a * (v - u0)[..., None] if np.ndim(v) == 1 else torque[:, None] + a[:, None] * (
+            v - u0[:, None])[..., None]
+        return np.max(np.maximum(tau / tmax, tau / tmin), axis=-1)
+
+    grid = u0[:, None] + np.linspace(-20.0, 20.0, 40001)  # a dense search, step 1e-3
+    assert np.all(worst(u) <= worst(grid).min(axis=1) + 1e-12)
+    assert np.all(worst(u) <= worst(u0) + 1e-12)

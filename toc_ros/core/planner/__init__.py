@@ -33,7 +33,7 @@ from ..trajectory import Trajectory
 from .bounds import hold_check, limit_arrays, make_bounds
 from .grid import path_grid
 from .integrate import optimal_profile, pieces
-from .phase_plane import SwitchingPoint, switching_points
+from .phase_plane import SwitchingPoint, singular_control, switching_points
 from .sampling import build_trajectory, sample_phase, time_law
 from .trapezoid import TrapezoidInfo, equivalent_trapezoid, trapezoid
 
@@ -178,23 +178,69 @@ def _solve_ni(grid, tmin, tmax, friction):
     dynamic singularity) the true touch lies between nodes, and a profile through the node
     can cross the MVC inside the cell. The four cells around each touch are split into
     REFINE sub-cells (coefficients from the grid's interpolants, accurate to O(h⁴)) and the
-    sweeps are run again on the refined nodes.
+    sweeps are run again on the refined nodes. A zero of some a_i inside those cells (a
+    dynamic singularity) becomes a node itself, with a_i = 0 there, the MVC x* and the
+    profile's control from L'Hôpital (`singular_control`): at such a corner the node beside
+    s* lies above the profile through it, and the MVC's own control there (the other joint's
+    limit, a different one on each side of s*) is not the profile's, which would make the
+    trapezoidal steps ring around s*.
     """
     s, h, fp, a, b, c = grid.s, grid.h, grid.dtheta, grid.a, grid.b, grid.c
+    singular = {}
     for attempt in range(2):
         bounds = make_bounds(s, a, b, c, tmin, tmax, friction, fp)
         x_mvc, u_mvc = bounds.mvc_and_control()
-        profile = optimal_profile(bounds, h, x_mvc, u_mvc)
+        for j, u_star in singular.items():
+            if np.isfinite(x_mvc[j]):
+                u_mvc[j] = u_star
+        profile = optimal_profile(bounds, h, x_mvc, u_mvc, singular=singular.keys())
         if not profile.touches or attempt:
             return s, h, fp, bounds, x_mvc, u_mvc, profile
-        cells = sorted({k + d for k in profile.touches for d in (-2, -1, 0, 1) if 0 <= k + d < len(h)})
+        cells = np.array(sorted({k + d for k in profile.touches for d in (-2, -1, 0, 1)
+                                 if 0 <= k + d < len(h)}))
         w = np.arange(1, REFINE) / REFINE
         extra = (s[cells][:, None] + h[cells][:, None] * w).ravel()
-        _, fp_e, _, a_e, b_e, c_e, _ = grid.evaluate(extra)
-        at = np.repeat(np.array(cells) + 1, REFINE - 1)
+        z, joint, delta = _singular_zeros(grid, s, h, a, cells)
+        new = np.setdiff1d(z, s)  # a zero at a node already (or of both joints at once) is one node
+        near = np.abs(extra[:, None] - new).min(axis=1, initial=np.inf) < np.min(h[cells]) / (3 * REFINE)
+        extra = np.sort(np.concatenate([extra[~near], new]))
+        m = len(extra)
+        _, fp_e, _, a_e, b_e, c_e, _ = grid.evaluate(np.concatenate([extra, z - delta, z + delta]))
+        at = np.searchsorted(s, extra)
         s = np.insert(s, at, extra)
-        fp, a, b, c = (np.insert(v, at, e, axis=0) for v, e in ((fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
+        fp, a, b, c = (np.insert(v, at, e[:m], axis=0) for v, e in ((fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
         h = np.diff(s)
+        if len(z):
+            nodes = np.searchsorted(s, z)
+            a[nodes, joint] = 0.0
+            sides = [np.concatenate([e[m:], v[nodes]]) for e, v in ((fp_e, fp), (a_e, a), (b_e, b), (c_e, c))]
+            u_star = _singular_u(z, delta, joint, *sides, tmin, tmax, friction)
+            singular = dict(zip(nodes.tolist(), u_star.tolist()))
+
+
+def _singular_zeros(grid, s, h, a, cells):
+    """Zeros s* (k,) of the a_i (joints (k,)) on the grid's interpolant inside `cells` (sign
+    changes between the nodes, then a Newton step with the cell's mean slope), and δ (k,), half
+    a refined cell, for the slope there."""
+    k, i = np.nonzero((a[cells] * a[cells + 1] <= 0.0) & (a[cells] != a[cells + 1]))
+    if len(k) == 0:
+        return np.empty(0), np.empty(0, int), np.empty(0)
+    k = cells[k]
+    a0, a1 = a[k, i], a[k + 1, i]
+    slope = (a1 - a0) / h[k]
+    z = s[k] - a0 / slope
+    z = np.clip(z - grid.coefficients(z)[0][np.arange(len(z)), i] / slope, s[k], s[k + 1])
+    order = np.argsort(z)
+    return z[order], i[order], h[k][order] / (2 * REFINE)
+
+
+def _singular_u(z, delta, joint, fp, a, b, c, tmin, tmax, friction):
+    """The profile's control at the singular points z (k,) (`singular_control`); fp, a, b, c
+    (3k, n) at z - δ, z + δ and z (a_i = 0 there)."""
+    pts = np.concatenate([z - delta, z + delta, z])
+    bounds = make_bounds(pts, a, b, c, tmin, tmax, friction, fp)
+    x_star = bounds.mvc()[2 * len(z):]
+    return singular_control(bounds, joint, x_star)
 
 
 def _node_times(cols, t_start, s_nodes):

@@ -221,7 +221,10 @@ def path_grid(model, grid_points: int) -> PathGrid:
     s, piece_nodes = _nodes(length, getattr(path, "knots_s", None), n)
     ps = path.sample(s)
     a, b, c = arm.path_coefficients(ps.theta, ps.dtheta, ps.ddtheta)
-    arrays = [np.asarray(v, float) for v in (ps.theta, ps.dtheta, ps.ddtheta, a, b, c)]
+    # the path's inverse kinematics wraps angles to a 2π range; the quintic interpolant between
+    # two nodes either side of a wrap would sweep through the whole turn (torques off by 3x)
+    theta = np.unwrap(np.asarray(ps.theta, float), axis=0)
+    arrays = [np.asarray(v, float) for v in (theta, ps.dtheta, ps.ddtheta, a, b, c)]
     for name, v in zip(("theta", "dtheta", "ddtheta", "a", "b", "c"), arrays):
         if not np.all(np.isfinite(v)):
             k = int(np.argmax(~np.all(np.isfinite(v.reshape(len(s), -1)), axis=1)))

@@ -32,6 +32,7 @@ from ..errors import PlanningError
 
 _BIG = 1e300
 _EPS_E = 1e-300
+_PINNED = 1.0 - 1e-9  # an α-step this close to x* at a singular node arrives pinned by row i
 
 
 @dataclass
@@ -112,10 +113,16 @@ def _solve_y(hi0, hi1, D0, D1, y):
     return y
 
 
-def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray) -> Profile:
+def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray,
+                    singular=()) -> Profile:
     """Backward and forward sweeps (rest to rest) on a grid with cell lengths h_cells (N,).
 
     bounds: `Bounds` at the N + 1 nodes; x_mvc, u_mvc: MVC and the control on it per node.
+    singular: nodes at a dynamic singularity (some a_i = 0 there, u_mvc the profile's control
+    through it): the backward sweep restarts there from (x_mvc, u_mvc) whenever its α-step
+    arrives pinned to x* by row i (every α-curve with joint i at its limit passes through
+    x*, all but one with s̈ unbounded), and the forward sweep leaves there with u_mvc rather
+    than with β, which is degenerate at a_i = 0 (and so does a β-step that arrives there pinned).
     Raises PlanningError where the motion must stop or cannot continue.
     """
     s = bounds.s
@@ -126,6 +133,7 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
     fwd = _rows(visc, *_step_rows(bounds, h_cells, forward=True))
     PB, PA, Q, D = _point_rows(bounds)
     D0 = D1 = 0.0
+    singular = set(singular)
 
     # ---------------------------------------------------------------- backward sweep (α)
     xb = [0.0] * (N + 1)
@@ -152,11 +160,13 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
             hi, feasible = hi0, L1 + R1 * Kp <= hi0
         else:
             hi, feasible = hi1, L0 + R0 * Kp <= hi1
-        if feasible and 0.0 <= hi <= m:
+        if feasible and 0.0 <= hi <= m and (hi < m * _PINNED or k not in singular):
             x = hi
             u = (Kp - hi) / h
         else:
-            if feasible and hi >= 0.0:  # above the MVC by rounding only
+            if k in singular:  # the profile through a dynamic singularity
+                restarts[k] = (hi, (Kp - hi) / h) if feasible and hi >= 0.0 else (math.inf, 0.0)
+            elif feasible and hi >= 0.0:  # above the MVC by rounding only
                 restarts[k] = (hi, (Kp - hi) / h)
             elif Kp > m + h * um:  # the α-curve has risen above the MVC
                 restarts[k] = (math.inf, 0.0)
@@ -179,6 +189,7 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
     x = 0.0
     u = float(min(PB[0]))  # β at rest at the start
     hs = h_cells.tolist()
+    um_nodes, xm_nodes = (u_mvc.tolist(), x_mvc.tolist()) if singular else (None, None)
     on_b = False
     for k in range(N):
         if on_b and k not in restarts:  # on an α-arc of x_b: reuse the backward step
@@ -188,7 +199,7 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
             xf[k + 1] = x
             continue
         if on_b:  # at an MVC node of x_b: leave the MVC, accelerate again (α -> β)
-            u = float(np.min(PB[k] - Q[k] * x - D[k] * math.sqrt(x)))
+            u = um_nodes[k] if k in singular else float(np.min(PB[k] - Q[k] * x - D[k] * math.sqrt(x)))
             switches.append((float(s[k]), "alpha->beta"))
             touches.append(k)
         if visc:
@@ -210,6 +221,8 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
             uL[k] = u
             u_next = (hi - K) / h
             uR[k] = u_next
+            if k + 1 in singular and hi >= xm_nodes[k + 1] * _PINNED:  # arrived at x*: go on with u*
+                u_next = um_nodes[k + 1]
             x, u = hi, u_next
             on_b = False
         else:

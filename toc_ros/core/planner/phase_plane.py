@@ -13,9 +13,10 @@ On the MVC α = β = u*. Switching points, where an optimal profile can touch th
   positive (with viscous friction the root of b_i y² + d_i y + c_i = τ_i); kept when the
   MVC there is x*, i.e. when no other pair of rows is tighter.
 
-The sweeps of `integrate` do not need this list (the backward sweep restarts from every MVC
-node that needs it); it is reported, and each point says whether the optimal profile
-touches the MVC there.
+`singular_control` is the profile's s̈ through a singular point (L'Hôpital), which the
+planner puts at the singular nodes of its refined grid. The sweeps do not need this list
+(the backward sweep restarts from every MVC node that needs it); it is reported, and each
+point says whether the optimal profile touches the MVC there.
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ def switching_points(bounds, x_mvc, u_mvc, x_profile, friction=None, dtheta=None
     sing_k = set()
     # singular points: a_i changes sign between nodes k and k+1
     for i in range(n):
-        ks = np.nonzero(np.sign(a[:-1, i]) * np.sign(a[1:, i]) <= 0)[0]
+        # a sign change inside a cell, or a zero at its left node (the refined grid has s* as a node)
+        ks = np.nonzero((np.sign(a[:-1, i]) * np.sign(a[1:, i]) < 0) | (a[:-1, i] == 0.0))[0]
         for k in ks:
             w = a[k, i] / (a[k, i] - a[k + 1, i]) if a[k, i] != a[k + 1, i] else 0.0
             x_star = _singular_x(bounds, k, w)
@@ -107,3 +109,34 @@ def _singular_x(bounds, k, w):
             roots = ((-d + np.sqrt(disc)) / (2 * b), (-d - np.sqrt(disc)) / (2 * b))
             cands += [y * y for y in roots if y > 0]
     return min(cands) if cands else None
+
+
+def singular_control(bounds, joint, x_star):
+    """s̈ (k,) of the profile through k dynamic singularities (PAPER_NOTES §7).
+
+    bounds: `Bounds` at 3k points, s* - δ (k), s* + δ (k), s* (k), with a_i(s*) = 0 for
+    i = joint (k,); x_star (k,): ṡ² at s* (the bound of row i alone). With joint i at its
+    limit on both sides, differentiating a_i u + b_i x + d_i y + c_i = τ_i along s at
+    a_i = 0 (dx/ds = 2u, dy/ds = u/y) gives
+    u* = -(b_i′ x* + d_i′ y* + c_i′) / (a_i′ + 2 b_i + d_i / y*) (L'Hôpital). The pointwise
+    bounds are degenerate there (α = β = the other joint's limit just beside s*, a different
+    one on each side), so this is the control the sweeps use at s*. Clipped into the other
+    joints' interval at (s*, x*); 0 where x* is not finite and positive.
+    """
+    k = len(joint)
+    lo_, hi_, mid = np.arange(k), np.arange(k, 2 * k), np.arange(2 * k, 3 * k)
+    ds = bounds.s[hi_] - bounds.s[lo_]
+    der = [(v[hi_, joint] - v[lo_, joint]) / ds for v in (bounds.a, bounds.b, bounds.c, bounds.d)]
+    ok = np.isfinite(x_star) & (x_star > 0.0)
+    x = np.where(ok, x_star, 1.0)
+    y = np.sqrt(x)
+    b, d = bounds.b[mid, joint], bounds.d[mid, joint]
+    u = -(der[1] * x + der[3] * y + der[2]) / (der[0] + 2.0 * b + d / y)
+    for j in range(bounds.a.shape[1]):
+        a_j = bounds.a[mid, j]
+        other = (joint != j) & (a_j != 0.0)
+        r = bounds.b[mid, j] * x + bounds.d[mid, j] * y + bounds.c[mid, j]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ends = np.sort([(bounds.tmin[mid, j] - r) / a_j, (bounds.tmax[mid, j] - r) / a_j], axis=0)
+        u = np.where(other, np.clip(u, ends[0], ends[1]), u)
+    return np.where(ok & np.isfinite(u), u, 0.0)

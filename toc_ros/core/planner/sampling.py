@@ -92,7 +92,9 @@ def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tma
     a Coulomb sign change, and where the concave viscous term d√x bends away from the cell's
     straight line near rest - this is the correction (s̈ inside [α, β] is exactly the torque
     inside the limits). Returns (s̈, rigid torque, torque, facts): the worst torque / limit
-    before, the largest change of s̈ and the number of samples changed.
+    before, the largest change of s̈ and the number of samples changed. A sample above the
+    velocity limit curve (α > β, by the O(h²) of the interpolation) takes the s̈ of least
+    worst torque / limit instead (`_least_overshoot`).
     """
     bad = np.nonzero(np.any((torque > tmax) | (torque < tmin), axis=1))[0]
     worst = torque[bad] if len(bad) else torque
@@ -102,7 +104,11 @@ def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tma
         return sdd, rigid, torque, info
     bounds = make_bounds(s[bad], a[bad], b[bad], c[bad], tmin, tmax, friction, fp[bad], s_dot=sd[bad])
     alpha, beta = bounds.alpha_beta(sd[bad] ** 2)
-    new = np.where(alpha <= beta, np.clip(sdd[bad], alpha, beta), 0.5 * (alpha + beta))
+    new = np.clip(sdd[bad], alpha, beta)
+    above = np.nonzero(alpha > beta)[0]
+    if len(above):
+        q = bad[above]
+        new[above] = _least_overshoot(sdd[q], a[q], torque[q], tmin, tmax)
     info["projection_max_m_s2"] = float(np.max(np.abs(new - sdd[bad])))
     sdd, rigid, torque = sdd.copy(), rigid.copy(), torque.copy()
     delta = (new - sdd[bad])[:, None] * a[bad]
@@ -110,3 +116,22 @@ def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tma
     rigid[bad] += delta
     torque[bad] += delta
     return sdd, rigid, torque, info
+
+
+def _least_overshoot(u0, a, torque, tmin, tmax):
+    """s̈ (m,) minimising max_j max(τ_j/τ_max,j, τ_j/τ_min,j) with τ_j = torque_j + a_j (s̈ - u0).
+
+    Each joint's ratio is a V in s̈, so the minimum of their maximum lies where two of the
+    2n lines cross (or at u0 if no two cross): try all crossings. Unlike the midpoint of
+    [β, α], this does not move s̈ by the large amount a joint with a_i near 0 (a dynamic
+    singularity) asks for at the expense of the others.
+    """
+    lim = np.concatenate([np.broadcast_to(tmax, a.shape), np.broadcast_to(tmin, a.shape)], axis=1)
+    slope = np.concatenate([a, a], axis=1) / lim  # (m, 2n): ratio = q + slope (s̈ - u0)
+    q = np.concatenate([torque, torque], axis=1) / lim
+    p1, p2 = np.triu_indices(slope.shape[1], 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = (q[:, p2] - q[:, p1]) / (slope[:, p1] - slope[:, p2])
+    cand = np.concatenate([np.zeros((len(u0), 1)), np.where(np.isfinite(cross), cross, 0.0)], axis=1)
+    worst = np.max(q[:, None, :] + slope[:, None, :] * cand[:, :, None], axis=2)
+    return u0 + cand[np.arange(len(u0)), np.argmin(worst, axis=1)]
