@@ -93,3 +93,15 @@ def test_path_near_singularity_is_refused_with_where():
 def test_coincident_waypoints_are_refused():
     with pytest.raises(PathError, match=r"waypoints\[2\]: coincides with waypoint 1"):
         _with_waypoints([[-0.3, 0.5], [0.0, 0.55], [0.0, 0.55], [0.3, 0.5]])
+
+
+def test_joint_angles_are_continuous_where_the_ik_angle_wraps():
+    # the tip passes left of motor 1 across the base line: atan2 wraps there by 2π
+    model = _with_waypoints([[-0.5, 0.15], [-0.55, 0.0], [-0.5, -0.15]])
+    s = np.linspace(0.0, model.path.length, 400)
+    smp = model.path.sample(s)
+    step = np.abs(np.diff(smp.theta, axis=0)).max()
+    assert step < 5 * np.abs(smp.dtheta).max() * (s[1] - s[0])  # no 2π jump, only the slope
+    assert np.max(np.abs(model.arm.forward_kinematics(smp.theta) - smp.tip)) < 1e-12
+    # any s, sampled alone, lands on the same branch as in the dense sweep
+    assert np.allclose(model.path.sample(s[::37]).theta, smp.theta[::37], atol=1e-12)

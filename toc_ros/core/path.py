@@ -113,12 +113,17 @@ class TipPath:
         """θ = f(s), f′(s), f″(s) at arc lengths s (n,), vectorised."""
         s = np.atleast_1d(np.asarray(s, float))
         p, dp, ddp = self.tip_derivatives(s)
-        theta = self.arm.inverse_kinematics(p)
+        theta = self._continuous(s, self.arm.inverse_kinematics(p))
         jac = self.arm.tip_jacobian(theta)
         fp = np.linalg.solve(jac, dp[..., None])[..., 0]
         bias = self.arm.tip_acceleration_bias(theta, fp)
         fpp = np.linalg.solve(jac, (ddp - bias)[..., None])[..., 0]
         return PathSample(s, p, theta, fp, fpp)
+
+    def _continuous(self, s, theta):
+        """Shift IK angles by whole turns onto the branch continuous from θ(0) along the path."""
+        ref = np.stack([np.interp(s, self._s_ref, self._theta_ref[:, j]) for j in range(2)], axis=-1)
+        return theta + 2.0 * np.pi * np.round((ref - theta) / (2.0 * np.pi))
 
     def joint(self, s) -> np.ndarray:
         return self.sample(s).theta
@@ -174,7 +179,8 @@ class TipPath:
                 f"path comes within {sing[i]:.3f} rad of a singular configuration at s={s[i]:.4f} m "
                 f"(tip {tips[i].round(4).tolist()} m, near waypoint {self.nearest_waypoint(s[i])}); "
                 f"path.min_singularity_margin is {self.config.min_singularity_margin} rad")
-        jumps = np.abs(np.diff(np.unwrap(theta, axis=0), axis=0)).max()
+        self._s_ref, self._theta_ref = s, np.unwrap(theta, axis=0)
+        jumps = np.abs(np.diff(self._theta_ref, axis=0)).max()
         if jumps > 0.2:
             raise PathError("path: joint angles jump between neighbouring samples "
                             f"({jumps:.3f} rad); the path crosses a branch of the kinematics")
