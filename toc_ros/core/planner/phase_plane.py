@@ -85,7 +85,8 @@ def switching_points(bounds, x_mvc, u_mvc, x_profile, friction=None, dtheta=None
     points = []
     for sp, xs, kind, joint, k in sorted(out):
         lo, hi = max(k - 2, 0), min(k + 4, len(s))
-        gap = (x_mvc[lo:hi] - x_profile[lo:hi]) / np.maximum(x_mvc[lo:hi], 1e-12)
+        with np.errstate(invalid="ignore"):  # inf - inf where nothing limits ṡ
+            gap = (x_mvc[lo:hi] - x_profile[lo:hi]) / np.maximum(x_mvc[lo:hi], 1e-12)
         touch = bool(np.any(np.isfinite(gap) & (gap < 1e-3)))
         points.append(SwitchingPoint(float(sp), float(np.sqrt(max(xs, 0.0))), kind, joint, touch))
     return points
