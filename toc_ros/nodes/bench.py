@@ -100,12 +100,16 @@ def roundtrip(domain_id: int, n: int = 3000) -> dict:
 
 
 def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = "preshape-friction",
-              timeout: float = 120.0) -> dict:
-    """One launch of the five nodes; the evaluator's summary."""
+              timeout: float = 120.0, settle: float = 3.0) -> dict:
+    """One launch of the five nodes; the evaluator's summary. The planner starts last, once
+    the others have settled, so that no node's start-up competes with the motion."""
     with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
         with NodeGraph(tmp, domain_id) as g:
-            p = launch_params(mode, None, level, timing, tmp)["/**"]["ros__parameters"]
-            g.start_all(g.write_params(p))
+            p = g.write_params(launch_params(mode, None, level, timing, tmp)["/**"]["ros__parameters"])
+            g.start_all(p, nodes=("evaluator", "plant", "controller", "preshaper"))
+            g.wait_for_log("plant", "arm at the path start", timeout)
+            time.sleep(settle)
+            g.start("planner", p)
             return g.summary(timeout)
 
 

@@ -123,9 +123,12 @@ class PlantNode(runtime.GraphNode):
                     self._publish()
                     continue
             else:
-                ready = self.reader.wait(min(0.05, max(0.0, resend - time.monotonic())))
+                # a step takes well under 5 ms: no command by then and the simulation waits, so
+                # what it has done so far goes out to the evaluator
+                limit = 0.005 if self.truth.rows else 0.05
+                ready = self.reader.wait(min(limit, max(0.0, resend - time.monotonic())))
                 if not ready[0]:
-                    self._flush()  # the simulation waits: what it has done so far goes out
+                    self._flush()
             if ready[0]:
                 want = self.k * self.period_ns
                 while (msg := self.reader.take(self.cmd_sub)) is not None:
