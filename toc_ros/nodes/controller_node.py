@@ -84,12 +84,16 @@ class RefData:
     effort: np.ndarray
 
 
+# the command limits are the driver's rating (the evaluator reads the same values)
+PARAMETERS = dict(sections=("controller",), settings=ControllerSettings,
+                  read_only=("controller.mode", "controller.period", "timing", "controller.command_limit",
+                             "controller.torque_limit"))
+
+
 class ControllerNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("controller", **kwargs)
-        self.params = NodeParameters(self, ("controller",), ControllerSettings,
-                                     read_only=("controller.mode", "controller.period", "timing",
-                                                "controller.command_limit", "controller.torque_limit"))
+        self.params = NodeParameters(self, **PARAMETERS)
         cfg, s = self.params.config, self.params.settings
         self.names = list(cfg.arm.joint_names)
         self.mode = cfg.controller.mode

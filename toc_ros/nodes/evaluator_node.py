@@ -61,11 +61,18 @@ class EvaluatorSettings:
                            "preshape-friction, trapezoid; '' = unknown)")
 
 
+# limits, plant level and drive are labels of the summary; the controller's limits and period
+# are needed to read the record
+PARAMETERS = dict(sections=("limits", "plant", "controller"), settings=EvaluatorSettings,
+                  read_only=("controller.*", "timing"),
+                  include=("limits.*", "plant.level", "controller.mode", "controller.period",
+                           "controller.command_limit", "controller.torque_limit"))
+
+
 class EvaluatorNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("evaluator", **kwargs)
-        self.params = NodeParameters(self, ("limits", "plant", "controller"), EvaluatorSettings,
-                                     read_only=("controller.*", "timing"))
+        self.params = NodeParameters(self, **PARAMETERS)
         cfg = self.params.config
         self.model = build_model(cfg)
         self.names = list(cfg.arm.joint_names)

@@ -3,6 +3,7 @@
     python -m toc_ros.nodes.launch_tools params --mode MODE [--torque-limit NM] [--plant LEVEL]
         [--timing lockstep|realtime] [--out DIR]          > params.yaml
     python -m toc_ros.nodes.launch_tools summary FILE     (prints the table)
+    python -m toc_ros.nodes.launch_tools params-doc       (the parameter tables of docs/ros.md)
 
 The params file has one `/**` section that every node reads (a node ignores the names it
 does not declare); the mode's preshaper stages come from `core.runner.MODES`, the same
@@ -52,6 +53,42 @@ def summary_table(s: dict) -> str:
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
+def params_doc() -> str:
+    """Markdown tables of every node's parameters, from the same metadata the nodes declare."""
+    import importlib
+
+    from ..core.config import load_config, to_dict
+    from .params import _get, is_read_only, node_leaves
+
+    config = to_dict(load_config())
+    out = []
+    for node in ("planner", "preshaper", "controller", "plant", "evaluator"):
+        p = importlib.import_module(f"{__package__}.{node}_node").PARAMETERS
+        defaults = to_dict(p["settings"]()) if p.get("settings") else {}
+        out += [f"### {node}", "", "| parameter | default | unit | allowed | changes | description |",
+                "|---|---|---|---|---|---|",
+                f"| config_file | '' | | a YAML file | {'live' if p.get('config_file_dynamic') else 'start'} "
+                "| the model and defaults ('' = packaged config/dda.yaml) |"]
+        for leaf in node_leaves(**p):
+            m = leaf.meta
+            src = config if leaf.path[0] in config and leaf.path[0] in p.get("sections", ()) else defaults
+            value = _get(src, leaf.path)
+            allowed = []
+            if m.get("choices"):
+                allowed.append(" / ".join(map(str, m["choices"])))
+            if m.get("lo") is not None:
+                allowed.append(f"{'>' if m.get('lo_open') else '>='} {m['lo']}")
+            if m.get("hi") is not None:
+                allowed.append(f"<= {m['hi']}")
+            if m.get("length"):
+                allowed.append(f"{m['length']} values")
+            changes = "start" if is_read_only(leaf.name, p.get("read_only", ())) else "live"
+            out.append(f"| `{leaf.name}` | {json.dumps(value)} | {m.get('unit', '')} | {', '.join(allowed)} "
+                       f"| {changes} | {m.get('doc', '')} |")
+        out.append("")
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="launch_tools")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -63,7 +100,11 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="")
     s = sub.add_parser("summary")
     s.add_argument("file")
+    sub.add_parser("params-doc")
     args = ap.parse_args(argv)
+    if args.cmd == "params-doc":
+        print(params_doc())
+        return 0
     if args.cmd == "params":
         if args.torque_limit is not None and not args.torque_limit > 0:
             print(f"launch: --torque-limit: expected a positive torque in N m, got {args.torque_limit}",

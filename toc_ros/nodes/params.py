@@ -136,6 +136,8 @@ class NodeParameters:
     sections : names of `Config` sections, e.g. ("limits", "controller")
     settings : a frozen dataclass of `spec` fields (node behaviour), or None
     read_only : dotted names that cannot change once the node runs ("*" suffix: a prefix)
+    include : the section fields to declare (same patterns; default all); the others keep
+        the config file's values
     config_file_dynamic : True when changing `config_file` at run time is allowed (planner)
     check : optional `check(config, settings) -> prepared` run on every accepted change
         before it is applied (e.g. the planner plans); a TocError it raises refuses the
@@ -151,8 +153,8 @@ class NodeParameters:
     ConfigError at construction when a start value (params file, --ros-args -p) is invalid.
     """
 
-    def __init__(self, node, sections, settings=None, read_only=(), config_file_dynamic=False,
-                 check=None):
+    def __init__(self, node, sections=(), settings=None, read_only=(), config_file_dynamic=False,
+                 check=None, include=("*",)):
         self.node = node
         self._check = check
         self.prepared = None
@@ -166,7 +168,7 @@ class NodeParameters:
                         "config/dda.yaml); parameters below override its values"))
         self.config_file = node.get_parameter("config_file").value or None
         self._file_config = load_config(self.config_file)
-        self.leaves = [leaf for s in self.sections for leaf in leaves(_section_type(s), (s,))]
+        self.leaves = node_leaves(self.sections, None, include)
         self.setting_leaves = leaves(settings) if settings is not None else []
         base = to_dict(self._file_config)
         defaults = to_dict(settings()) if settings is not None else {}
@@ -189,7 +191,7 @@ class NodeParameters:
     # ------------------------------------------------------------------ internals
 
     def _is_read_only(self, name: str) -> bool:
-        return any(name == r or (r.endswith("*") and name.startswith(r[:-1])) for r in self._read_only)
+        return is_read_only(name, self._read_only)
 
     def _declare(self, leaf: Leaf, default) -> None:
         value = _plain(default)
@@ -240,6 +242,18 @@ class NodeParameters:
         names = {p.name for p in params}
         for cb in self._listeners:
             cb(names)
+
+
+def is_read_only(name: str, patterns) -> bool:
+    """`name` matches one of `patterns` (exact, or a prefix ending in "*")."""
+    return any(name == r or (r.endswith("*") and name.startswith(r[:-1])) for r in patterns)
+
+
+def node_leaves(sections=(), settings=None, include=("*",), **_) -> list[Leaf]:
+    """Every parameter a node declares from its PARAMETERS (besides config_file)."""
+    out = [leaf for s in sections for leaf in leaves(_section_type(s), (s,))
+           if is_read_only(leaf.name, include)]
+    return out + (leaves(settings) if settings is not None else [])
 
 
 def _section_type(name: str):

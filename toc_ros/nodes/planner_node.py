@@ -66,12 +66,14 @@ def make_plan(model, config, settings: PlannerSettings) -> Plan:
                 f"{settings.trapezoid_accel:g} m/s^2 (optimal {t_opt:.4f} s)")
 
 
+PARAMETERS = dict(sections=("limits",), settings=PlannerSettings, config_file_dynamic=True)
+
+
 class PlannerNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("planner", **kwargs)
         self._model = None
-        self.params = NodeParameters(self, ("limits",), PlannerSettings, config_file_dynamic=True,
-                                     check=self._check)
+        self.params = NodeParameters(self, **PARAMETERS, check=self._check)
         self.pub = self.create_publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
         self.create_service(Trigger, "~/replan", self._replan)
         self.params.on_change(lambda names: self._publish(self.params.prepared))

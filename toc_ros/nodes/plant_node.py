@@ -63,11 +63,15 @@ class PlantSettings:
                                      lo=0.0, lo_open=True)
 
 
+# the hardware is what it is while the node runs
+PARAMETERS = dict(sections=SECTIONS, settings=PlantSettings,
+                  read_only=("plant.*", "motor.*", "driver.*", "encoder.*", "timing"))
+
+
 class PlantNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("plant", **kwargs)
-        self.params = NodeParameters(self, SECTIONS, PlantSettings, read_only=("plant.*", "motor.*",
-                                     "driver.*", "encoder.*", "timing"))
+        self.params = NodeParameters(self, **PARAMETERS)
         cfg, s = self.params.config, self.params.settings
         self.names = list(cfg.arm.joint_names)
         model = build_model(cfg)

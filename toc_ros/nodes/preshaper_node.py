@@ -52,12 +52,18 @@ def shape(config, trajectory) -> Shaped:
                      if ref.meta["samples_beyond_limit"] else ""))
 
 
+# what the preshaper uses: its stages, the PD it inverts, the driver loop it compensates
+PARAMETERS = dict(sections=SECTIONS, read_only=("controller.mode", "controller.period"),
+                  include=("preshaper.*", "controller.*", "driver.velocity_loop_gain",
+                           "driver.velocity_feedback_gain", "driver.velocity_filter", "motor.torque_constant",
+                           "runner.settle_time"))
+
+
 class PreshaperNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("preshaper", **kwargs)
         self._plan = None
-        self.params = NodeParameters(self, SECTIONS, read_only=("controller.mode", "controller.period"),
-                                     check=self._check)
+        self.params = NodeParameters(self, **PARAMETERS, check=self._check)
         self.names = self.params.config.arm.joint_names
         self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
