@@ -91,3 +91,18 @@ def test_restarted_controller_rejoins_and_reaches_the_same_final_state(graph, of
     # of the last error is lost, a transient of well under 10 µm), and ends at the same point
     assert got["mean_tracking_error_mm"] < offline["friction"]["mean_tracking_error_mm"] + 0.01
     assert got["final_tracking_error_mm"] < offline["friction"]["final_tracking_error_mm"] + 0.01
+
+
+def test_nodes_honour_use_sim_time(graph, probe):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from toc_ros.nodes import topics
+
+    diags = probe.listen(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
+    graph.start_all(graph.write_params(run_params(graph.out, "ideal", use_sim_time=True)))
+    got = graph.summary(timeout=90)
+    summary = probe.spin_until(lambda: [m for m in diags for s in m.status if s.name == "toc_ros/evaluator"],
+                               20, "the evaluator's summary on /diagnostics")[-1]
+    # stamped with the plant's simulated time (/clock), not the wall clock (~1.8e9 s)
+    t = summary.header.stamp.sec + summary.header.stamp.nanosec * 1e-9
+    assert got["simulated_time_s"] - 0.01 <= t < 100.0
