@@ -1,0 +1,57 @@
+"""The recorder node writes an MCAP file that the mcap reader decodes back to what was sent."""
+
+from __future__ import annotations
+
+import signal
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from toc_ros.core.model import load_model
+from toc_ros.core.planner import plan
+from toc_ros.nodes import topics
+from toc_ros.nodes.convert import joint_state, trajectory_to_msg
+
+N_STATES = 300
+
+
+def test_recorder_round_trip(graph, probe, tmp_path):
+    traj = plan(load_model(), grid_points=200).trajectory
+    out = tmp_path / "run.mcap"
+    # the plan is latched before the recorder exists: transient local must still deliver it
+    planned = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    planned.publish(trajectory_to_msg(traj))
+    states = probe.publisher(JointState, topics.JOINT_STATES, topics.LOOP)
+    graph.start("recorder", ros_args=["-p", f"output:={out}"])
+    probe.spin_until(lambda: states.get_subscription_count() >= 1 and planned.get_subscription_count() >= 1,
+                     timeout=30, what="the recorder to subscribe")
+    names = list(traj.joint_names)
+    for k in range(N_STATES):
+        states.publish(joint_state(names, k * 1_000_000, position=traj.theta[k], velocity=traj.theta_dot[k]))
+        probe.spin_for(0.001)
+    probe.spin_for(0.5)
+    assert graph.stop("recorder", sig=signal.SIGINT) == 0
+
+    counts, decoded_plan, positions = {}, None, []
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        for schema, channel, _, msg in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic.endswith(topics.PLANNED):
+                assert schema.name == "trajectory_msgs/msg/JointTrajectory"
+                decoded_plan = msg
+            if channel.topic.endswith(topics.JOINT_STATES):
+                positions.append(list(msg.position))
+    assert counts[f"/{topics.PLANNED}"] == 1
+    assert counts[f"/{topics.JOINT_STATES}"] == N_STATES
+    assert list(decoded_plan.joint_names) == names
+    assert len(decoded_plan.points) == len(traj)
+    got = np.array([p.positions for p in decoded_plan.points])
+    assert np.array_equal(got, traj.theta)  # float64 through CDR: bit for bit
+    t = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in decoded_plan.points])
+    assert np.max(np.abs(t - traj.t)) < 1e-9
+    assert np.array_equal(np.array(positions), traj.theta[:N_STATES])

@@ -1,0 +1,95 @@
+"""recorder: records every topic of a run to an MCAP file (rosbag2's storage format in Jazzy).
+
+Topics are discovered as they appear (every `discovery_period` s) and subscribed raw, with
+the durability and reliability of their publishers (so the transient-local plans are caught
+even when they were published first); messages are written as received, CDR bytes, stamped
+with the time they arrived. The file is finished when the node ends (SIGINT/SIGTERM), and
+readable by `ros2 bag`, Foxglove and PlotJuggler.
+
+Parameters: `output` (file path), `topics` (names to record; empty: all but /rosout and
+/parameter_events), `discovery_period` (s).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..core.errors import ConfigError
+from . import runtime
+from .mcap_writer import McapWriter
+
+IGNORED = {"/rosout", "/parameter_events"}
+
+
+def message_class(ros_type: str):
+    """The Python class of "pkg/msg/Type"."""
+    pkg, kind, name = ros_type.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class RecorderNode(runtime.GraphNode):
+    def __init__(self):
+        super().__init__("recorder")
+        self.declare_parameter("output", "record.mcap", ParameterDescriptor(
+            description="MCAP file to write (directories are created)", read_only=True))
+        self.declare_parameter("topics", [""], ParameterDescriptor(
+            description="topics to record; empty: every topic but /rosout and /parameter_events",
+            read_only=True))
+        self.declare_parameter("discovery_period", 0.05, ParameterDescriptor(
+            description="s between looks for new topics (0.001 to 10)", read_only=True))
+        self.add_on_set_parameters_callback(
+            lambda params: SetParametersResult(successful=False, reason="recorder parameters are "
+                                               "read-only; restart the node to change them"))
+        output = self.get_parameter("output").value
+        period = self.get_parameter("discovery_period").value
+        if not output:
+            raise ConfigError("recorder: parameter output: expected a file path, got ''")
+        if not 0.001 <= period <= 10.0:
+            raise ConfigError(f"recorder: parameter discovery_period: expected 0.001 to 10 s, "
+                                   f"got {period}")
+        self.wanted = {t for t in self.get_parameter("topics").value if t}
+        self.writer = McapWriter(output)
+        self._subs = {}
+        self.create_timer(period, self.discover)
+        self.get_logger().info(f"recording {'all topics' if not self.wanted else sorted(self.wanted)} "
+                               f"to {output}")
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in IGNORED or (self.wanted and topic not in self.wanted):
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue
+            latched = any(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
+            qos = QoSProfile(
+                depth=10000, history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            ros_type = types[0]
+            self.writer.add_topic(topic, ros_type)
+            self._subs[topic] = self.create_subscription(
+                message_class(ros_type), topic, lambda data, t=topic: self.record(t, data), qos, raw=True)
+
+    def record(self, topic: str, data: bytes) -> None:
+        self.writer.write(topic, data, time.time_ns())
+
+    def close(self) -> None:
+        super().close()
+        self.writer.close()
+        counts = ", ".join(f"{t}: {n}" for t, n in sorted(self.writer.counts.items()))
+        self.get_logger().info(f"wrote {self.writer.path} ({counts})")
+
+
+def main(args=None) -> int:
+    return runtime.main(RecorderNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
