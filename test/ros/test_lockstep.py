@@ -54,15 +54,23 @@ def test_lockstep_metrics_equal_the_offline_runner(graph, offline):
     assert (graph.out / "run.csv").read_text().count("\n") == 1 + 1474
 
 
-def _freeze_after_start(graph):
-    graph.wait_for_log("controller", "started reference_trajectory", 60)
+def _freeze_mid_motion(graph, probe):
+    """SIGSTOP the plant once the simulation is some steps into the motion."""
+    from sensor_msgs.msg import JointState
+
+    from toc_ros.nodes import topics
+    from toc_ros.nodes.convert import to_ns
+
+    states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
+    probe.spin_until(lambda: states and to_ns(states[-1].header.stamp) >= 20_000_000, 60,
+                     "the motion under way")
     graph.send_signal("plant", signal.SIGSTOP)
 
 
-def test_restarted_preshaper_leaves_the_run_undisturbed(graph, offline):
+def test_restarted_preshaper_leaves_the_run_undisturbed(graph, probe, offline):
     # while the plant is frozen, joint_states are silent: keep the watchdog out of the way
     graph.start_all(graph.write_params(run_params(graph.out, "friction", lockstep_timeout=60.0)))
-    _freeze_after_start(graph)
+    _freeze_mid_motion(graph, probe)
     try:
         graph.stop("preshaper", signal.SIGTERM)
         graph.start("preshaper", graph.out / "params.yaml", key="preshaper2")
@@ -76,9 +84,9 @@ def test_restarted_preshaper_leaves_the_run_undisturbed(graph, offline):
     assert graph.log("controller").count("started reference_trajectory") == 1
 
 
-def test_restarted_controller_rejoins_and_reaches_the_same_final_state(graph, offline):
+def test_restarted_controller_rejoins_and_reaches_the_same_final_state(graph, probe, offline):
     graph.start_all(graph.write_params(run_params(graph.out, "friction")))
-    _freeze_after_start(graph)
+    _freeze_mid_motion(graph, probe)
     try:
         graph.stop("controller", signal.SIGKILL)  # no goodbye: the plant waits on its step
         graph.start("controller", graph.out / "params.yaml", key="controller2")
