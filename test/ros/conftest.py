@@ -41,6 +41,8 @@ def domain_id(monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("ROS_PYTHON_CHECK_FIELDS", "1")
+    if not os.environ.get("AMENT_PREFIX_PATH"):  # scripts/test.sh sets it; pytest alone may not
+        monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
     monkeypatch.setenv("PYTHONPATH", str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     monkeypatch.chdir(REPO)  # `python -m toc_ros.nodes...` runs the working tree's code
     return d

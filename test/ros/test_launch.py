@@ -96,9 +96,7 @@ def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
     assert "Traceback" not in stdout + stderr
 
 
-def test_a_node_starts_through_its_ros2_run_launcher(graph, probe, monkeypatch):
-    if not os.environ.get("AMENT_PREFIX_PATH"):  # scripts/test.sh sets it; pytest alone may not
-        monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
+def test_a_node_starts_through_its_ros2_run_launcher(graph, probe):
     exe = Path(get_package_prefix("toc_ros")) / "lib" / "toc_ros" / "planner"
     p = subprocess.Popen([str(exe), "--ros-args", "-p", "limits.torque_max:=[30.0, 30.0]",
                           "-p", "limits.torque_min:=[-30.0, -30.0]"], env=graph.env,
