@@ -13,7 +13,8 @@ Timing (`timing`, read-only):
   the reference (settle time included) is done it stops answering; the arm stays at the
   final state. A restarted controller rejoins a moving arm at the nearest reference sample.
 - ``realtime``: a wall-clock loop at the control period; each tick takes the newest state,
-  sends a command (zero while idle), and its period jitter and overruns go to /diagnostics.
+  sends a command (zero while idle), and its period jitter and overruns since the current
+  reference started go to /diagnostics.
 
 Watchdog: while a reference runs, joint_states silent for `state_timeout_periods` control
 periods (real time) or `lockstep_timeout` s of wall time (lock-step) is a safe stop: a zero
@@ -283,6 +284,7 @@ class ControllerNode(runtime.GraphNode):
             return False
         follower.start(ref.y, index)
         self.follower = follower
+        self.stats.reset()  # real time: jitter over this motion (and the hold after it)
         self.start_ns = st.ns - index * self.period_ns
         self.ref, self.fresh, self.stopped = ref, False, None
         self.counts["started"] += 1
