@@ -20,6 +20,8 @@ TARGETS = {
              "plant level, against real time"),
     "plant": ("toc_ros.cli.plant_bench", "bench_plant", "the simulated plant per level against real "
               "time, and its memory over 60 s"),
+    "ros": ("toc_ros.nodes.bench", "bench_ros", "the node graph: bare rclpy round trip, lock-step loop "
+            "per plant level with the five nodes in separate processes, real-time jitter"),
     "all": (__name__, "bench_all", "every other target in turn, in this one process"),
 }
 

@@ -8,7 +8,7 @@
 3. Real-time mode: the controller's and the plant's period jitter and overruns as they
    report them on /diagnostics (the evaluator puts them in its summary).
 
-Prints a table, or one JSON object with --json.
+Prints a table, or one JSON object with --json. Also `toc-ros bench ros`.
 """
 
 from __future__ import annotations
@@ -113,46 +113,72 @@ def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = 
             return g.summary(timeout)
 
 
+def measure(levels=("friction", "full"), repeats: int = 3, realtime: bool = True,
+            domain_id: int | None = None, progress=lambda msg: None) -> dict:
+    """All the figures of one run (see the module docstring)."""
+    domain = domain_id if domain_id is not None else 90 + os.getpid() % 10
+    out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
+    progress("bare rclpy round trip")
+    out["roundtrip"] = roundtrip(domain)
+    out["lockstep"] = {}
+    for level in levels:
+        runs = []
+        for i in range(repeats):
+            progress(f"lock-step, {level} plant: run {i + 1} of {repeats}")
+            runs.append(graph_run(domain, level)["real_time_factor"])
+        out["lockstep"][level] = {"x_real_time": round(statistics.median(runs), 3),
+                                  "runs": [round(r, 3) for r in runs]}
+    if realtime:
+        progress("real time, full plant")
+        s = graph_run(domain, "full", "realtime")
+        out["realtime"] = {"controller": s.get("controller_jitter"), "plant": s.get("plant_jitter"),
+                           "mean_tracking_error_mm": s["mean_tracking_error_mm"]}
+    out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
+    return out
+
+
+def table(out: dict) -> list[str]:
+    rt = out["roundtrip"]
+    lines = [f"machine: {out['cpus']} CPUs, load average {out['load_average_1min']} before, "
+             f"{out['load_average_1min_after']} after",
+             f"bare rclpy round trip      {rt['round_trips_per_s']} /s  (lock-step bound "
+             f"{rt['bound_x_real_time']}x real time)"]
+    for level, r in out["lockstep"].items():
+        lines.append(f"lock-step, {level:<8} plant  {r['x_real_time']:.2f}x real time  (runs {r['runs']})")
+    for who in ("controller", "plant") if "realtime" in out else ():
+        j = out["realtime"][who] or {}
+        lines.append(f"real time, {who:<10}      period error median {j.get('median_period_error_us')} us, "
+                     f"p99 {j.get('p99_period_error_us')} us, max {j.get('max_period_error_us')} us, "
+                     f"overruns {j.get('overruns')} of {j.get('ticks')} ticks")
+    return lines
+
+
+def bench_ros(args, progress) -> dict:
+    """`toc-ros bench ros`: the figures above, as the bench command's rows and table."""
+    out = measure(repeats=max(1, min(int(getattr(args, "repeats", 3)), 3)), progress=progress)
+    rows = [{"case": f"lockstep-{k}", "x_real_time": v["x_real_time"]} for k, v in out["lockstep"].items()]
+    rows.insert(0, {"case": "roundtrip", "x_real_time": out["roundtrip"]["bound_x_real_time"]})
+    return {"rows": rows, "table": table(out), **out}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m toc_ros.nodes.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--levels", nargs="+", default=["friction", "full"],
                     choices=["ideal", "friction", "full"])
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-realtime", action="store_true")
-    ap.add_argument("--domain", type=int, default=90 + os.getpid() % 10)
+    ap.add_argument("--domain", type=int, default=None)
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--pong", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.pong:
         return _pong()
-    out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
-    out["roundtrip"] = roundtrip(args.domain)
-    out["lockstep"] = {}
-    for level in args.levels:
-        runs = [graph_run(args.domain, level)["real_time_factor"] for _ in range(args.repeats)]
-        out["lockstep"][level] = {"x_real_time": round(statistics.median(runs), 3),
-                                  "runs": [round(r, 3) for r in runs]}
-    if not args.no_realtime:
-        s = graph_run(args.domain, "full", "realtime")
-        out["realtime"] = {"controller": s.get("controller_jitter"), "plant": s.get("plant_jitter"),
-                           "mean_tracking_error_mm": s["mean_tracking_error_mm"]}
-    out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
+    out = measure(args.levels, args.repeats, not args.no_realtime, args.domain,
+                  lambda m: print(f"bench: {m}", file=sys.stderr, flush=True))
     if args.json:
         print(json.dumps(out, indent=2))
-        return 0
-    print(f"machine: {out['cpus']} CPUs, load average {out['load_average_1min']} before, "
-          f"{out['load_average_1min_after']} after")
-    rt = out["roundtrip"]
-    print(f"bare rclpy round trip      {rt['round_trips_per_s']} /s  "
-          f"(lock-step bound {rt['bound_x_real_time']}x)")
-    for level, r in out["lockstep"].items():
-        print(f"lock-step, {level:<8} plant  {r['x_real_time']:.2f}x real time  (runs {r['runs']})")
-    if "realtime" in out:
-        for who in ("controller", "plant"):
-            j = out["realtime"][who] or {}
-            print(f"real time, {who:<10}      period error median {j.get('median_period_error_us')} us, "
-                  f"p99 {j.get('p99_period_error_us')} us, max {j.get('max_period_error_us')} us, "
-                  f"overruns {j.get('overruns')} of {j.get('ticks')} ticks")
+    else:
+        print("\n".join(table(out)))
     return 0
 
 

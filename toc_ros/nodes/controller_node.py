@@ -11,7 +11,8 @@ Timing (`timing`, read-only):
   answers it with the command stamped with the state's stamp, and nothing else: while no
   reference is running it does not answer, so simulated time stops (the plant waits). When
   the reference (settle time included) is done it stops answering; the arm stays at the
-  final state. A restarted controller rejoins a moving arm at the nearest reference sample.
+  final state. A restarted controller rejoins a moving arm at the sample whose nominal
+  position (from planned_trajectory) is nearest the arm.
 - ``realtime``: a wall-clock loop at the control period; each tick takes the newest state,
   sends a command (zero while idle), and its period jitter and overruns since the current
   reference started go to /diagnostics.
@@ -203,7 +204,9 @@ class ControllerNode(runtime.GraphNode):
                 pos, vel = read_joint_state(msg, self.names, ("position", "velocity"), "joint_states")
             except InputError as exc:
                 self.counts["bad_states"] += 1
-                self._reason(f"dropped {exc}")
+                n = self.counts["bad_states"]
+                if n <= 5 or n % 1000 == 0:  # (at 1 kHz: say it a few times, then now and then)
+                    self._reason(f"dropped {exc} ({n} so far)")
                 continue
             self.last = State(to_ns(msg.header.stamp), pos, vel, time.monotonic())
             if self.lockstep:
