@@ -13,6 +13,7 @@ used the way `rclpy.wait_for_message` uses it.
 
 from __future__ import annotations
 
+import gc
 import threading
 
 import rclpy
@@ -93,6 +94,9 @@ class GraphNode(Node):
         self._thread = None
 
     def start_background_executor(self) -> None:
+        # what exists now (imports, model, config) lives as long as the node: keep it out of the
+        # cyclic collector, whose full passes over it would stall the loop for milliseconds
+        gc.freeze()
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self)
         self._thread = threading.Thread(target=self._spin, name=f"{self.get_name()}-executor", daemon=True)
