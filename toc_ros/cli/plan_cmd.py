@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import csv
 from dataclasses import replace
 
 import numpy as np
 import yaml
 
+from ..core.columns import write_columns
 from ..core.config import LimitsConfig, build
 from ..core.errors import ConfigError
 from ..core.friction import LinearFriction
@@ -124,11 +124,7 @@ def write_csv(traj, out: str) -> None:
     if traj.tip is not None:
         cols["tip_x_m"], cols["tip_y_m"] = traj.tip[:, 0], traj.tip[:, 1]
         cols["tip_speed_m_s"] = traj.tip_speed
-    with open(out, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for row in zip(*cols.values()):
-            w.writerow([f"{v:.9g}" for v in row])
+    write_columns(out, cols)
 
 
 def run(args) -> int:

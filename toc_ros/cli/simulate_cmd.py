@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import fields, replace
 
 import numpy as np
 
+from ..core.columns import write_columns
 from ..core.errors import ConfigError
 from ..core.friction import LinearFriction
 from ..core.metrics import error_series, evaluate, nominal_at, torque_series
@@ -104,11 +104,7 @@ def write_csv(path: str, model, sim) -> None:
         cols[f"saturated{j + 1}"] = run.saturated[:, j].astype(int)
     cols["tracking_error_mm"] = 1e3 * err["tracking_error"][:n]
     cols["geometric_error_mm"] = 1e3 * err["geometric_error"][:n]
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for row in zip(*cols.values()):
-            w.writerow([f"{v:.9g}" for v in row])
+    write_columns(path, cols)
 
 
 def run(args) -> int:
