@@ -132,7 +132,8 @@ def measure(levels=("friction", "full"), repeats: int = 3, realtime: bool = True
         progress("real time, full plant")
         s = graph_run(domain, "full", "realtime")
         out["realtime"] = {"controller": s.get("controller_jitter"), "plant": s.get("plant_jitter"),
-                           "mean_tracking_error_mm": s["mean_tracking_error_mm"]}
+                           "mean_tracking_error_mm": s["mean_tracking_error_mm"],
+                           "safe_stops": s.get("controller_safe_stops")}
     out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
     return out
 
@@ -145,6 +146,10 @@ def table(out: dict) -> list[str]:
              f"{rt['bound_x_real_time']}x real time)"]
     for level, r in out["lockstep"].items():
         lines.append(f"lock-step, {level:<8} plant  {r['x_real_time']:.2f}x real time  (runs {r['runs']})")
+    if "realtime" in out:
+        r = out["realtime"]
+        lines.append(f"real time, full plant       mean tracking error {r['mean_tracking_error_mm']:.3f} mm, "
+                     f"safe stops {r['safe_stops']}")
     for who in ("controller", "plant") if "realtime" in out else ():
         j = out["realtime"][who] or {}
         lines.append(f"real time, {who:<10}      period error median {j.get('median_period_error_us')} us, "

@@ -232,6 +232,8 @@ class EvaluatorNode(runtime.GraphNode):
         for who, rep in (("plant", plant), ("controller", ctrl)):
             if "jitter_json" in rep:  # real time: period jitter as of the node's last report
                 out[f"{who}_jitter"] = json.loads(rep["jitter_json"])
+        if "safe_stops" in ctrl:
+            out["controller_safe_stops"] = int(ctrl["safe_stops"])
         self.summaries += 1
         line = json.dumps(out, allow_nan=False)
         self.get_logger().info(f"motion complete: {line}")
