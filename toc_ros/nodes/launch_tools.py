@@ -20,11 +20,15 @@ import yaml
 
 from ..core.runner import MODES
 
+REALTIME_PRIORITY = 50
+
 
 def params(mode: str, torque_limit: float | None, plant: str | None, timing: str, out_dir: str) -> dict:
     p = {f"preshaper.{k}": v for k, v in MODES[mode].items()}
     p.update({"profile": "trapezoid" if mode == "trapezoid" else "optimal", "timing": timing,
               "mode_label": mode, "output_dir": out_dir, "wait_for_subscribers": 1})
+    if timing == "realtime":
+        p["realtime_priority"] = REALTIME_PRIORITY  # plant and controller; refused without privilege
     if torque_limit is not None:
         p["limits.torque_max"] = [float(torque_limit)] * 2
         p["limits.torque_min"] = [-float(torque_limit)] * 2
@@ -49,6 +53,14 @@ def summary_table(s: dict) -> str:
     if s.get("real_time_factor"):
         rows.append(("loop speed", f"{s['real_time_factor']:.2f}x real time ({s['simulated_time_s']:.3f} s "
                                    f"simulated in {s['loop_wall_time_s']:.3f} s)"))
+    for who in ("controller", "plant"):
+        j = s.get(f"{who}_jitter")
+        if j:
+            rows.append((f"{who} period error", f"median {j['median_period_error_us']:.0f} us, p99 "
+                         f"{j['p99_period_error_us']:.0f} us, max {j['max_period_error_us']:.0f} us, "
+                         f"{j['overruns']} overruns in {j['ticks']} ticks"))
+    if s.get("controller_safe_stops"):
+        rows.append(("safe stops", str(s["controller_safe_stops"])))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 

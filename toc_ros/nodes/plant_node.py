@@ -11,7 +11,9 @@ Timing (`timing`, read-only):
   /clock, wait for the joint_commands message stamped k T, integrate one period holding it,
   repeat. While no answer comes, simulated time stops; the state of step k is sent again
   every `republish_period` s so that a (re)started controller picks it up.
-- ``realtime``: a wall-clock loop at the control period holding the newest command.
+- ``realtime``: a wall-clock loop at the control period holding the newest command; step k
+  is stamped t_0 + k T, and a late loop integrates the periods it missed (the arm does not
+  wait), so that simulated time keeps to the wall clock.
 
 A command that is malformed (joint names, sizes) or non-finite is refused as the driver
 refuses a bad value (the last valid command is held) and counted; a command beyond the
@@ -44,6 +46,7 @@ from .params import NodeParameters
 
 SECTIONS = ("plant", "motor", "driver", "encoder")
 NAN2 = (math.nan, math.nan)
+MAX_CATCH_UP = 50  # real time: periods a late loop integrates at once before time slips
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,8 @@ class PlantSettings:
                                      "recorded from its first step", lo=0)
     diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
                                      lo=0.0, lo_open=True)
+    realtime_priority: int = spec(0, doc="realtime: SCHED_FIFO priority of the node's threads (0: "
+                                  "normal scheduling; needs the privilege)", lo=0, hi=99)
 
 
 # the hardware is what it is while the node runs
@@ -81,7 +86,7 @@ class PlantNode(runtime.GraphNode):
         self.theta0 = model.path.joint([0.0])[0]
         self.lockstep = s.timing == "lockstep"
         self.counts = {"steps": 0, "malformed_commands": 0, "stale_commands": 0, "republished": 0,
-                       "saturated_steps": 0}
+                       "saturated_steps": 0, "resyncs": 0}
         self.last_reason = ""
         self.stats = PeriodStats(self.plant.period)
         self.wall0 = None
@@ -152,12 +157,21 @@ class PlantNode(runtime.GraphNode):
                 next_diag = now + s.diagnostics_period
 
     def _run_realtime(self) -> None:
+        """Step k is due at t_0 + k T on the wall clock and stamped so. A late loop catches up
+        (the missed periods integrated with the command held, as the physics would not wait),
+        up to MAX_CATCH_UP periods; beyond that simulated time slips (counted, resynced)."""
+        if self.params.settings.realtime_priority:
+            refused = runtime.realtime_priority(self.params.settings.realtime_priority)
+            if refused:
+                self.get_logger().warning(refused)
         period = self.plant.period
         held, fresh = (-1, (0.0, 0.0)), None  # the last valid command; one received since the last tick
+        self.rt_start_ns = self.get_clock().now().nanoseconds
         self._publish()
-        deadline = time.monotonic() + period
-        next_diag = deadline
+        t0 = time.monotonic()
+        next_diag = t0
         while self.ok():
+            deadline = t0 + (self.k + 1) * period
             now = time.monotonic()
             while now < deadline:
                 if self.reader.wait(deadline - now)[0]:
@@ -170,11 +184,18 @@ class PlantNode(runtime.GraphNode):
                 fresh = self._command(msg)
             late = now - deadline
             self.stats.tick(now, late)
-            self._step(*(held if fresh is None else fresh))  # a bad one is refused once, then held
-            if fresh is not None and all(map(math.isfinite, fresh[1])):
-                held = fresh
-            fresh = None
-            deadline += period * (1 + int(late / period) if late >= period else 1)
+            behind = int(late / period)
+            if behind > MAX_CATCH_UP:
+                self.counts["resyncs"] += 1
+                t0 += (behind - MAX_CATCH_UP) * period
+                self.rt_start_ns += int(round((behind - MAX_CATCH_UP) * period * 1e9))
+                behind = MAX_CATCH_UP
+            for i in range(behind + 1):
+                # a bad command is refused once, then the last valid one is held
+                self._step(*(held if fresh is None else fresh), states=i == behind)
+                if fresh is not None and all(map(math.isfinite, fresh[1])):
+                    held = fresh
+                fresh = None
             if now >= next_diag:
                 self._diagnostics()
                 next_diag = now + self.params.settings.diagnostics_period
@@ -194,7 +215,7 @@ class PlantNode(runtime.GraphNode):
             return ns, NAN2
         return ns, (float(u[0]), float(u[1]))
 
-    def _step(self, command_ns: int, command) -> None:
+    def _step(self, command_ns: int, command, states: bool = True) -> None:
         if self.wall0 is None:
             self.wall0 = time.monotonic()
         refused = self.m.refused
@@ -209,13 +230,14 @@ class PlantNode(runtime.GraphNode):
             self.applied = (command_ns, command)
         if np.any(self.m.saturated):
             self.counts["saturated_steps"] += 1
-        self._publish()
+        self._publish(states)
 
-    def _publish(self) -> None:
+    def _publish(self, states: bool = True) -> None:
+        """Step k's state: joint_states (unless catching up), /clock (lock-step), the record."""
         m = self.m
-        ns = self.k * self.period_ns if self.lockstep else self.get_clock().now().nanoseconds
-        # joint_states first: the controller is waiting for it
-        self.state_pub.publish(self.state_msg(ns, m.position, m.velocity, m.torque))
+        ns = self.k * self.period_ns + (0 if self.lockstep else self.rt_start_ns)
+        if states:  # first: the controller is waiting for it
+            self.state_pub.publish(self.state_msg(ns, m.position, m.velocity, m.torque))
         if self.lockstep and self.params.settings.publish_clock:
             c = self.clock_msg.clock
             c.sec, c.nanosec = divmod(ns, 1_000_000_000)

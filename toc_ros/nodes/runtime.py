@@ -14,6 +14,7 @@ used the way `rclpy.wait_for_message` uses it.
 from __future__ import annotations
 
 import gc
+import os
 import threading
 
 import rclpy
@@ -82,6 +83,18 @@ class DirectReader:
     def destroy(self) -> None:
         self._sigint.destroy()
         self._wake.destroy()
+
+
+def realtime_priority(priority: int) -> str | None:
+    """Put every thread of this process (the loop, the executor, the DDS threads) under
+    SCHED_FIFO at `priority` (1..99); the reason when the OS refuses (no privilege), else None.
+    The threads block between messages, and the kernel keeps 5 % of each core for the rest."""
+    try:
+        for tid in os.listdir("/proc/self/task"):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as exc:
+        return f"SCHED_FIFO {priority} refused ({exc}); running with normal scheduling"
+    return None
 
 
 class GraphNode(Node):
