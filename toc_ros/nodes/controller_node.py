@@ -66,7 +66,7 @@ class ControllerSettings:
                                      "from its first tick", lo=0)
     diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
                                      lo=0.0, lo_open=True)
-    realtime_priority: int = spec(0, doc="realtime: SCHED_FIFO priority of the node's threads (0: "
+    realtime_priority: int = spec(0, doc="SCHED_FIFO priority of the node's threads, for real time (0: "
                                   "normal scheduling; needs the privilege)", lo=0, hi=99)
     state_publish_period: float = spec(0.01, doc="control time between controller_state messages "
                                        "(the first and last tick of a reference always; 0: every "
@@ -159,6 +159,7 @@ class ControllerNode(runtime.GraphNode):
 
     def run(self) -> None:
         self.start_background_executor()
+        runtime.apply_priority(self, self.params.settings.realtime_priority)
         next_diag = time.monotonic()
         if self.lockstep:
             while self.ok():
@@ -174,10 +175,6 @@ class ControllerNode(runtime.GraphNode):
             self._run_realtime()
 
     def _run_realtime(self) -> None:
-        if self.params.settings.realtime_priority:
-            refused = runtime.realtime_priority(self.params.settings.realtime_priority)
-            if refused:
-                self.get_logger().warning(refused)
         period = self.period
         deadline = time.monotonic() + period
         next_diag = deadline

@@ -64,7 +64,7 @@ class PlantSettings:
                                      "recorded from its first step", lo=0)
     diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
                                      lo=0.0, lo_open=True)
-    realtime_priority: int = spec(0, doc="realtime: SCHED_FIFO priority of the node's threads (0: "
+    realtime_priority: int = spec(0, doc="SCHED_FIFO priority of the node's threads, for real time (0: "
                                   "normal scheduling; needs the privilege)", lo=0, hi=99)
 
 
@@ -109,6 +109,7 @@ class PlantNode(runtime.GraphNode):
 
     def run(self) -> None:
         self.start_background_executor()
+        runtime.apply_priority(self, self.params.settings.realtime_priority)
         self.k = 0
         self.m = self.plant.reset(self.theta0)
         if self.lockstep:
@@ -160,10 +161,6 @@ class PlantNode(runtime.GraphNode):
         """Step k is due at t_0 + k T on the wall clock and stamped so. A late loop catches up
         (the missed periods integrated with the command held, as the physics would not wait),
         up to MAX_CATCH_UP periods; beyond that simulated time slips (counted, resynced)."""
-        if self.params.settings.realtime_priority:
-            refused = runtime.realtime_priority(self.params.settings.realtime_priority)
-            if refused:
-                self.get_logger().warning(refused)
         period = self.plant.period
         held, fresh = (-1, (0.0, 0.0)), None  # the last valid command; one received since the last tick
         self.rt_start_ns = self.get_clock().now().nanoseconds

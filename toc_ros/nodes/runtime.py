@@ -97,6 +97,13 @@ def realtime_priority(priority: int) -> str | None:
     return None
 
 
+def apply_priority(node, priority: int) -> None:
+    if priority:
+        refused = realtime_priority(priority)
+        if refused:
+            node.get_logger().warning(refused)
+
+
 class GraphNode(Node):
     """Base of the toc_ros nodes: `run()` is the node's life; by default it spins the
     executor. Looping nodes start `start_background_executor()` and loop in `run()`."""
