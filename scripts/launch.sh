@@ -17,11 +17,12 @@ usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--tor
   --out DIR       node logs, params.yaml, summary.json and run.csv (default: out/launch)
   --summary FILE  also write the end-of-motion summary there (JSON, `toc-ros simulate --json` keys)
   --timeout S     give up when no summary comes within S seconds (default 120)
+  --no-record     do not record the run's topics to DIR/run.mcap (the recorder node costs loop speed)
 EOF
 }
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
-mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120
+mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120 record=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode=${2:?--mode needs a value}; shift 2 ;;
@@ -31,6 +32,7 @@ while [ $# -gt 0 ]; do
     --out) out=${2:?--out needs a value}; shift 2 ;;
     --summary) summary=${2:?--summary needs a value}; shift 2 ;;
     --timeout) timeout=${2:?--timeout needs a value}; shift 2 ;;
+    --no-record) record=0; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -72,10 +74,11 @@ pids=()
 names=()
 start() {
   local node=$1 cmd
+  shift
   if [ "$runner" = "toc-ros-" ]; then cmd=("toc-ros-$node"); else cmd=(ros2 run toc_ros "$node"); fi
   # setsid: each node leads its own process group, so a signal to the group also reaches the
   # child of `ros2 run` (which does not forward signals), and Ctrl-C reaches only this script
-  setsid "${cmd[@]}" --ros-args --params-file "$out/params.yaml" > "$out/logs/$node.log" 2>&1 &
+  setsid "${cmd[@]}" --ros-args --params-file "$out/params.yaml" "$@" > "$out/logs/$node.log" 2>&1 &
   pids+=($!)
   names+=("$node")
 }
@@ -98,7 +101,13 @@ stop_all() {
 
 trap stop_all EXIT  # whatever ends this script (an error included) ends the nodes too
 echo "[launch] mode $mode, plant ${plant:-config}, limits ${torque:-config} N m, $timing; logs in $out/logs" >&2
-for node in evaluator plant controller preshaper planner; do start "$node"; done
+rm -f "$out/run.mcap"
+gate=()
+if [ $record = 1 ]; then
+  start recorder -p "output:=$out/run.mcap"  # every topic of the run, to MCAP
+  gate=(-p wait_for_subscribers:=2)  # plant and controller wait for the recorder as for the evaluator
+fi
+for node in evaluator plant controller preshaper planner; do start "$node" "${gate[@]}"; done
 
 code=0
 start_s=$SECONDS
@@ -129,4 +138,5 @@ if [ $code = 0 ]; then
   [ -n "$summary" ] && cp "$out/summary.json" "$summary"
 fi
 stop_all
+[ -f "$out/run.mcap" ] && echo "[launch] every topic of the run recorded to $out/run.mcap" >&2
 exit $code

@@ -84,7 +84,8 @@ class RecorderNode(runtime.GraphNode):
         super().close()
         self.writer.close()
         counts = ", ".join(f"{t}: {n}" for t, n in sorted(self.writer.counts.items()))
-        self.get_logger().info(f"wrote {self.writer.path} ({counts})")
+        # the context is already shut down here (rosout is gone): plain stderr
+        print(f"[recorder] wrote {self.writer.path} ({counts})", file=sys.stderr)
 
 
 def main(args=None) -> int:
