@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+# read by each message module when it is first imported: set before any of them is
+os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
 rclpy = pytest.importorskip("rclpy")
 
 from rclpy.context import Context  # noqa: E402
