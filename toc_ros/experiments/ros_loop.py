@@ -71,8 +71,10 @@ class RosLoop:
                 p["motion_time"] = float(motion_time)
             if self.config_file:
                 p["config_file"] = self.config_file
+            p["wait_for_subscribers"] = 2  # plant and controller wait for evaluator and recorder
             try:
                 with NodeGraph(run_dir, self.domain) as graph:
+                    graph.start("recorder", ros_args=["-p", f"output:={run_dir / 'run.mcap'}"])
                     graph.start_all(graph.write_params(p))
                     summary = self._wait(graph, run_dir)
             except RuntimeError as exc:  # a node died or no summary came
