@@ -20,7 +20,6 @@ with `output_dir` the files summary.json and run.csv.
 from __future__ import annotations
 
 import collections
-import csv
 import json
 import os
 import queue
@@ -37,6 +36,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core import metrics
+from ..core.columns import write_columns
 from ..core.config import spec
 from ..core.controller import PDGains
 from ..core.errors import TocError
@@ -277,11 +277,7 @@ def write_csv(path: Path, model, plan, run, target) -> None:
         cols[f"saturated{j + 1}"] = run.saturated[:, j].astype(int)
     cols["tracking_error_mm"] = 1e3 * err["tracking_error"][:n]
     cols["geometric_error_mm"] = 1e3 * err["geometric_error"][:n]
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for row in zip(*cols.values()):
-            w.writerow([f"{v:.9g}" for v in row])
+    write_columns(path, cols)
 
 
 def main(args=None) -> int:
