@@ -8,23 +8,10 @@ exactly when there is no friction). Velocity mode: τ = K_t K_va (E_dc − K_fv 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from toc_ros.core.plant import Measurement
 from toc_ros.core.trajectory import Trajectory
-
-
-@dataclass
-class Meas:
-    t: float
-    position: np.ndarray
-    velocity: np.ndarray
-    torque: np.ndarray
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    saturated: np.ndarray
-    refused: int = 0
 
 
 class LinearPlant:
@@ -42,7 +29,8 @@ class LinearPlant:
         vel = (p - self._p_prev) / self.period
         self._p_prev = p
         self._vel = vel
-        return Meas(self.t, p, vel, torque, self.theta.copy(), self.theta_dot.copy(), np.zeros(2, bool))
+        return Measurement(self.t, p, vel, torque, self.theta.copy(), self.theta_dot.copy(),
+                           np.zeros(2, bool), 0)
 
     def reset(self, theta, theta_dot=(0.0, 0.0)):
         self.t = 0.0
