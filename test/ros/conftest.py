@@ -1,6 +1,7 @@
 """Fixtures of the ROS tests: an isolated domain per test, in-process probe nodes, node processes.
 
-Every test gets a ROS_DOMAIN_ID of its own (different per test and per pytest process), with
+Every test gets a ROS_DOMAIN_ID of its own (claimed with a lock file, so that concurrent
+pytest sessions on this machine do not share one), with
 discovery limited to this machine and ROS_PYTHON_CHECK_FIELDS=1, so that a wrongly typed
 message field fails at once. Node processes are started through `NodeGraph`, whose exit
 stops all of them (process groups, SIGKILL after a grace period) even when the test failed.
@@ -24,7 +25,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
-from toc_ros.nodes.graph import NodeGraph  # noqa: E402
+from toc_ros.nodes.graph import DomainClaim, NodeGraph  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 _domains = itertools.count()
@@ -38,8 +39,10 @@ def pytest_collection_modifyitems(items):
 
 @pytest.fixture
 def domain_id(monkeypatch):
-    """A domain of this test's own: 1..100, different per test and per pytest process."""
-    d = 1 + (os.getpid() * 7 + next(_domains)) % 100
+    """A domain of this test's own: a lock file per id keeps concurrent test sessions (and
+    benchmarks) on this machine apart."""
+    claim = DomainClaim(os.getpid() * 7 + next(_domains))
+    d = claim.id
     monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("ROS_PYTHON_CHECK_FIELDS", "1")
@@ -47,7 +50,8 @@ def domain_id(monkeypatch):
         monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
     monkeypatch.setenv("PYTHONPATH", str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     monkeypatch.chdir(REPO)  # `python -m toc_ros.nodes...` runs the working tree's code
-    return d
+    yield d
+    claim.release()
 
 
 class Probe:

@@ -22,7 +22,7 @@ import sys
 import tempfile
 import time
 
-from .graph import NodeGraph, isolated_env
+from .graph import DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
 
 
@@ -116,7 +116,18 @@ def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = 
 def measure(levels=("friction", "full"), repeats: int = 3, realtime: bool = True,
             domain_id: int | None = None, progress=lambda msg: None) -> dict:
     """All the figures of one run (see the module docstring)."""
-    domain = domain_id if domain_id is not None else 90 + os.getpid() % 10
+    claim = None
+    if domain_id is None:
+        claim = DomainClaim()
+        domain_id = claim.id
+    try:
+        return _measure(levels, repeats, realtime, domain_id, progress)
+    finally:
+        if claim is not None:
+            claim.release()
+
+
+def _measure(levels, repeats, realtime, domain, progress) -> dict:
     out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
     progress("bare rclpy round trip")
     out["roundtrip"] = roundtrip(domain)

@@ -9,17 +9,53 @@ the body raised.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import yaml
 
 NODES = ("evaluator", "plant", "controller", "preshaper", "planner")
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "toc_ros_domains"
+
+
+class DomainClaim:
+    """A ROS_DOMAIN_ID (1..101) no other claimant on this machine holds: a lock file per id,
+    flock'ed for as long as the claim lives (test sessions and benchmarks running at the same
+    time must not hear each other's nodes). Use as a context manager or call release()."""
+
+    def __init__(self, start: int | None = None):
+        DOMAIN_LOCKS.mkdir(exist_ok=True)
+        first = (os.getpid() if start is None else start) % 101
+        for i in range(101):
+            d = 1 + (first + i) % 101
+            fh = open(DOMAIN_LOCKS / f"{d}.lock", "w")
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.id, self._fh = d, fh
+            return
+        raise RuntimeError("no free ROS domain id in 1..101")
+
+    def release(self) -> None:
+        if self._fh is not None:
+            self._fh.close()  # closing drops the lock
+            self._fh = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+        return False
 
 
 def isolated_env(domain_id: int, **extra) -> dict:
