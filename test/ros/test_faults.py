@@ -125,7 +125,9 @@ def test_silent_joint_states_stop_the_arm_until_a_new_trajectory(graph, probe, r
     finally:
         graph.send_signal("plant", signal.SIGCONT)
     silent_ms = float(re.search(r"joint_states silent for ([0-9.]+) ms", graph.log("controller")).group(1))
-    assert 10.0 < silent_ms < 200.0  # the 10-period limit, seen at the controller's next ticks
+    # the 10-period limit (the controller stops once silent > 10 ms), seen at its next ticks;
+    # the log rounds to 0.1 ms, so a stop at 10.04 ms reads "10.0"
+    assert 10.0 <= silent_ms < 200.0
     n = len(cmds)
     probe.spin_for(0.5)  # the plant runs again; the controller must not resume on its own
     after = cmds[n + 20:]  # (past what was queued)
