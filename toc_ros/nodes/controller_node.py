@@ -25,14 +25,13 @@ an ERROR on /diagnostics; only a new reference_trajectory message starts again.
 
 from __future__ import annotations
 
-import json
 import queue
 import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -41,7 +40,7 @@ from ..core.controller import PDController
 from ..core.errors import InputError, TocError
 from ..core.follower import ReferenceFollower
 from ..core.timing import PeriodStats
-from . import runtime, topics
+from . import convert, runtime, topics
 from .convert import ControllerStateWriter, JointStateWriter, read_joint_state, read_trajectory, to_ns
 from .params import NodeParameters
 
@@ -370,14 +369,9 @@ class ControllerNode(runtime.GraphNode):
                   "index": str(self.follower.index if self.ref is not None else 0),
                   "last_reason": self.last_reason, "stop_reason": self.stopped or ""}
         if not self.lockstep:
-            values.update({k: str(v) for k, v in self.stats.summary().items()})
-            values["jitter_json"] = json.dumps(self.stats.summary())
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [DiagnosticStatus(level=level, name="toc_ros/controller", hardware_id="toc_ros",
-                                       message=self.stopped or state,
-                                       values=[KeyValue(key=k, value=v) for k, v in values.items()])]
-        self.diag_pub.publish(msg)
+            values.update(convert.jitter_values(self.stats.summary()))
+        self.diag_pub.publish(convert.diagnostics(self.get_clock().now().to_msg(), "toc_ros/controller",
+                                                  level, self.stopped or state, values))
 
 
 def main(args=None) -> int:

@@ -18,11 +18,13 @@ round trip to within one rounding of the division.
 
 from __future__ import annotations
 
+import json
 from array import array
 from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -329,3 +331,17 @@ def read_controller_state(msg: JointTrajectory):
     return (to_ns(ref.time_from_start), to_ns(msg.header.stamp), np.asarray(ref.positions, float),
             np.asarray(fb.positions, float), np.asarray(fb.velocities, float), np.asarray(cmd, float),
             np.asarray(out.accelerations, float) > 0.5)
+
+
+def diagnostics(stamp, name: str, level, message: str, values: dict) -> DiagnosticArray:
+    """A DiagnosticArray holding one toc_ros status; `values` maps keys to strings."""
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp
+    msg.status = [DiagnosticStatus(level=level, name=name, hardware_id="toc_ros", message=message,
+                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])]
+    return msg
+
+
+def jitter_values(summary: dict) -> dict:
+    """Period statistics (`core.timing.PeriodStats.summary()`) as diagnostic key-values."""
+    return {**{k: str(v) for k, v in summary.items()}, "jitter_json": json.dumps(summary)}

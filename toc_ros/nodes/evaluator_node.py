@@ -30,7 +30,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
@@ -42,7 +42,7 @@ from ..core.controller import PDGains
 from ..core.errors import TocError
 from ..core.model import build_model
 from ..core.recorder import RunRecorder
-from . import runtime, topics
+from . import convert, runtime, topics
 from .convert import msg_to_trajectory, read_controller_state, read_record, read_trajectory, stamp
 from .params import NodeParameters
 
@@ -242,13 +242,10 @@ class EvaluatorNode(runtime.GraphNode):
             self._write(Path(s.output_dir), out, run, plan, reference.effort)
 
     def _publish_summary(self, out: dict) -> None:
-        values = [KeyValue(key="motion_complete", value="true"), KeyValue(key="json", value=json.dumps(out))]
-        values += [KeyValue(key=k, value=json.dumps(v)) for k, v in out.items()]
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name="toc_ros/evaluator",
-                                       hardware_id="toc_ros", message="motion complete", values=values)]
-        self.diag_pub.publish(msg)
+        values = {"motion_complete": "true", "json": json.dumps(out),
+                  **{k: json.dumps(v) for k, v in out.items()}}
+        self.diag_pub.publish(convert.diagnostics(self.get_clock().now().to_msg(), "toc_ros/evaluator",
+                                                  DiagnosticStatus.OK, "motion complete", values))
 
     def _write(self, out_dir: Path, summary: dict, run, plan, target) -> None:
         try:

@@ -23,14 +23,13 @@ driver's limits is saturated by the driver model and flagged in plant_state. Cou
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -40,7 +39,7 @@ from ..core.errors import InputError
 from ..core.model import build_model
 from ..core.plant import Plant
 from ..core.timing import PeriodStats
-from . import runtime, topics
+from . import convert, runtime, topics
 from .convert import JointStateWriter, PlantRecord, read_joint_state, to_ns
 from .params import NodeParameters
 
@@ -257,15 +256,10 @@ class PlantNode(runtime.GraphNode):
             wall = time.monotonic() - self.wall0
             values["real_time_factor"] = f"{m.t / wall:.3f}" if wall > 0 else "0"
         if not self.lockstep:
-            values.update({k: str(v) for k, v in self.stats.summary().items()})
-            values["jitter_json"] = json.dumps(self.stats.summary())
+            values.update(convert.jitter_values(self.stats.summary()))
         level = DiagnosticStatus.WARN if m.refused else DiagnosticStatus.OK
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [DiagnosticStatus(level=level, name="toc_ros/plant", hardware_id="toc_ros",
-                                       message=self.last_reason or "running",
-                                       values=[KeyValue(key=k, value=v) for k, v in values.items()])]
-        self.diag_pub.publish(msg)
+        self.diag_pub.publish(convert.diagnostics(self.get_clock().now().to_msg(), "toc_ros/plant",
+                                                  level, self.last_reason or "running", values))
 
 
 def main(args=None) -> int:
