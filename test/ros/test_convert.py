@@ -83,12 +83,7 @@ def test_joint_state_reader_checks_names_sizes_and_values():
                                  ("position",), "joint_states")
 
 
-def test_writers_reuse_one_message_and_records_read_back():
-    w = convert.JointStateWriter(NAMES)
-    a = w(3_000_000, velocity=np.array([1.0, 2.0]))
-    b = w(4_000_000, effort=np.array([3.0, 4.0]))
-    assert a is b and convert.to_ns(b.header.stamp) == 4_000_000
-    assert list(b.velocity) == [] and list(b.effort) == [3.0, 4.0]
+def test_plant_records_read_back():
     batch = convert.PlantRecord(NAMES, 3)
     assert batch.take() is None
     one, no = np.array([1.0, 2.0]), np.array([False, False])

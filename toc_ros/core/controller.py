@@ -16,6 +16,7 @@ the discrete controller as implemented rather than on K_p + K_v s).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,6 +104,7 @@ class PDController:
         self.period = float(period)
         self.mode = _check_mode(mode)
         self._a = gains.filter_coefficient(self.period)
+        self._gains = (gains.kp.tolist(), gains.kv.tolist(), gains.limit.tolist())
         self.reset()
 
     @classmethod
@@ -114,27 +116,42 @@ class PDController:
         """Forget the past: the error before the first tick is `previous_error` (rad), the
         filtered derivative zero. The default suits an arm held at rest on its reference; pass
         None to take the first error itself (no derivative kick on the first tick)."""
-        self._prev = None if previous_error is None else np.array(previous_error, float)
-        self._deriv = np.zeros(2)
+        self._prev = None if previous_error is None else [float(v) for v in previous_error]
+        self._deriv = [0.0, 0.0]
         self.saturated = np.zeros(2, bool)
 
     def update(self, reference_position, measured_position) -> np.ndarray:
         """One tick: the command (2,) from the reference y_k and the encoder position p_k (rad)."""
-        y = np.asarray(reference_position, float)
-        p = np.asarray(measured_position, float)
-        if y.shape != (2,) or p.shape != (2,):
-            raise InputError("controller.update: expected two positions each, got shapes "
-                             f"{y.shape}, {p.shape}")
-        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(p))):
+        y, p = _pair(reference_position), _pair(measured_position)
+        if len(y) != 2 or len(p) != 2:
+            raise InputError("controller.update: expected two positions each, got "
+                             f"{len(y)} and {len(p)} values")
+        if not all(map(math.isfinite, y + p)):
             raise InputError("controller.update: non-finite reference or measured position")
-        e = y - p
-        prev = e if self._prev is None else self._prev
-        self._deriv = self._a * self._deriv + (1.0 - self._a) * (e - prev) / self.period
-        self._prev = e
-        u = self.gains.kp * e + self.gains.kv * self._deriv
-        lim = self.gains.limit
-        self.saturated = np.abs(u) > lim
-        return np.clip(u, -lim, lim)
+        # joint by joint in Python floats: the same operations in the same order as the vector
+        # form (so the same bits), several times faster for two joints at 1 kHz
+        a, T, g = self._a, self.period, self._gains
+        u, sat = [0.0, 0.0], [False, False]
+        for j in range(2):
+            e = y[j] - p[j]
+            prev = e if self._prev is None else self._prev[j]
+            d = a * self._deriv[j] + (1.0 - a) * (e - prev) / T
+            self._deriv[j] = d
+            uj = g[0][j] * e + g[1][j] * d
+            lim = g[2][j]
+            sat[j] = abs(uj) > lim
+            u[j] = min(max(uj, -lim), lim)
+            y[j] = e  # (y is our copy) the errors become the previous ones
+        self._prev = y
+        self.saturated = np.array(sat)
+        return np.array(u)
+
+
+def _pair(values) -> list:
+    """A fresh list of floats from a 1-D array or a sequence of numbers ([] for other shapes)."""
+    if isinstance(values, np.ndarray):
+        return values.tolist() if values.ndim == 1 else []
+    return [float(v) for v in values]
 
 
 def invert_pd(gains: PDGains, period: float, output) -> np.ndarray:

@@ -2,7 +2,9 @@
 
 1. The bare rclpy round trip between two processes on this machine: a JointState out, a
    JointState back, each side blocking on its one subscription (the floor of any lock-step
-   loop; the best a 1 kHz lock-step loop can do is this rate / 1000 times real time).
+   loop; the best a 1 kHz lock-step loop can do is this rate / 1000 times real time); with
+   the messages serialized by `wire` (as the plant and the controller do) and, for
+   comparison, as message objects converted by rclpy.
 2. The lock-step loop with all five nodes in separate processes, per plant level: the
    simulated time of the motion over its wall time, from the evaluator's summary.
 3. Real-time mode: the controller's and the plant's period jitter and overruns as they
@@ -26,27 +28,53 @@ from .graph import DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
 
 
-def _pong() -> int:
-    """Answer every joint_states message with a joint_commands message (bench helper process)."""
-    import rclpy
+def _endpoint(name: str, listen: str, speak: str, as_bytes: bool):
+    """A node with one JointState subscription read directly and one publisher, and a
+    function (stamp ns) -> the JointState to send: serialized by `wire` (what the looping
+    nodes do) or a message object that rclpy converts."""
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
     from . import runtime, topics
-    from .convert import JointStateWriter, to_ns
+    from .convert import joint_state
+    from .wire import JointStateEncoder
+
+    node = Node(name)
+    sub = node.create_subscription(JointState, listen, lambda m: None, topics.LOOP,
+                                   callback_group=runtime.Bypass(), raw=as_bytes)
+    pub = node.create_publisher(JointState, speak, topics.LOOP)
+    names, zero = ["joint1", "joint2"], [0.0, 0.0]
+    encode = JointStateEncoder(names)
+    if as_bytes:
+        def make(ns):
+            return encode(ns, zero, zero, zero)
+    else:
+        def make(ns):
+            return joint_state(names, ns, zero, zero, zero)
+    return node, sub, pub, runtime.DirectReader(node, [sub]), make
+
+
+def _stamp(msg, as_bytes: bool) -> int:
+    from .convert import to_ns
+    from .wire import decode_joint_state
+
+    return decode_joint_state(msg).ns if as_bytes else to_ns(msg.header.stamp)
+
+
+def _pong(as_bytes: bool) -> int:
+    """Answer every joint_states message with a joint_commands message (bench helper process)."""
+    import rclpy
+
+    from . import topics
 
     rclpy.init()
-    node = Node("bench_pong")
-    sub = node.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, topics.LOOP,
-                                   callback_group=runtime.Bypass())
-    pub = node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
-    reader = runtime.DirectReader(node, [sub])
-    write = JointStateWriter(["joint1", "joint2"])
+    node, sub, pub, reader, make = _endpoint("bench_pong", topics.JOINT_STATES, topics.JOINT_COMMANDS,
+                                             as_bytes)
     try:
         while rclpy.ok():
             if reader.wait(0.1)[0]:
                 while (m := reader.take(sub)) is not None:
-                    pub.publish(write(to_ns(m.header.stamp), velocity=[0.0, 0.0]))
+                    pub.publish(make(_stamp(m, as_bytes)))
     except KeyboardInterrupt:
         pass
     finally:
@@ -54,27 +82,21 @@ def _pong() -> int:
     return 0
 
 
-def roundtrip(domain_id: int, n: int = 3000) -> dict:
-    """Round trips per second between this process and a pong process."""
+def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000) -> dict:
+    """Round trips per second between this process and a pong process; each side decodes the
+    stamp and builds its answer, as the plant and the controller do."""
     import rclpy
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
 
-    from . import runtime, topics
-    from .convert import JointStateWriter, to_ns
+    from . import topics
 
     env = isolated_env(domain_id)
-    pong = subprocess.Popen([sys.executable, "-m", "toc_ros.nodes.bench", "--pong"], env=env,
-                            start_new_session=True)
+    pong = subprocess.Popen([sys.executable, "-m", "toc_ros.nodes.bench", "--pong",
+                             "bytes" if as_bytes else "messages"], env=env, start_new_session=True)
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     rclpy.init()
     try:
-        node = Node("bench_ping")
-        sub = node.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None, topics.LOOP,
-                                       callback_group=runtime.Bypass())
-        pub = node.create_publisher(JointState, topics.JOINT_STATES, topics.LOOP)
-        reader = runtime.DirectReader(node, [sub])
-        write = JointStateWriter(["joint1", "joint2"])
+        node, sub, pub, reader, make = _endpoint("bench_ping", topics.JOINT_COMMANDS, topics.JOINT_STATES,
+                                                 as_bytes)
         end = time.monotonic() + 30
         while (pub.get_subscription_count() == 0 or node.count_publishers(topics.JOINT_COMMANDS) == 0) \
                 and time.monotonic() < end:
@@ -84,11 +106,11 @@ def roundtrip(domain_id: int, n: int = 3000) -> dict:
         for _ in range(3):
             t0 = time.perf_counter()
             for k in range(n):
-                pub.publish(write(k, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]))
+                pub.publish(make(k))
                 while True:
                     reader.wait(1.0)
                     m = reader.take(sub)
-                    if m is not None and to_ns(m.header.stamp) == k:
+                    if m is not None and _stamp(m, as_bytes) == k:
                         break
             rates.append(n / (time.perf_counter() - t0))
         return {"round_trips_per_s": round(statistics.median(rates)), "bound_x_real_time":
@@ -129,8 +151,10 @@ def measure(levels=("friction", "full"), repeats: int = 3, realtime: bool = True
 
 def _measure(levels, repeats, realtime, domain, progress) -> dict:
     out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
-    progress("bare rclpy round trip")
-    out["roundtrip"] = roundtrip(domain)
+    progress("bare rclpy round trip, serialized by toc_ros.nodes.wire (as the nodes do)")
+    out["roundtrip"] = roundtrip(domain, as_bytes=True)
+    progress("bare rclpy round trip, message objects converted by rclpy")
+    out["roundtrip_messages"] = roundtrip(domain, as_bytes=False)
     out["lockstep"] = {}
     for level in levels:
         runs = []
@@ -154,7 +178,11 @@ def table(out: dict) -> list[str]:
     lines = [f"machine: {out['cpus']} CPUs, load average {out['load_average_1min']} before, "
              f"{out['load_average_1min_after']} after",
              f"bare rclpy round trip      {rt['round_trips_per_s']} /s  (lock-step bound "
-             f"{rt['bound_x_real_time']}x real time)"]
+             f"{rt['bound_x_real_time']}x real time; JointState bytes by toc_ros.nodes.wire)"]
+    if "roundtrip_messages" in out:
+        rm = out["roundtrip_messages"]
+        lines.append(f"  ... with message objects {rm['round_trips_per_s']} /s  ({rm['bound_x_real_time']}x; "
+                     "rclpy converts each JointState)")
     for level, r in out["lockstep"].items():
         lines.append(f"lock-step, {level:<8} plant  {r['x_real_time']:.2f}x real time  (runs {r['runs']})")
     if "realtime" in out:
@@ -185,10 +213,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-realtime", action="store_true")
     ap.add_argument("--domain", type=int, default=None)
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--pong", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--pong", choices=["bytes", "messages"], help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.pong:
-        return _pong()
+        return _pong(args.pong == "bytes")
     out = measure(args.levels, args.repeats, not args.no_realtime, args.domain,
                   lambda m: print(f"bench: {m}", file=sys.stderr, flush=True))
     if args.json:

@@ -41,8 +41,9 @@ from ..core.errors import InputError, TocError
 from ..core.follower import ReferenceFollower
 from ..core.timing import PeriodStats
 from . import convert, runtime, topics
-from .convert import ControllerStateWriter, JointStateWriter, read_joint_state, read_trajectory, to_ns
+from .convert import ControllerStateWriter, read_joint_state, read_trajectory
 from .params import NodeParameters
+from .wire import JointStateDecoder, JointStateEncoder
 
 
 @dataclass(frozen=True)
@@ -119,13 +120,14 @@ class ControllerNode(runtime.GraphNode):
         self.stats = PeriodStats(self.period)
         self.events = queue.SimpleQueue()
 
-        self.cmd_msg = JointStateWriter(self.names)
+        self.encode_command = JointStateEncoder(self.names)
+        self.decode_state = JointStateDecoder(self.names)
         self.state_msg = ControllerStateWriter(self.names, self.mode)
         self.cmd_pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
         self.state_pub = self.create_publisher(JointTrajectory, topics.CONTROLLER_STATE, topics.RECORD)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
         self.state_sub = self.create_subscription(JointState, topics.JOINT_STATES, lambda m: None,
-                                                  topics.LOOP, callback_group=runtime.Bypass())
+                                                  topics.LOOP, callback_group=runtime.Bypass(), raw=True)
         self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
         self.plan = None           # the latest plan: its nominal positions time a rejoin
@@ -201,8 +203,9 @@ class ControllerNode(runtime.GraphNode):
     # ------------------------------------------------------------------ steps
 
     def _take_states(self) -> None:
-        while (msg := self.reader.take(self.state_sub)) is not None:
+        while (data := self.reader.take(self.state_sub)) is not None:
             try:
+                msg = self.decode_state(data, "joint_states")
                 pos, vel = read_joint_state(msg, self.names, ("position", "velocity"), "joint_states")
             except InputError as exc:
                 self.counts["bad_states"] += 1
@@ -210,7 +213,7 @@ class ControllerNode(runtime.GraphNode):
                 if n <= 5 or n % 1000 == 0:  # (at 1 kHz: say it a few times, then now and then)
                     self._reason(f"dropped {exc} ({n} so far)")
                 continue
-            self.last = State(to_ns(msg.header.stamp), pos, vel, time.monotonic())
+            self.last = State(msg.ns, pos, vel, time.monotonic())
             if self.lockstep:
                 self._answer(self.last)
 
@@ -267,9 +270,9 @@ class ControllerNode(runtime.GraphNode):
     def _send(self, ns: int, u) -> None:
         u = np.asarray(u, float)
         if self.mode == "velocity":
-            self.cmd_pub.publish(self.cmd_msg(ns, velocity=u))
+            self.cmd_pub.publish(self.encode_command(ns, velocity=u))
         else:
-            self.cmd_pub.publish(self.cmd_msg(ns, effort=u))
+            self.cmd_pub.publish(self.encode_command(ns, effort=u))
         self.last_command = u
         self.answered_ns = ns
 

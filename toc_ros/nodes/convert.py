@@ -19,6 +19,7 @@ round trip to within one rounding of the division.
 from __future__ import annotations
 
 import json
+import math
 from array import array
 from dataclasses import dataclass
 
@@ -190,39 +191,21 @@ def _values(a) -> array:
     return array("d", a.tolist() if isinstance(a, np.ndarray) else a)
 
 
-class JointStateWriter:
-    """One reused JointState for the 1 kHz path (building a message costs ~14 µs here,
-    refilling one ~2 µs; `publish` serialises at once, so reuse is safe)."""
-
-    def __init__(self, joint_names):
-        self.msg = JointState()
-        self.msg.name = list(joint_names)
-
-    def __call__(self, ns: int, position=None, velocity=None, effort=None) -> JointState:
-        m = self.msg
-        _set_stamp(m.header, ns)
-        m.position = _values(position) if position is not None else array("d")
-        m.velocity = _values(velocity) if velocity is not None else array("d")
-        m.effort = _values(effort) if effort is not None else array("d")
-        return m
-
-
-def read_joint_state(msg: JointState, joint_names, fields, where: str,
-                     finite: bool = True) -> tuple[np.ndarray, ...]:
-    """The requested fields ("position", "velocity", "effort") of a JointState as (2,) arrays
-    in the configured joint order; raises InputError naming the field (non-finite values
-    too, unless `finite` is False)."""
-    names = msg.name
-    order = None if names == joint_names else _joint_order(list(names), list(joint_names),
-                                                           f"{where}: name")
+def read_joint_state(msg, joint_names, fields, where: str, finite: bool = True) -> tuple[np.ndarray, ...]:
+    """The requested fields ("position", "velocity", "effort") of a JointState (or of the
+    `wire.JointStateData` of one) as (2,) arrays in the configured joint order; raises
+    InputError naming the field (non-finite values too, unless `finite` is False)."""
+    names = list(msg.name)
+    order = None if names == joint_names else _joint_order(names, list(joint_names), f"{where}: name")
     out = []
     for f in fields:
-        v = np.asarray(getattr(msg, f), float)
-        if v.shape != (len(joint_names),):
+        v = getattr(msg, f)
+        if len(v) != len(joint_names):
             raise InputError(f"{where}: {f}: expected {len(joint_names)} values (one per joint), "
-                             f"got {v.size}")
-        if finite and not np.isfinite(v).all():
-            raise InputError(f"{where}: {f}: non-finite value {v.tolist()}")
+                             f"got {len(v)}")
+        if finite and not all(map(math.isfinite, v)):
+            raise InputError(f"{where}: {f}: non-finite value {list(v)}")
+        v = np.array(v, float)
         out.append(v if order is None else v[order])
     return tuple(out)
 

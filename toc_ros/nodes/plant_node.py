@@ -40,8 +40,9 @@ from ..core.model import build_model
 from ..core.plant import Plant
 from ..core.timing import PeriodStats
 from . import convert, runtime, topics
-from .convert import JointStateWriter, PlantRecord, read_joint_state, to_ns
+from .convert import PlantRecord, read_joint_state
 from .params import NodeParameters
+from .wire import JointStateDecoder, JointStateEncoder, encode_clock
 
 SECTIONS = ("plant", "motor", "driver", "encoder")
 NAN2 = (math.nan, math.nan)
@@ -90,16 +91,17 @@ class PlantNode(runtime.GraphNode):
         self.stats = PeriodStats(self.plant.period)
         self.wall0 = None
 
-        self.state_msg = JointStateWriter(self.names)
+        self.encode_state = JointStateEncoder(self.names)
+        sizes = (0, 2, 0) if self.field == "velocity" else (0, 0, 2)
+        self.decode_command = JointStateDecoder(self.names, sizes)
         self.truth = PlantRecord(self.names, s.record_batch)
         self.applied = (-1, (0.0, 0.0))  # stamp and value of the command in the last period
-        self.clock_msg = Clock()
         self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, topics.LOOP)
         self.truth_pub = self.create_publisher(Float64MultiArray, topics.PLANT_STATE, topics.RECORD)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
         self.cmd_sub = self.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None,
-                                                topics.LOOP, callback_group=runtime.Bypass())
+                                                topics.LOOP, callback_group=runtime.Bypass(), raw=True)
         self.reader = runtime.DirectReader(self, [self.cmd_sub])
         self.get_logger().info(f"{self.plant.level} plant, {self.plant.mode} mode, {s.timing}; arm at "
                                f"the path start {np.round(self.theta0, 6).tolist()} rad")
@@ -140,11 +142,12 @@ class PlantNode(runtime.GraphNode):
                     self._flush()
             if ready[0]:
                 want = self.k * self.period_ns
-                while (msg := self.reader.take(self.cmd_sub)) is not None:
-                    if to_ns(msg.header.stamp) != want:
+                while (data := self.reader.take(self.cmd_sub)) is not None:
+                    command = self._command(data)
+                    if command[0] != want:
                         self.counts["stale_commands"] += 1
                         continue
-                    self._step(*self._command(msg))
+                    self._step(*command)
                     want = self.k * self.period_ns
                     resend = time.monotonic() + s.republish_period
             now = time.monotonic()
@@ -171,13 +174,13 @@ class PlantNode(runtime.GraphNode):
             now = time.monotonic()
             while now < deadline:
                 if self.reader.wait(deadline - now)[0]:
-                    while (msg := self.reader.take(self.cmd_sub)) is not None:
-                        fresh = self._command(msg)
+                    while (data := self.reader.take(self.cmd_sub)) is not None:
+                        fresh = self._command(data)
                 now = time.monotonic()
             if not self.ok():
                 break
-            while (msg := self.reader.take(self.cmd_sub)) is not None:  # a late loop has not looked yet
-                fresh = self._command(msg)
+            while (data := self.reader.take(self.cmd_sub)) is not None:  # a late loop has not looked yet
+                fresh = self._command(data)
             late = now - deadline
             self.stats.tick(now, late)
             behind = int(late / period)
@@ -198,10 +201,13 @@ class PlantNode(runtime.GraphNode):
 
     # ------------------------------------------------------------------ steps
 
-    def _command(self, msg: JointState):
-        """(stamp, command) of a joint_commands message; NaN (refused by the plant) when malformed."""
-        ns = to_ns(msg.header.stamp)
+    def _command(self, data: bytes):
+        """(stamp, command) of a serialized joint_commands message; NaN (refused by the plant)
+        when malformed, and stamp -1 when not even the stamp can be read."""
+        ns = -1
         try:
+            msg = self.decode_command(data, "joint_commands")
+            ns = msg.ns
             (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands", finite=False)
         except InputError as exc:
             self.counts["malformed_commands"] += 1
@@ -233,11 +239,9 @@ class PlantNode(runtime.GraphNode):
         m = self.m
         ns = self.k * self.period_ns + (0 if self.lockstep else self.rt_start_ns)
         if states:  # first: the controller is waiting for it
-            self.state_pub.publish(self.state_msg(ns, m.position, m.velocity, m.torque))
+            self.state_pub.publish(self.encode_state(ns, m.position, m.velocity, m.torque))
         if self.lockstep and self.params.settings.publish_clock:
-            c = self.clock_msg.clock
-            c.sec, c.nanosec = divmod(ns, 1_000_000_000)
-            self.clock_pub.publish(self.clock_msg)
+            self.clock_pub.publish(encode_clock(ns))
         if self.truth.add(ns, self.applied[0], m.theta, m.theta_dot, m.torque, m.saturated, self.applied[1]):
             self._flush()
 

@@ -1,0 +1,73 @@
+"""JointState bytes of toc_ros.nodes.wire against rclpy's own serializer, both ways."""
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from toc_ros.core.errors import InputError
+from toc_ros.nodes import convert
+from toc_ros.nodes.wire import JointStateDecoder, JointStateEncoder, decode_joint_state, encode_clock
+
+# names of odd lengths and sequences of every size exercise each alignment case of CDR
+LAYOUTS = [(["joint1", "joint2"], "", (2, 2, 2)), (["joint1", "joint2"], "", (0, 2, 0)),
+           (["a", "bb", "ccc"], "base_link", (3, 0, 1)), ([], "x", (0, 0, 0)), (["j"], "", (1, 1, 0)),
+           (["wrist_with_a_long_name"], "tool0", (0, 0, 5))]
+
+
+def _values(sizes, seed):
+    rng = np.random.default_rng(seed)
+    return [(rng.normal(size=n) * 10.0 ** rng.integers(-8, 8, size=n)).tolist() for n in sizes]
+
+
+def _message(names, frame, ns, vals):
+    m = convert.joint_state(names, ns, *vals)
+    m.header.frame_id = frame
+    return m
+
+
+@pytest.mark.parametrize("names, frame, sizes", LAYOUTS)
+def test_encoded_bytes_deserialize_to_the_same_message(names, frame, sizes):
+    vals = _values(sizes, len(names))
+    data = JointStateEncoder(names, frame)(12_345_678_901, *vals)
+    assert deserialize_message(data, JointState) == _message(names, frame, 12_345_678_901, vals)
+
+
+@pytest.mark.parametrize("names, frame, sizes", LAYOUTS)
+def test_rclpy_bytes_decode_to_the_same_values(names, frame, sizes):
+    vals = _values(sizes, 7 + len(names))
+    d = decode_joint_state(serialize_message(_message(names, frame, 3_000_000_007, vals)))
+    assert (d.ns, d.name, d.frame_id) == (3_000_000_007, names, frame)
+    assert [list(d.position), list(d.velocity), list(d.effort)] == vals
+
+
+def test_fast_decoder_agrees_with_the_general_one_on_every_layout():
+    dec = JointStateDecoder(["joint1", "joint2"], (0, 2, 0))
+    enc = JointStateEncoder(["joint1", "joint2"])
+    for vals in ([[], [1.5, -2.5], []], [[1.0, 2.0], [3.0, 4.0], []], [[], [math.nan, math.inf], []]):
+        data = enc(5_000_000, *vals)
+        assert repr(dec(data)) == repr(decode_joint_state(data))
+    swapped = serialize_message(_message(["joint2", "joint1"], "", 9, [[], [1.0, 2.0], []]))
+    d = dec(swapped)  # another layout: the general path, names as sent
+    assert d.name == ["joint2", "joint1"] and convert.read_joint_state(d, ["joint1", "joint2"], ("velocity",),
+                                                                         "x")[0].tolist() == [2.0, 1.0]
+
+
+def test_bytes_that_are_not_a_joint_state_are_refused_naming_the_topic():
+    data = JointStateEncoder(["joint1", "joint2"])(1, [0.0, 0.0])
+    for bad in (data[:20], data[:4] + b"\xff" * 40):
+        with pytest.raises(InputError, match=r"joint_commands: not a serialized sensor_msgs/JointState"):
+            JointStateDecoder(["joint1", "joint2"])(bad, "joint_commands")
+    big_endian = b"\x00\x00\x00\x00" + b"\x00" * 8
+    with pytest.raises(InputError, match=r"joint_states: not a serialized"):
+        decode_joint_state(big_endian)
+
+
+def test_clock_bytes_deserialize_to_the_time():
+    from rosgraph_msgs.msg import Clock
+
+    for ns in (0, 1_000_000, 3_999_999_999, 86_400 * 10**9 + 7):
+        c = deserialize_message(encode_clock(ns), Clock).clock
+        assert c.sec * 10**9 + c.nanosec == ns

@@ -1,0 +1,183 @@
+"""sensor_msgs/JointState (and /clock) as serialized bytes, for the 1 kHz path.
+
+rclpy's conversion between a JointState object and its serialized form costs about 20 µs
+to serialize and 50 µs to deserialize on this machine, more than half of a lock-step round
+trip. The message's layout is plain (a stamp, a string, a string sequence, three double
+sequences), so the plant and the controller publish bytes (`Publisher.publish(bytes)`) and take bytes
+(`raw=True` subscriptions) and convert them here with `struct`. The bytes are the standard
+serialization (CDR, little endian: what rmw_fastrtps writes), so every other subscriber
+(`ros2 topic echo`, the recorder) sees an ordinary JointState. Bytes in another
+encapsulation (big endian, XCDR2) go through rclpy's `deserialize_message`.
+
+CDR aligns each primitive to its size, counted from the end of the 4-byte encapsulation
+header; padding bytes carry no meaning (rclpy leaves them uninitialised).
+
+Examples
+--------
+>>> encode = JointStateEncoder(["joint1", "joint2"])
+>>> st = decode_joint_state(encode(1_500_000, position=[0.1, 0.2]))
+>>> st.ns, st.name, st.position, st.velocity
+(1500000, ['joint1', 'joint2'], (0.1, 0.2), ())
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+from ..core.errors import InputError
+
+NS = 1_000_000_000
+CDR_LE = b"\x00\x01\x00\x00"
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+
+
+@dataclass(slots=True)
+class JointStateData:
+    """What a JointState carries, as plain Python values (stamp as integer nanoseconds)."""
+
+    ns: int
+    name: list
+    position: tuple
+    velocity: tuple
+    effort: tuple
+    frame_id: str = ""
+
+
+def _pad(offset: int, size: int) -> int:
+    return -offset % size
+
+
+def _strings(values, offset: int) -> bytes:
+    """CDR of consecutive strings starting at `offset` (each: uint32 length with the NUL, the
+    bytes, NUL; aligned to 4)."""
+    out = b""
+    for v in values:
+        raw = v.encode() + b"\0"
+        out += b"\0" * _pad(offset + len(out), 4) + _U32.pack(len(raw)) + raw
+    return out
+
+
+class JointStateEncoder:
+    """Callable (ns, position, velocity, effort) -> the serialized JointState, for fixed joint
+    names; the part between the stamp and the first double sequence is built once."""
+
+    def __init__(self, joint_names, frame_id: str = ""):
+        names = list(joint_names)
+        head = _strings([frame_id], 8)
+        head += b"\0" * _pad(8 + len(head), 4) + _U32.pack(len(names))
+        self._middle = head + _strings(names, 8 + len(head))
+        self._start = 8 + len(self._middle)  # offset of the position count
+        self._tails = {}
+
+    def _tail(self, sizes) -> struct.Struct:
+        """The packer of the three double sequences of the given sizes (count, padding, values)."""
+        fmt, off = "<", self._start
+        for n in sizes:
+            fmt += "x" * _pad(off, 4) + "I"
+            off += _pad(off, 4) + 4
+            if n:
+                fmt += "x" * _pad(off, 8) + f"{n}d"
+                off += _pad(off, 8) + 8 * n
+        return self._tails.setdefault(sizes, struct.Struct(fmt))
+
+    def __call__(self, ns: int, position=(), velocity=(), effort=()) -> bytes:
+        p, v, e = (_floats(x) for x in (position, velocity, effort))
+        sizes = (len(p), len(v), len(e))
+        tail = self._tails.get(sizes) or self._tail(sizes)
+        return b"".join((CDR_LE, _STAMP.pack(*divmod(int(ns), NS)), self._middle,
+                         tail.pack(sizes[0], *p, sizes[1], *v, sizes[2], *e)))
+
+
+class JointStateDecoder:
+    """Callable bytes -> JointStateData, fast for the layout of one encoder (same joint names,
+    empty frame_id, the given sequence sizes, zero padding); anything else goes through
+    `decode_joint_state`, so what it returns does not depend on the layout."""
+
+    def __init__(self, joint_names, sizes=(2, 2, 2)):
+        enc = JointStateEncoder(joint_names)
+        self._names, self._sizes = list(joint_names), tuple(sizes)
+        self._middle, self._end = enc._middle, 4 + enc._start
+        self._tail = enc._tail(self._sizes)
+        a, b, _ = self._sizes
+        self._cuts = (1, 1 + a, 2 + a, 2 + a + b, 3 + a + b)  # where counts and values lie
+
+    def __call__(self, data: bytes, where: str = "joint_states") -> JointStateData:
+        end = self._end
+        if data[12:end] == self._middle and data[:4] == CDR_LE and len(data) >= end + self._tail.size:
+            v = self._tail.unpack_from(data, end)
+            i1, i2, i3, i4, i5 = self._cuts
+            if (v[0], v[i2], v[i4]) == self._sizes:
+                sec, nanosec = _STAMP.unpack_from(data, 4)
+                return JointStateData(sec * NS + nanosec, self._names, v[i1:i2], v[i3:i4], v[i5:])
+        return decode_joint_state(data, where)
+
+
+def encode_clock(ns: int) -> bytes:
+    """The serialized rosgraph_msgs/Clock of a time in integer nanoseconds."""
+    return CDR_LE + _STAMP.pack(*divmod(int(ns), NS))
+
+
+def _floats(x) -> tuple | list:
+    return x.tolist() if hasattr(x, "tolist") else x
+
+
+class _Reader:
+    """Sequential CDR reader over the payload after the encapsulation header."""
+
+    __slots__ = ("data", "off")
+
+    def __init__(self, data: bytes):
+        self.data, self.off = data, 4
+
+    def u32(self) -> int:
+        self.off += _pad(self.off - 4, 4)
+        (v,) = _U32.unpack_from(self.data, self.off)
+        self.off += 4
+        return v
+
+    def string(self) -> str:
+        n = self.u32()
+        raw = self.data[self.off:self.off + n]
+        if n == 0 or len(raw) != n or raw[-1] != 0:
+            raise ValueError(f"string of length {n} at byte {self.off} is not NUL-terminated")
+        self.off += n
+        return raw[:-1].decode()
+
+    def doubles(self) -> tuple:
+        n = self.u32()
+        if not n:
+            return ()
+        self.off += _pad(self.off - 4, 8)
+        v = struct.unpack_from(f"<{n}d", self.data, self.off)
+        self.off += 8 * n
+        return v
+
+
+def decode_joint_state(data: bytes, where: str = "joint_states") -> JointStateData:
+    """The content of a serialized JointState; InputError naming `where` if the bytes are not one."""
+    if data[:4] != CDR_LE:
+        return _decode_other(data, where)
+    r = _Reader(data)
+    try:
+        sec, nanosec = _STAMP.unpack_from(data, 4)
+        r.off = 12
+        frame_id = r.string()
+        name = [r.string() for _ in range(r.u32())]
+        position, velocity, effort = r.doubles(), r.doubles(), r.doubles()
+    except (struct.error, ValueError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where}: not a serialized sensor_msgs/JointState ({exc})") from None
+    return JointStateData(sec * NS + nanosec, name, position, velocity, effort, frame_id)
+
+
+def _decode_other(data: bytes, where: str) -> JointStateData:
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    try:
+        m = deserialize_message(data, JointState)
+    except Exception as exc:  # rclpy raises its own error types for bad bytes
+        raise InputError(f"{where}: not a serialized sensor_msgs/JointState ({exc})") from None
+    return JointStateData(m.header.stamp.sec * NS + m.header.stamp.nanosec, list(m.name), tuple(m.position),
+                          tuple(m.velocity), tuple(m.effort), m.header.frame_id)
