@@ -230,7 +230,7 @@ class PlantNode(runtime.GraphNode):
             self.applied = (command_ns, self.applied[1])
         else:
             self.applied = (command_ns, command)
-        if np.any(self.m.saturated):
+        if self.m.saturated.any():
             self.counts["saturated_steps"] += 1
         self._publish(states)
 
