@@ -38,3 +38,17 @@ def test_out_of_reach_raises(arms):
     _, fast = arms
     with pytest.raises(KinematicsError, match="out of reach"):
         fast.snapshot(np.pi, 0.0)  # elbows 1.0 m apart = both distal links stretched
+
+
+def test_zero_gravity_gives_exact_zeros_and_the_same_other_terms(model, arms):
+    """Without gravity `terms` skips the gravity projection: g is exactly (0, 0), and the
+    mass and velocity terms are those of the same arm with gravity (gravity enters no other
+    term)."""
+    arm_g, fast_g = arms
+    fast_0 = ScalarArm(FiveBarArm(dataclasses.replace(arm_g.config, gravity=(0.0, 0.0))))
+    assert fast_g.has_gravity and not fast_0.has_gravity
+    for s in np.linspace(0.0, model.path.length, 5):
+        th = model.path.joint([s])[0]
+        t0, tg = fast_0.terms(*th), fast_g.terms(*th)
+        assert t0[9:] == (0.0, 0.0) and t0[:9] == tg[:9]
+        assert np.allclose(tg[9:], arm_g.gravity(th), rtol=0, atol=1e-11 * (1 + np.abs(tg[9:]).max()))

@@ -113,3 +113,48 @@ def test_current_loop_gains_from_bandwidth(cfg):
     drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder))
     assert drive.kp == pytest.approx(2 * math.pi * cfg.driver.current_loop_bandwidth * mc.inductance[0])
     assert drive.ki / drive.kp == pytest.approx(mc.resistance[0] / mc.inductance[0])  # zero on the pole
+
+
+def _period_by_methods(drive, i_cmd, th0, w0, acc, ia, ib, t_pwm, n_pwm, k):
+    """One control period through the public per-PWM methods (`reference`, `voltages`,
+    `Motor.step`): the definition `averaged_period` inlines."""
+    native, h = drive.encoder.native_step, t_pwm / k
+    torques, total, e_tot, cu_tot, limited_any = [], 0.0, 0.0, 0.0, False
+    for p in range(n_pwm):
+        t0 = p * t_pwm
+        th_s = th0 + t0 * (w0 + 0.5 * acc * t0)
+        ra, rb = drive.reference(i_cmd, math.floor(th_s / native + 0.5) * native)
+        va, vb, _, limited = drive.voltages(ra, rb, ia, ib)
+        limited_any = limited_any or limited
+        for s in range(k):
+            tm = t0 + (s + 0.5) * h
+            ia, ib, tq, e_in, cu = drive.motor.step(ia, ib, va, vb, th0 + tm * (w0 + 0.5 * acc * tm),
+                                                    w0 + acc * tm, h)
+            torques.append(tq)
+            total, e_tot, cu_tot = total + tq, e_tot + e_in, cu_tot + cu
+    return torques, total, e_tot, cu_tot, limited_any, ia, ib
+
+
+@pytest.mark.parametrize("bus, k", [(200.0, 1), (200.0, 3), (12.0, 1)])
+def test_averaged_period_is_the_per_pwm_methods_bit_for_bit(cfg, bus, k):
+    """Moving, at rest, both current directions, asymmetric gain, and (12 V bus) the bus
+    limit: torques, currents, PI state, flags and energies identical to the method loop."""
+    mc = cfg.motor
+    motor = Motor(mc.torque_constant[1], mc.resistance[1], mc.inductance[1], mc.rotor_teeth[1],
+                  mc.flux_harmonic[1])
+    drv = dataclasses.replace(cfg.driver, bus_voltage=bus)
+    fast, slow = (CurrentDrive(drv, motor, -0.015, Encoder(cfg.encoder)) for _ in range(2))
+    rng = np.random.default_rng(11)
+    ia = ib = 0.0
+    limited_seen = 0
+    for n in range(60):
+        i_cmd = float(rng.normal(0.0, 2.0))
+        th0 = float(rng.uniform(-1.0, 1.0))
+        w0, acc = (0.0, 0.0) if n % 5 == 0 else (float(rng.normal(0.0, 2.0)), float(rng.normal(0.0, 30.0)))
+        a = fast.averaged_period(i_cmd, th0, w0, acc, ia, ib, 1e-4, 10, k)
+        b = _period_by_methods(slow, i_cmd, th0, w0, acc, ia, ib, 1e-4, 10, k)
+        assert a == b
+        assert (fast.za, fast.zb) == (slow.za, slow.zb)
+        ia, ib = a[5], a[6]
+        limited_seen += a[4]
+    assert (limited_seen > 10) == (bus < 100.0)

@@ -1,5 +1,7 @@
 """The plant's true friction law and its configuration."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -41,3 +43,21 @@ def test_breakaway_below_coulomb_refused():
     d["plant"]["friction"][1]["negative"]["breakaway"] = 1.0
     with pytest.raises(ConfigError, match=r"plant.friction\[1\].negative.breakaway: expected >= coulomb"):
         config_from_dict(d)
+
+
+@pytest.mark.parametrize("law", ["config", "linear"])
+def test_kinetic_terms_give_the_same_floats_as_kinetic(law):
+    """The integrator's inner loop forms a + b exp(-(v/v_s)²) + σ v from `kinetic_terms`
+    (a + σ v when b = 0): bit for bit `kinetic`, both joints and directions."""
+    f = JointFriction.from_config(load_config().plant.friction) if law == "config" \
+        else JointFriction.from_linear(LinearFriction.paper())
+    rng = np.random.default_rng(3)
+    for j in range(2):
+        for d in (1, -1):
+            a, b, sig, vs = f.kinetic_terms(j, d)
+            assert (b == 0.0) == (law == "linear")
+            for v in d * np.r_[0.0, np.abs(rng.normal(0.0, 0.3, 20)), 5.0]:
+                v = float(v)
+                z = v / vs
+                fast = a + b * math.exp(-z * z) + sig * v if b else a + sig * v
+                assert fast == f.kinetic(j, v, d)

@@ -66,17 +66,30 @@ class ScalarArm:
         self.rotor = tuple(float(v) for v in arm.rotor_inertia)
         self.gx, self.gy = (float(v) for v in arm.g)
         self.sigma = float(arm.sigma)
+        self.has_gravity = self.gx != 0.0 or self.gy != 0.0  # else `terms` gives g = (0.0, 0.0)
+        # constant factors of `terms`, each formed exactly as the expressions there form them:
+        # rotor + link inertia and m lc² of the proximal links, l3² and l3² - l4²,
+        # and the mass-length products of the velocity terms
+        _, l2, l3, l4 = self.l
+        lc0, lc1, lc2, lc3 = self.lc
+        m0, m1, m2, m3, m4 = self.m
+        self._proximal = (self.rotor[0] + self.inertia[0], self.rotor[1] + self.inertia[1],
+                          m0 * lc0 * lc0, m1 * lc1 * lc1)
+        self._distal = (l3 * l3, l3 * l3 - l4 * l4)
+        self._products = (l2 * m3, lc2 * m2, l3 * m4, lc3 * m3)
+        self._gravity_arms = (m0 * lc0, m1 * lc1)
 
     def _geometry(self, t1: float, t2: float):
         l1, l2, l3, l4 = self.l
+        l3sq, l34 = self._distal
         c1, s1, c2, s2 = math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2)
         e1x, e1y = self.bx1 + l1 * c1, l1 * s1
         e2x, e2y = self.bx2 + l2 * c2, l2 * s2
         dx, dy = e2x - e1x, e2y - e1y
         d2 = dx * dx + dy * dy
         dist = math.sqrt(d2)
-        a = (l3 * l3 - l4 * l4 + d2) / (2.0 * max(dist, _TINY))
-        h2 = l3 * l3 - a * a
+        a = (l34 + d2) / (2.0 * (dist if dist > _TINY else _TINY))
+        h2 = l3sq - a * a
         if h2 <= 0.0 or dist < _TINY:
             raise KinematicsError(f"forward kinematics: distal links cannot meet at theta="
                                   f"[{t1}, {t2}] rad: out of reach")
@@ -105,9 +118,11 @@ class ScalarArm:
     def terms(self, t1: float, t2: float) -> tuple[float, ...]:
         """`snapshot` as a flat 11-tuple (m11, m12, m22, H11, H12, H22, g), the fast form."""
         l1, l2, l3, l4 = self.l
-        lc0, lc1, lc2, lc3 = self.lc
-        m0, m1, m2, m3, m4 = self.m
+        lc2, lc3 = self.lc[2], self.lc[3]
+        m2, m3, m4 = self.m[2:]
         i2, i3 = self.inertia[2], self.inertia[3]
+        j1, j2, k0, k1 = self._proximal
+        l2m3, lc2m2, l3m4, lc3m3 = self._products
         (c1, s1, c2, s2, uf1x, uf1y, uf2x, uf2y, c1x, c1y, c2x, c2y, det) = self._geometry(t1, t2)
         n1x, n1y, n2x, n2y = -s1, c1, -s2, c2
         nf1x, nf1y, nf2x, nf2y = -uf1y, uf1x, -uf2y, uf2x
@@ -124,51 +139,61 @@ class ScalarArm:
         b3x, b3y = l2 * n2x + lc3 * p2b * nf2x, l2 * n2y + lc3 * p2b * nf2y
         a4x, a4y = l1 * n1x + l3 * p1a * nf1x, l1 * n1y + l3 * p1a * nf1y
         b4x, b4y = l3 * p1b * nf1x, l3 * p1b * nf1y
-        # (links 0 and 1 COMs: lc0 n1 and lc1 n2, unit vectors n)
-        m11 = (self.rotor[0] + self.inertia[0] + i2 * p1a * p1a + i3 * p2a * p2a + m0 * lc0 * lc0
+        # (links 0 and 1 COMs: lc0 n1 and lc1 n2, unit vectors n; j: rotor + link inertia,
+        # k: m lc²)
+        m11 = (j1 + i2 * p1a * p1a + i3 * p2a * p2a + k0
                + m2 * (a2x * a2x + a2y * a2y) + m3 * (a3x * a3x + a3y * a3y) + m4 * (a4x * a4x + a4y * a4y))
         m12 = (i2 * p1a * p1b + i3 * p2a * p2b + m2 * (a2x * b2x + a2y * b2y)
                + m3 * (a3x * b3x + a3y * b3y) + m4 * (a4x * b4x + a4y * b4y))
-        m22 = (self.rotor[1] + self.inertia[1] + i2 * p1b * p1b + i3 * p2b * p2b + m1 * lc1 * lc1
+        m22 = (j2 + i2 * p1b * p1b + i3 * p2b * p2b + k1
                + m2 * (b2x * b2x + b2y * b2y) + m3 * (b3x * b3x + b3y * b3y) + m4 * (b4x * b4x + b4y * b4y))
-        gx, gy = self.gx, self.gy
-        g1 = -(m0 * lc0 * (n1x * gx + n1y * gy) + m2 * (a2x * gx + a2y * gy)
-               + m3 * (a3x * gx + a3y * gy) + m4 * (a4x * gx + a4y * gy))
-        g2 = -(m1 * lc1 * (n2x * gx + n2y * gy) + m2 * (b2x * gx + b2y * gy)
-               + m3 * (b3x * gx + b3y * gy) + m4 * (b4x * gx + b4y * gy))
+        g1, g2 = self._gravity(a2x, a2y, a3x, a3y, a4x, a4y, b2x, b2y, b3x, b3y, b4x, b4y,
+                               n1x, n1y, n2x, n2y) if self.has_gravity else (0.0, 0.0)
         # Velocity terms. At zero joint acceleration the point accelerations are linear in
         # the squares (θ̇1², θ̇2², φ̇1², φ̇2²) and in the distal accelerations (φ̈1, φ̈2), which are
         # themselves linear in the squares; project each on the two Jacobian columns (the
         # proximal COMs contribute nothing: their acceleration is radial, their column normal).
         al1 = -(l1 * (m2 * (a2x * c1 + a2y * s1) + m4 * (a4x * c1 + a4y * s1)))
         al2 = -(l1 * (m2 * (b2x * c1 + b2y * s1) + m4 * (b4x * c1 + b4y * s1)))
-        be1 = -(l2 * m3 * (a3x * c2 + a3y * s2))
-        be2 = -(l2 * m3 * (b3x * c2 + b3y * s2))
-        ga1 = -(lc2 * m2 * (a2x * uf1x + a2y * uf1y) + l3 * m4 * (a4x * uf1x + a4y * uf1y))
-        ga2 = -(lc2 * m2 * (b2x * uf1x + b2y * uf1y) + l3 * m4 * (b4x * uf1x + b4y * uf1y))
-        de1 = -(lc3 * m3 * (a3x * uf2x + a3y * uf2y))
-        de2 = -(lc3 * m3 * (b3x * uf2x + b3y * uf2y))
-        ep1 = lc2 * m2 * (a2x * nf1x + a2y * nf1y) + l3 * m4 * (a4x * nf1x + a4y * nf1y) + i2 * p1a
-        ep2 = lc2 * m2 * (b2x * nf1x + b2y * nf1y) + l3 * m4 * (b4x * nf1x + b4y * nf1y) + i2 * p1b
-        ze1 = lc3 * m3 * (a3x * nf2x + a3y * nf2y) + i3 * p2a
-        ze2 = lc3 * m3 * (b3x * nf2x + b3y * nf2y) + i3 * p2b
-        # distal accelerations per unit square: r = l1 θ̇1² u1 - l2 θ̇2² u2 + l3 φ̇1² uf1 - l4 φ̇2² uf2
-        d_w1 = l1 * (A * c1 + B * s1), l1 * (C * c1 + D * s1)
-        d_w2 = -l2 * (A * c2 + B * s2), -l2 * (C * c2 + D * s2)
-        d_q1 = l3 * (A * uf1x + B * uf1y), l3 * (C * uf1x + D * uf1y)
-        d_q2 = -l4 * (A * uf2x + B * uf2y), -l4 * (C * uf2x + D * uf2y)
+        be1 = -(l2m3 * (a3x * c2 + a3y * s2))
+        be2 = -(l2m3 * (b3x * c2 + b3y * s2))
+        ga1 = -(lc2m2 * (a2x * uf1x + a2y * uf1y) + l3m4 * (a4x * uf1x + a4y * uf1y))
+        ga2 = -(lc2m2 * (b2x * uf1x + b2y * uf1y) + l3m4 * (b4x * uf1x + b4y * uf1y))
+        de1 = -(lc3m3 * (a3x * uf2x + a3y * uf2y))
+        de2 = -(lc3m3 * (b3x * uf2x + b3y * uf2y))
+        ep1 = lc2m2 * (a2x * nf1x + a2y * nf1y) + l3m4 * (a4x * nf1x + a4y * nf1y) + i2 * p1a
+        ep2 = lc2m2 * (b2x * nf1x + b2y * nf1y) + l3m4 * (b4x * nf1x + b4y * nf1y) + i2 * p1b
+        ze1 = lc3m3 * (a3x * nf2x + a3y * nf2y) + i3 * p2a
+        ze2 = lc3m3 * (b3x * nf2x + b3y * nf2y) + i3 * p2b
+        # distal accelerations (φ̈1, φ̈2) per unit square:
+        # r = l1 θ̇1² u1 - l2 θ̇2² u2 + l3 φ̇1² uf1 - l4 φ̇2² uf2
+        w1a, w1b = l1 * (A * c1 + B * s1), l1 * (C * c1 + D * s1)
+        w2a, w2b = -l2 * (A * c2 + B * s2), -l2 * (C * c2 + D * s2)
+        q1a, q1b = l3 * (A * uf1x + B * uf1y), l3 * (C * uf1x + D * uf1y)
+        q2a, q2b = -l4 * (A * uf2x + B * uf2y), -l4 * (C * uf2x + D * uf2y)
         # torque per unit square, for joint 1 (k1_*) and joint 2 (k2_*)
-        k1w1 = al1 + ep1 * d_w1[0] + ze1 * d_w1[1]
-        k2w1 = al2 + ep2 * d_w1[0] + ze2 * d_w1[1]
-        k1w2 = be1 + ep1 * d_w2[0] + ze1 * d_w2[1]
-        k2w2 = be2 + ep2 * d_w2[0] + ze2 * d_w2[1]
-        k1q1 = ga1 + ep1 * d_q1[0] + ze1 * d_q1[1]
-        k2q1 = ga2 + ep2 * d_q1[0] + ze2 * d_q1[1]
-        k1q2 = de1 + ep1 * d_q2[0] + ze1 * d_q2[1]
-        k2q2 = de2 + ep2 * d_q2[0] + ze2 * d_q2[1]
+        k1w1 = al1 + ep1 * w1a + ze1 * w1b
+        k2w1 = al2 + ep2 * w1a + ze2 * w1b
+        k1w2 = be1 + ep1 * w2a + ze1 * w2b
+        k2w2 = be2 + ep2 * w2a + ze2 * w2b
+        k1q1 = ga1 + ep1 * q1a + ze1 * q1b
+        k2q1 = ga2 + ep2 * q1a + ze2 * q1b
+        k1q2 = de1 + ep1 * q2a + ze1 * q2b
+        k2q2 = de2 + ep2 * q2a + ze2 * q2b
         # φ̇1 = p1a θ̇1 + p1b θ̇2, φ̇2 = p2a θ̇1 + p2b θ̇2
         return (m11, m12, m22,
                 k1w1 + k1q1 * p1a * p1a + k1q2 * p2a * p2a, k2w1 + k2q1 * p1a * p1a + k2q2 * p2a * p2a,
                 2.0 * (k1q1 * p1a * p1b + k1q2 * p2a * p2b), 2.0 * (k2q1 * p1a * p1b + k2q2 * p2a * p2b),
                 k1w2 + k1q1 * p1b * p1b + k1q2 * p2b * p2b, k2w2 + k2q1 * p1b * p1b + k2q2 * p2b * p2b,
                 g1, g2)
+
+    def _gravity(self, a2x, a2y, a3x, a3y, a4x, a4y, b2x, b2y, b3x, b3y, b4x, b4y, n1x, n1y, n2x, n2y):
+        """Gravity torques from the Jacobian columns of `terms` (skipped there when g = 0)."""
+        m2, m3, m4 = self.m[2:]
+        m0lc0, m1lc1 = self._gravity_arms
+        gx, gy = self.gx, self.gy
+        g1 = -(m0lc0 * (n1x * gx + n1y * gy) + m2 * (a2x * gx + a2y * gy)
+               + m3 * (a3x * gx + a3y * gy) + m4 * (a4x * gx + a4y * gy))
+        g2 = -(m1lc1 * (n2x * gx + n2y * gy) + m2 * (b2x * gx + b2y * gy)
+               + m3 * (b3x * gx + b3y * gy) + m4 * (b4x * gx + b4y * gy))
+        return g1, g2

@@ -56,11 +56,13 @@ class Driver:
 
     def sample(self, theta) -> list[float]:
         """New encoder sample at the loop instant; returns the velocity estimates (rad/s)."""
-        return [e.update(th) for e, th in zip(self.estimators, theta)]
+        e1, e2 = self.estimators
+        return [e1.update(theta[0]), e2.update(theta[1])]
 
     @property
     def velocity(self) -> list[float]:
-        return [e.value for e in self.estimators]
+        e1, e2 = self.estimators
+        return [e1.value, e2.value]
 
     def current_command(self, command) -> tuple[list[float], list[bool]]:
         """Current command (A) per joint for this loop period, and the saturation flags.
@@ -109,6 +111,7 @@ class CurrentDrive:
         self.ki = self.kp * motor.R / motor.L
         self.v_dead = driver.dead_time / self.t_pwm * self.vdc  # mean voltage lost per leg
         self.switching = driver.pwm == "switching"
+        self._const = {}  # (t_pwm, n_pwm, k) -> `_averaged_constants`
         self.reset()
 
     def reset(self) -> None:
@@ -142,23 +145,131 @@ class CurrentDrive:
             self.za += self.ki * self.t_pwm * ea
             self.zb += self.ki * self.t_pwm * eb
         cm = -0.5 * (hi + lo)
-        # dead time: a switching leg loses t_d/T_pwm of V_dc against its phase current; a leg
-        # held at a rail does not switch and loses nothing (inlined: this runs 20000 times/s)
+        # dead time (`_leg`)
         dv, half = self.v_dead, 0.5 * self.vdc
         i_b = -0.5 * ia + 0.5 * _SQ3 * ib
-        legs = []
-        for u, i in ((ua + cm, ia), (ub + cm, i_b), (uc + cm, -ia - i_b)):
-            if -half < u < half:
-                if i > 0.0:
-                    u -= dv
-                elif i < 0.0:
-                    u += dv
-                u = half if u > half else (-half if u < -half else u)
-            else:
-                u = half if u > 0.0 else -half
-            legs.append(u)
-        da, db, dc = legs
+        da = _leg(ua + cm, ia, dv, half)
+        db = _leg(ub + cm, i_b, dv, half)
+        dc = _leg(uc + cm, -ia - i_b, dv, half)
         return (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3, (da, db, dc), limited
+
+    def averaged_period(self, i_cmd: float, th0: float, w0: float, acc: float, ia: float, ib: float,
+                        t_pwm: float, n_pwm: int, k: int):
+        """One control period of the averaged inverter and the motor: `n_pwm` PWM periods
+        (t_pwm s each) of `reference` (at the encoder angle), `voltages` and `k` `Motor.step`
+        calls; the rotor follows θ0 + ω0 t + acc t²/2 over the period.
+
+        The same arithmetic as those methods, inlined with their constants hoisted: this is
+        the full plant's hot loop. Returns (torques of the n_pwm k steps (N m), their sum,
+        electrical energy in (J), copper loss (J), whether the bus limited, i_α, i_β (A)).
+        """
+        key = (t_pwm, n_pwm, k)
+        const = self._const.get(key) or self._const.setdefault(key, self._averaged_constants(*key))
+        (times, native, N, k5, K, R, e, m, q, kt, eh, ch, m2, kp, kit, vdc, dv, half, nhalf,
+         hs3) = const
+        za, zb = self.za, self.zb
+        kref = -2.0 / 3.0 * (i_cmd * (1.0 + self.asym if i_cmd >= 0.0 else 1.0 - self.asym))
+        nkref = -kref
+        ha = 0.5 * acc
+        sin, cos, floor = math.sin, math.cos, math.floor
+        torques = []
+        append = torques.append
+        total = e_in = cu = 0.0
+        limited_any = False
+        # a rotor at rest (w0 = acc = 0) keeps its angle: the angle's sines once, as the
+        # loop would form them
+        moving = w0 != 0.0 or acc != 0.0
+        if not moving:
+            t0, (tm, *_) = times[0]
+            x = N * (floor((th0 + t0 * (w0 + ha * t0)) / native + 0.5) * native)
+            sr, cr = sin(x), cos(x)
+            x = N * (th0 + tm * (w0 + ha * tm))
+            x5 = 5.0 * x
+            fa = sin(x) + k5 * sin(x5)
+            fb = k5 * cos(x5) - cos(x)
+        for t0, mids in times:
+            # `reference` at the encoder angle sampled at the PWM period's start
+            if moving:
+                x = N * (floor((th0 + t0 * (w0 + ha * t0)) / native + 0.5) * native)
+                sr, cr = sin(x), cos(x)
+            ea, eb = kref * sr - ia, nkref * cr - ib
+            # `voltages`: PI, min-max common mode, bus limit with conditional integration
+            kea, keb = kit * ea, kit * eb
+            va = kp * ea + za + kea
+            vb = kp * eb + zb + keb
+            hva, hvb = -0.5 * va, hs3 * vb
+            ua, ub, uc = va, hva + hvb, hva - hvb
+            hi = lo = ua  # max() and min() of the three, inlined
+            if ub > hi:
+                hi = ub
+            if uc > hi:
+                hi = uc
+            if ub < lo:
+                lo = ub
+            if uc < lo:
+                lo = uc
+            span = hi - lo
+            if span > vdc:
+                limited_any = True
+                s = vdc / span
+                ua, ub, uc, hi, lo = ua * s, ub * s, uc * s, hi * s, lo * s
+            else:
+                za += kea
+                zb += keb
+            cm = -0.5 * (hi + lo)
+            # the dead time of `_leg`, inlined for the three legs (phase currents ia, i_b, i_c)
+            i_b = -0.5 * ia + hs3 * ib
+            i_c = -ia - i_b
+            u = ua + cm
+            if nhalf < u < half:
+                u = u - dv if ia > 0.0 else (u + dv if ia < 0.0 else u)
+                da = half if u > half else (nhalf if u < nhalf else u)
+            else:
+                da = half if u > 0.0 else nhalf
+            u = ub + cm
+            if nhalf < u < half:
+                u = u - dv if i_b > 0.0 else (u + dv if i_b < 0.0 else u)
+                db = half if u > half else (nhalf if u < nhalf else u)
+            else:
+                db = half if u > 0.0 else nhalf
+            u = uc + cm
+            if nhalf < u < half:
+                u = u - dv if i_c > 0.0 else (u + dv if i_c < 0.0 else u)
+                dc = half if u > half else (nhalf if u < nhalf else u)
+            else:
+                dc = half if u > 0.0 else nhalf
+            va, vb = (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3
+            for tm in mids:  # `Motor.step` with the voltages held, at the steps' midpoints
+                if moving:
+                    x = N * (th0 + tm * (w0 + ha * tm))
+                    x5 = 5.0 * x
+                    fa = sin(x) + k5 * sin(x5)
+                    fb = k5 * cos(x5) - cos(x)
+                wk = (w0 + acc * tm) * K
+                ca, cb = (va + wk * fa) / R, (vb + wk * fb) / R
+                da, db = ia - ca, ib - cb
+                mean_a, mean_b = ca + da * m, cb + db * m
+                tq = kt * (mean_a * fa + mean_b * fb)
+                append(tq)
+                total += tq
+                e_in += eh * (va * mean_a + vb * mean_b)
+                cu += ch * (ca * ca + cb * cb + m2 * (ca * da + cb * db) + q * (da * da + db * db))
+                ia, ib = ca + da * e, cb + db * e
+        self.za, self.zb = za, zb
+        return torques, total, e_in, cu, limited_any, ia, ib
+
+    def _averaged_constants(self, t_pwm: float, n_pwm: int, k: int) -> tuple:
+        """The constants of `averaged_period` (the PWM and step times, motor and drive
+        factors), formed as the inlined methods form them."""
+        motor = self.motor
+        h = t_pwm / k
+        times = tuple((p * t_pwm, tuple(p * t_pwm + (s + 0.5) * h for s in range(k))) for p in range(n_pwm))
+        e, m, q = motor._coefficients(h)
+        half = 0.5 * self.vdc
+        # float(N): N x is then the same product, as a float operation
+        return (times, self.encoder.native_step, float(motor.N), motor.k5, motor.K, motor.R, e, m, q,
+                -1.5 * motor.K, 1.5 * h, 1.5 * motor.R * h, 2.0 * m, self.kp, self.ki * self.t_pwm,
+                self.vdc, self.v_dead, half, -half, 0.5 * _SQ3)
 
     def switching_intervals(self, legs) -> list[tuple[float, float, float]]:
         """Centre-aligned PWM of one period for mean leg voltages `legs` (V, ±V_dc/2):
@@ -175,6 +286,19 @@ class CurrentDrive:
             u = [half if abs(mid - 0.5 * t) < 0.5 * d else -half for d in on]
             out.append((t1 - t0, (2.0 / 3.0) * (u[0] - 0.5 * u[1] - 0.5 * u[2]), (u[1] - u[2]) / _SQ3))
         return out
+
+
+def _leg(u: float, i: float, dv: float, half: float) -> float:
+    """Mean voltage (V) of one inverter leg commanded to u (V, centred on V_dc/2 = `half`)
+    with phase current i: a switching leg loses dv = t_d/T_pwm V_dc against its current; a
+    leg held at a rail does not switch and loses nothing."""
+    if -half < u < half:
+        if i > 0.0:
+            u -= dv
+        elif i < 0.0:
+            u += dv
+        return half if u > half else (-half if u < -half else u)
+    return half if u > 0.0 else -half
 
 
 def check_timing(driver: DriverConfig, period: float) -> int:

@@ -59,8 +59,9 @@ class VelocityEstimator:
 
     def update(self, theta: float) -> float:
         """New sample at joint angle `theta` (rad); returns the estimate in rad/s."""
-        count = self.encoder.native_count(theta)
-        raw = (count - self.count) * self.encoder.native_step / self.period
+        step = self.encoder.native_step
+        count = math.floor(theta / step + 0.5)  # = encoder.native_count(theta), inlined
+        raw = (count - self.count) * step / self.period
         self.count = count
         self.value += self.alpha * (raw - self.value)
         return self.value

@@ -90,6 +90,16 @@ class JointFriction:
             c += (s - c) * math.exp(-r * r)
         return d * c + sig * v
 
+    def kinetic_terms(self, j: int, d: int) -> tuple[float, float, float, float]:
+        """`kinetic(j, v, d)` as (a, b, σ, v_s) with kinetic = a + b exp(−(v/v_s)²) + σ v,
+        formed so that the sum is the same float as `kinetic` gives (d = ±1 only flips signs);
+        b = 0 without Stribeck fall-off. For the integrator's inner loop."""
+        if d > 0:
+            s, c, sig = self.breakaway_pos[j], self.coulomb_pos[j], self.viscous_pos[j]
+        else:
+            s, c, sig = self.breakaway_neg[j], self.coulomb_neg[j], self.viscous_neg[j]
+        return d * c, d * (s - c), sig, self.stribeck_velocity[j]
+
     def torque(self, velocity) -> np.ndarray:
         """Kinetic friction (..., 2) in N m at velocities (..., 2) rad/s; 0 where v = 0."""
         v = np.asarray(velocity, float)

@@ -193,59 +193,64 @@ class Plant:
                       th[0], th[1], w[0], w[1]))
         return Measurement(self.t, a[0:2], a[2:4], a[4:6], a[6:8], a[8:10], np.array(sat), self.refused)
 
-    def _electrical(self, i_cmd, sat) -> list[list[float]]:
+    def _electrical(self, i_cmd, sat) -> list:
         """Currents and torques of both motors over one control period (full level).
 
         The rotor path over the period is the mechanics' prediction θ0 + ω0 t + a t²/2
-        (the mechanical time scale is far longer than a PWM period); the torques it returns
-        are held over the mechanics' internal steps.
+        (the mechanical time scale is far longer than a PWM period); the torques it returns,
+        one (τ1, τ2) per internal step of the mechanics, are held over those steps.
         """
         mech = self.mech
         n_pwm, k = self.n_pwm, self.substeps
         t_pwm = self.period / n_pwm
-        h = t_pwm / k
-        torques = [[0.0, 0.0] for _ in range(n_pwm * k)]
-        native = self.encoder.native_step
+        per_joint = []
         e_total = cu_total = 0.0
         for j in range(2):
-            drive, motor = self.drives[j], self.motors[j]
-            reference, voltages, step = drive.reference, drive.voltages, motor.step
-            i_j = i_cmd[j]
-            th0 = mech.theta[j]
+            drive = self.drives[j]
             w0, a = (mech.theta_dot[j], mech.accel[j]) if mech.direction[j] else (0.0, 0.0)
             ia, ib = self.currents[j]
-            total = 0.0
-            for p in range(n_pwm):
-                t0 = p * t_pwm
-                th_s = th0 + t0 * (w0 + 0.5 * a * t0)
-                ra, rb = reference(i_j, math.floor(th_s / native + 0.5) * native)
-                va, vb, legs, limited = voltages(ra, rb, ia, ib)
-                if limited:
-                    sat[j] = True
-                if drive.switching:
-                    tm = t0 + 0.5 * t_pwm
-                    th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
-                    tq = 0.0
-                    for dt, ua, ub in drive.switching_intervals(legs):
-                        ia, ib, t_i, e_in, cu = step(ia, ib, ua, ub, th_m, w_m, dt)
-                        tq += t_i * dt
-                        e_total += e_in
-                        cu_total += cu
-                    tq /= t_pwm
-                    for s in range(k):
-                        torques[p * k + s][j] = tq
-                    total += tq * k
-                    continue
-                for s in range(k):
-                    tm = t0 + (s + 0.5) * h
-                    th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
-                    ia, ib, tq, e_in, cu = step(ia, ib, va, vb, th_m, w_m, h)
-                    torques[p * k + s][j] = tq
-                    total += tq
-                    e_total += e_in
-                    cu_total += cu
+            if drive.switching:
+                tq, total, e_in, cu, limited, ia, ib = self._switching(drive, i_cmd[j], mech.theta[j],
+                                                                       w0, a, ia, ib)
+            else:
+                tq, total, e_in, cu, limited, ia, ib = drive.averaged_period(
+                    i_cmd[j], mech.theta[j], w0, a, ia, ib, t_pwm, n_pwm, k)
+            if limited:
+                sat[j] = True
+            e_total += e_in
+            cu_total += cu
+            per_joint.append(tq)
             self.currents[j] = [ia, ib]
             self._torque[j] = total / (n_pwm * k)
         self.energy_in += e_total
         self.copper += cu_total
-        return torques
+        return list(zip(*per_joint))
+
+    def _switching(self, drive, i_j, th0, w0, a, ia, ib):
+        """`CurrentDrive.averaged_period` with the inverter switch by switch: each PWM
+        period's mean torque is held over its k internal steps (same returns)."""
+        n_pwm, k = self.n_pwm, self.substeps
+        t_pwm = self.period / n_pwm
+        native = self.encoder.native_step
+        step = drive.motor.step
+        torques = []
+        total = e_total = cu_total = 0.0
+        limited_any = False
+        for p in range(n_pwm):
+            t0 = p * t_pwm
+            th_s = th0 + t0 * (w0 + 0.5 * a * t0)
+            ra, rb = drive.reference(i_j, math.floor(th_s / native + 0.5) * native)
+            va, vb, legs, limited = drive.voltages(ra, rb, ia, ib)
+            limited_any = limited_any or limited
+            tm = t0 + 0.5 * t_pwm
+            th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
+            tq = 0.0
+            for dt, ua, ub in drive.switching_intervals(legs):
+                ia, ib, t_i, e_in, cu = step(ia, ib, ua, ub, th_m, w_m, dt)
+                tq += t_i * dt
+                e_total += e_in
+                cu_total += cu
+            tq /= t_pwm
+            torques.extend([tq] * k)
+            total += tq * k
+        return torques, total, e_total, cu_total, limited_any, ia, ib
