@@ -6,10 +6,18 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from toc_ros.core.errors import InputError
 from toc_ros.nodes import convert
-from toc_ros.nodes.wire import JointStateDecoder, JointStateEncoder, decode_joint_state, encode_clock
+from toc_ros.nodes.wire import (
+    JointStateDecoder,
+    JointStateEncoder,
+    decode_joint_state,
+    decode_multiarray,
+    encode_clock,
+    trajectory_times,
+)
 
 # names of odd lengths and sequences of every size exercise each alignment case of CDR
 LAYOUTS = [(["joint1", "joint2"], "", (2, 2, 2)), (["joint1", "joint2"], "", (0, 2, 0)),
@@ -71,3 +79,30 @@ def test_clock_bytes_deserialize_to_the_time():
     for ns in (0, 1_000_000, 3_999_999_999, 86_400 * 10**9 + 7):
         c = deserialize_message(encode_clock(ns), Clock).clock
         assert c.sec * 10**9 + c.nanosec == ns
+
+
+def test_controller_state_times_read_from_the_bytes_as_from_the_message():
+    w = convert.ControllerStateWriter(["joint1", "joint2"], "velocity")
+    one = np.array([0.1, -0.2])
+    for t_since, ns in ((0.0, 5_000_000), (1.234, 9_876_543_210), (0.001, 10**9)):
+        msg = w(ns, t_since, one, one, one, one, one, one, np.array([False, True]))
+        since_ns, stamp_ns = convert.read_controller_state(msg)[:2]
+        assert trajectory_times(serialize_message(msg)) == (since_ns, stamp_ns) == (round(t_since * 1e9), ns)
+    with pytest.raises(InputError, match=r"controller_state: .*JointTrajectory with a point"):
+        trajectory_times(serialize_message(JointTrajectory(joint_names=["joint1"])))
+
+
+def test_plant_records_read_from_the_bytes_as_from_the_message():
+    rec = convert.PlantRecord(["joint1", "joint2"], 3)
+    rng = np.random.default_rng(3)
+    for k in range(3):
+        rec.add(k * 1_000_000, k * 1_000_000 - 1_000_000, *rng.normal(size=(3, 2)), rng.random(2) > 0.5,
+                tuple(rng.normal(size=2)))
+    msg = rec.take()
+    from_msg = convert.read_record(msg, ["joint1", "joint2"])
+    from_bytes = convert.read_record(serialize_message(msg), ["joint1", "joint2"])
+    assert from_bytes.shape == (3, 12) and np.array_equal(from_bytes, from_msg)
+    with pytest.raises(InputError, match=r"plant_state: layout: expected the columns"):
+        convert.read_record(serialize_message(msg), ["joint2", "joint1"])
+    d = decode_multiarray(serialize_message(msg))
+    assert [x[0].split(",")[0] for x in d.dims] == ["sample", "stamp_ns"] and d.data_offset == 0

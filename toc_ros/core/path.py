@@ -134,8 +134,7 @@ class TipPath:
         Dense search on a grid, then Newton steps on (P(s) - x)·P′(s) = 0.
         """
         points = np.asarray(points, float)
-        sg = np.linspace(0.0, self.length, grid)
-        pg = self.tip(sg)
+        sg, pg = self._search_grid(grid)
         flat = points.reshape(-1, 2)
         out = np.empty(len(flat))
         for start in range(0, len(flat), 2048):  # bound the distance matrix's memory
@@ -149,6 +148,16 @@ class TipPath:
             h = np.sum(d1 * d1, axis=-1) + np.sum(r * d2, axis=-1)
             out = np.clip(out - g / np.where(np.abs(h) > 1e-12, h, 1.0), 0.0, self.length)
         return out.reshape(points.shape[:-1])
+
+    def _search_grid(self, grid: int) -> tuple[np.ndarray, np.ndarray]:
+        """Arc lengths and tip points of the dense search grid, computed once per size (the
+        evaluator node asks for a few points at a time, where evaluating the grid was most
+        of the cost)."""
+        cache = self.__dict__.setdefault("_grids", {})
+        if grid not in cache:
+            sg = np.linspace(0.0, self.length, grid)
+            cache[grid] = (sg, self.tip(sg))
+        return cache[grid]
 
     def distance_to_path(self, points) -> np.ndarray:
         """Distance (m) from each point to the closest point of the path curve."""

@@ -32,6 +32,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..core.errors import InputError
 from ..core.trajectory import Trajectory
+from .wire import decode_multiarray
 
 NS = 1_000_000_000
 FIELDS = ("positions", "velocities", "accelerations", "effort")
@@ -262,18 +263,23 @@ class PlantRecord:
         return msg
 
 
-def read_record(msg: Float64MultiArray, joint_names, where: str = "plant_state") -> np.ndarray:
-    """The (samples, columns) array of a plant_state message; InputError when its columns are
-    not `record_columns(joint_names)`."""
+def read_record(msg, joint_names, where: str = "plant_state") -> np.ndarray:
+    """The (samples, columns) array of a plant_state message (a Float64MultiArray, or its
+    bytes); InputError when its columns are not `record_columns(joint_names)`."""
+    if isinstance(msg, bytes):
+        m = decode_multiarray(msg, where)
+        dims, data = m.dims, m.data
+    else:
+        dims = [(d.label, d.size, d.stride) for d in msg.layout.dim]
+        data = np.asarray(msg.data, float)
     want = record_columns(joint_names)
-    dims = msg.layout.dim
-    if len(dims) != 2 or dims[1].label.split(",") != want:
-        got = dims[1].label if len(dims) == 2 else f"{len(dims)} dimensions"
+    if len(dims) != 2 or dims[1][0].split(",") != want:
+        got = dims[1][0] if len(dims) == 2 else f"{len(dims)} dimensions"
         raise InputError(f"{where}: layout: expected the columns {','.join(want)}, got {got}")
-    data = np.asarray(msg.data, float)
-    if data.size != dims[0].size * dims[1].size:
-        raise InputError(f"{where}: data: expected {dims[0].size} x {dims[1].size} values, got {data.size}")
-    return data.reshape(dims[0].size, dims[1].size)
+    (_, rows, _), (_, cols, _) = dims
+    if data.size != rows * cols:
+        raise InputError(f"{where}: data: expected {rows} x {cols} values, got {data.size}")
+    return data.reshape(rows, cols)
 
 
 class ControllerStateWriter:

@@ -43,8 +43,9 @@ from ..core.errors import TocError
 from ..core.model import build_model
 from ..core.recorder import RunRecorder
 from . import convert, runtime, topics
-from .convert import msg_to_trajectory, read_controller_state, read_record, read_trajectory, stamp
+from .convert import msg_to_trajectory, read_record, read_trajectory, stamp
 from .params import NodeParameters
+from .wire import trajectory_times
 
 NS = 1_000_000_000
 
@@ -96,10 +97,12 @@ class EvaluatorNode(runtime.GraphNode):
         self.live_pub = self.create_publisher(Vector3Stamped, topics.TRACKING_ERROR, topics.STATUS)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
         bypass = runtime.Bypass()
+        # both read as bytes (nodes/wire.py): building their messages in Python cost the
+        # evaluator a tenth of a core, which the lock-step pair needs
         self.plant_sub = self.create_subscription(Float64MultiArray, topics.PLANT_STATE, lambda m: None,
-                                                  topics.RECORD, callback_group=bypass)
+                                                  topics.RECORD, callback_group=bypass, raw=True)
         self.ctrl_sub = self.create_subscription(JointTrajectory, topics.CONTROLLER_STATE, lambda m: None,
-                                                 topics.RECORD, callback_group=bypass)
+                                                 topics.RECORD, callback_group=bypass, raw=True)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATUS)
@@ -133,8 +136,12 @@ class EvaluatorNode(runtime.GraphNode):
             ready = self.reader.wait(0.1)
             self._drain_events()
             if ready[0]:
-                while (msg := take(self.ctrl_sub)) is not None:
-                    since_ns, ns = read_controller_state(msg)[:2]
+                while (data := take(self.ctrl_sub)) is not None:
+                    try:
+                        since_ns, ns = trajectory_times(data, "controller_state")
+                    except TocError as exc:
+                        self.get_logger().error(f"dropped {exc}")
+                        continue
                     self._motion_at(ns - since_ns)
             if ready[1]:
                 while (msg := take(self.plant_sub)) is not None:
@@ -181,23 +188,27 @@ class EvaluatorNode(runtime.GraphNode):
         except TocError as exc:
             self.get_logger().error(f"dropped {exc}")
             return
-        for row in rows:
+        # rows as lists of floats: slicing numpy rows costs more than the whole loop (the
+        # evaluator shares the 2 cores with the lock-step pair)
+        for row in rows.tolist():
             self.history.append(row)
             if self.recorder is not None:
                 self._add(row)
 
     def _add(self, row) -> None:
-        """One plant_state row: the sample, and the tick whose command led to it."""
+        """One plant_state row (list of floats): the sample, and the tick whose command led to it."""
         rec = self.recorder
         ns, cmd_ns = int(row[0]), int(row[1])
-        theta, theta_dot, torque, sat, u = row[2:4], row[4:6], row[6:8], row[8:10] > 0.5, row[10:12]
-        rec.add_sample(ns, theta, theta_dot, torque, sat)
+        theta, u = row[2:4], row[10:12]
+        rec.add_sample(ns, theta, row[4:6], row[6:8], (row[8] > 0.5, row[9] > 0.5))
         if cmd_ns >= rec.start_ns:
             index = (cmd_ns - rec.start_ns) // self.period_ns
             y = self.scored[1].positions[min(index, rec.n - 1)]
-            rec.add_tick(index, cmd_ns, y, u, np.abs(u) >= self.limit)
+            lim = self.limit
+            rec.add_tick(index, cmd_ns, y, u, (abs(u[0]) >= lim[0], abs(u[1]) >= lim[1]))
         if ns >= self.next_live and ns >= rec.start_ns:
             t = (ns - rec.start_ns) / NS
+            theta = np.array(theta)
             track, geom = metrics.tip_errors(self.model, theta[None], metrics.nominal_at(self.scored[0], [t]))
             live = Vector3Stamped()
             live.header.stamp = stamp(ns)

@@ -1,4 +1,5 @@
-"""sensor_msgs/JointState (and /clock) as serialized bytes, for the 1 kHz path.
+"""Messages of the 1 kHz path as serialized bytes: JointState and /clock both ways, and the
+parts of the record topics (plant_state, controller_state) the evaluator reads.
 
 rclpy's conversion between a JointState object and its serialized form costs about 20 µs
 to serialize and 50 µs to deserialize on this machine, more than half of a lock-step round
@@ -7,7 +8,9 @@ sequences), so the plant and the controller publish bytes (`Publisher.publish(by
 (`raw=True` subscriptions) and convert them here with `struct`. The bytes are the standard
 serialization (CDR, little endian: what rmw_fastrtps writes), so every other subscriber
 (`ros2 topic echo`, the recorder) sees an ordinary JointState. Bytes in another
-encapsulation (big endian, XCDR2) go through rclpy's `deserialize_message`.
+encapsulation (big endian, XCDR2) go through rclpy's `deserialize_message`. The evaluator
+reads plant_state (100 messages/s) and controller_state the same way: building those
+messages as Python objects cost it about a tenth of a core, taken from the lock-step pair.
 
 CDR aligns each primitive to its size, counted from the end of the 4-byte encapsulation
 header; padding bytes carry no meaning (rclpy leaves them uninitialised).
@@ -112,6 +115,60 @@ class JointStateDecoder:
                 sec, nanosec = _STAMP.unpack_from(data, 4)
                 return JointStateData(sec * NS + nanosec, self._names, v[i1:i2], v[i3:i4], v[i5:])
         return decode_joint_state(data, where)
+
+
+def trajectory_times(data: bytes, where: str = "controller_state") -> tuple[int, int]:
+    """(time_from_start of the first point, header stamp), both in ns, of a serialized
+    trajectory_msgs/JointTrajectory with at least one point: what the evaluator needs of each
+    controller_state message, without building its four points as Python objects."""
+    r = _Reader(data)
+    try:
+        if data[:4] != CDR_LE:
+            raise ValueError("not little-endian CDR")
+        sec, nanosec = _STAMP.unpack_from(data, 4)
+        r.off = 12
+        r.string()  # frame_id
+        for _ in range(r.u32()):  # joint_names
+            r.string()
+        if r.u32() < 1:
+            raise ValueError("no points")
+        for _ in range(4):  # positions, velocities, accelerations, effort
+            r.doubles()
+        r.off += _pad(r.off - 4, 4)
+        t_sec, t_nanosec = _STAMP.unpack_from(data, r.off)
+    except (struct.error, ValueError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where}: not a serialized trajectory_msgs/JointTrajectory with a point "
+                         f"({exc})") from None
+    return t_sec * NS + t_nanosec, sec * NS + nanosec
+
+
+@dataclass(slots=True)
+class MultiArrayData:
+    """What a std_msgs/Float64MultiArray carries: the layout's (label, size, stride) per
+    dimension and the data as a numpy array (a view of the bytes)."""
+
+    dims: list
+    data_offset: int
+    data: object
+
+
+def decode_multiarray(data: bytes, where: str = "plant_state") -> MultiArrayData:
+    """The content of a serialized std_msgs/Float64MultiArray."""
+    import numpy as np
+
+    r = _Reader(data)
+    try:
+        if data[:4] != CDR_LE:
+            raise ValueError("not little-endian CDR")
+        dims = [(r.string(), r.u32(), r.u32()) for _ in range(r.u32())]
+        offset = r.u32()
+        n = r.u32()
+        if n:
+            r.off += _pad(r.off - 4, 8)
+        values = np.frombuffer(data, "<f8", count=n, offset=r.off)
+    except (struct.error, ValueError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where}: not a serialized std_msgs/Float64MultiArray ({exc})") from None
+    return MultiArrayData(dims, offset, values)
 
 
 def encode_clock(ns: int) -> bytes:
