@@ -3,8 +3,14 @@
 Topics are discovered as they appear (every `discovery_period` s) and subscribed raw, with
 the durability and reliability of their publishers (so the transient-local plans are caught
 even when they were published first); messages are written as received, CDR bytes, stamped
-with the time they arrived. The file is finished when the node ends (SIGINT/SIGTERM), and
-readable by `ros2 bag`, Foxglove and PlotJuggler.
+with the time the recorder took them. The file is finished when the node ends (SIGINT/SIGTERM),
+and readable by `ros2 bag`, Foxglove and PlotJuggler.
+
+The subscriptions are read on the node's main thread through `runtime.DirectReader` (the
+executor only runs discovery and parameters): taking some 3,000 messages a second through
+executor callbacks cost about a third of a core, taken from the lock-step pair. A topic found
+by discovery is handed to the main thread, which registers it with the writer and rebuilds its
+wait set; its first messages wait in the subscription's queue until then (at most `WAIT` s).
 
 Parameters: `output` (file path), `topics` (names to record; empty: all but /rosout and
 /parameter_events), `discovery_period` (s).
@@ -13,6 +19,7 @@ Parameters: `output` (file path), `topics` (names to record; empty: all but /ros
 from __future__ import annotations
 
 import importlib
+import queue
 import sys
 import time
 
@@ -24,6 +31,7 @@ from . import runtime
 from .mcap_writer import McapWriter
 
 IGNORED = {"/rosout", "/parameter_events"}
+WAIT = 0.02  # s: longest wait of the main loop (new topics are picked up then)
 
 
 def message_class(ros_type: str):
@@ -54,7 +62,9 @@ class RecorderNode(runtime.GraphNode):
                                    f"got {period}")
         self.wanted = {t for t in self.get_parameter("topics").value if t}
         self.writer = McapWriter(output)
-        self._subs = {}
+        self._subs = {}                  # topic -> subscription (executor thread)
+        self._found = queue.SimpleQueue()  # (topic, type, subscription) for the main thread
+        self._bypass = runtime.Bypass()
         self.create_timer(period, self.discover)
         self.get_logger().info(f"recording {'all topics' if not self.wanted else sorted(self.wanted)} "
                                f"to {output}")
@@ -73,12 +83,31 @@ class RecorderNode(runtime.GraphNode):
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             ros_type = types[0]
-            self.writer.add_topic(topic, ros_type)
-            self._subs[topic] = self.create_subscription(
-                message_class(ros_type), topic, lambda data, t=topic: self.record(t, data), qos, raw=True)
+            sub = self.create_subscription(message_class(ros_type), topic, lambda data: None, qos,
+                                           raw=True, callback_group=self._bypass)
+            self._subs[topic] = sub
+            self._found.put((topic, ros_type, sub))
 
-    def record(self, topic: str, data: bytes) -> None:
-        self.writer.write(topic, data, time.time_ns())
+    def run(self) -> None:
+        self.start_background_executor()
+        reading = []  # (topic, subscription), in the reader's order
+        reader = runtime.DirectReader(self, [])
+        try:
+            while self.ok():
+                ready = reader.wait(WAIT)
+                for (topic, sub), got in zip(reading, ready):
+                    if got:
+                        while (data := reader.take(sub)) is not None:
+                            self.writer.write(topic, data, time.time_ns())
+                if not self._found.empty():
+                    while not self._found.empty():
+                        topic, ros_type, sub = self._found.get()
+                        self.writer.add_topic(topic, ros_type)
+                        reading.append((topic, sub))
+                    reader.destroy()
+                    reader = runtime.DirectReader(self, [sub for _, sub in reading])
+        finally:
+            reader.destroy()
 
     def close(self) -> None:
         super().close()
