@@ -121,25 +121,17 @@ def trajectory_times(data: bytes, where: str = "controller_state") -> tuple[int,
     """(time_from_start of the first point, header stamp), both in ns, of a serialized
     trajectory_msgs/JointTrajectory with at least one point: what the evaluator needs of each
     controller_state message, without building its four points as Python objects."""
-    r = _Reader(data)
-    try:
-        if data[:4] != CDR_LE:
-            raise ValueError("not little-endian CDR")
-        sec, nanosec = _STAMP.unpack_from(data, 4)
-        r.off = 12
-        r.string()  # frame_id
+    def read(r: _Reader) -> tuple[int, int]:
+        ns, _ = r.header()
         for _ in range(r.u32()):  # joint_names
             r.string()
         if r.u32() < 1:
             raise ValueError("no points")
         for _ in range(4):  # positions, velocities, accelerations, effort
             r.doubles()
-        r.off += _pad(r.off - 4, 4)
-        t_sec, t_nanosec = _STAMP.unpack_from(data, r.off)
-    except (struct.error, ValueError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where}: not a serialized trajectory_msgs/JointTrajectory with a point "
-                         f"({exc})") from None
-    return t_sec * NS + t_nanosec, sec * NS + nanosec
+        return r.stamp(), ns
+
+    return _parse(data, where, "trajectory_msgs/JointTrajectory with a point", read)
 
 
 @dataclass(slots=True)
@@ -156,19 +148,14 @@ def decode_multiarray(data: bytes, where: str = "plant_state") -> MultiArrayData
     """The content of a serialized std_msgs/Float64MultiArray."""
     import numpy as np
 
-    r = _Reader(data)
-    try:
-        if data[:4] != CDR_LE:
-            raise ValueError("not little-endian CDR")
+    def read(r: _Reader) -> MultiArrayData:
         dims = [(r.string(), r.u32(), r.u32()) for _ in range(r.u32())]
-        offset = r.u32()
-        n = r.u32()
+        offset, n = r.u32(), r.u32()
         if n:
             r.off += _pad(r.off - 4, 8)
-        values = np.frombuffer(data, "<f8", count=n, offset=r.off)
-    except (struct.error, ValueError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where}: not a serialized std_msgs/Float64MultiArray ({exc})") from None
-    return MultiArrayData(dims, offset, values)
+        return MultiArrayData(dims, offset, np.frombuffer(r.data, "<f8", count=n, offset=r.off))
+
+    return _parse(data, where, "std_msgs/Float64MultiArray", read)
 
 
 def encode_clock(ns: int) -> bytes:
@@ -202,6 +189,17 @@ class _Reader:
         self.off += n
         return raw[:-1].decode()
 
+    def stamp(self) -> int:
+        """A builtin_interfaces Time or Duration (int32 sec, uint32 nanosec), in ns."""
+        self.off += _pad(self.off - 4, 4)
+        sec, nanosec = _STAMP.unpack_from(self.data, self.off)
+        self.off += 8
+        return sec * NS + nanosec
+
+    def header(self) -> tuple[int, str]:
+        """A std_msgs/Header: (stamp in ns, frame_id)."""
+        return self.stamp(), self.string()
+
     def doubles(self) -> tuple:
         n = self.u32()
         if not n:
@@ -212,20 +210,28 @@ class _Reader:
         return v
 
 
+def _parse(data: bytes, where: str, what: str, read):
+    """`read(_Reader)` over little-endian CDR bytes; InputError naming `where` and the type
+    `what` when the bytes are not that."""
+    try:
+        if data[:4] != CDR_LE:
+            raise ValueError("not little-endian CDR")
+        return read(_Reader(data))
+    except (struct.error, ValueError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where}: not a serialized {what} ({exc})") from None
+
+
 def decode_joint_state(data: bytes, where: str = "joint_states") -> JointStateData:
     """The content of a serialized JointState; InputError naming `where` if the bytes are not one."""
     if data[:4] != CDR_LE:
         return _decode_other(data, where)
-    r = _Reader(data)
-    try:
-        sec, nanosec = _STAMP.unpack_from(data, 4)
-        r.off = 12
-        frame_id = r.string()
+
+    def read(r: _Reader) -> JointStateData:
+        ns, frame_id = r.header()
         name = [r.string() for _ in range(r.u32())]
-        position, velocity, effort = r.doubles(), r.doubles(), r.doubles()
-    except (struct.error, ValueError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where}: not a serialized sensor_msgs/JointState ({exc})") from None
-    return JointStateData(sec * NS + nanosec, name, position, velocity, effort, frame_id)
+        return JointStateData(ns, name, r.doubles(), r.doubles(), r.doubles(), frame_id)
+
+    return _parse(data, where, "sensor_msgs/JointState", read)
 
 
 def _decode_other(data: bytes, where: str) -> JointStateData:
