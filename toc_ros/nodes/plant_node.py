@@ -143,11 +143,13 @@ class PlantNode(runtime.GraphNode):
             if ready[0]:
                 want = self.k * self.period_ns
                 while (data := self.reader.take(self.cmd_sub)) is not None:
-                    command = self._command(data)
-                    if command[0] != want:
+                    msg = self._decode(data)
+                    if msg is None:
+                        continue
+                    if msg.ns != want:
                         self.counts["stale_commands"] += 1
                         continue
-                    self._step(*command)
+                    self._step(*self._command(msg))
                     want = self.k * self.period_ns
                     resend = time.monotonic() + s.republish_period
             now = time.monotonic()
@@ -175,12 +177,14 @@ class PlantNode(runtime.GraphNode):
             while now < deadline:
                 if self.reader.wait(deadline - now)[0]:
                     while (data := self.reader.take(self.cmd_sub)) is not None:
-                        fresh = self._command(data)
+                        if (msg := self._decode(data)) is not None:
+                            fresh = self._command(msg)
                 now = time.monotonic()
             if not self.ok():
                 break
             while (data := self.reader.take(self.cmd_sub)) is not None:  # a late loop has not looked yet
-                fresh = self._command(data)
+                if (msg := self._decode(data)) is not None:
+                    fresh = self._command(msg)
             late = now - deadline
             self.stats.tick(now, late)
             behind = int(late / period)
@@ -201,21 +205,30 @@ class PlantNode(runtime.GraphNode):
 
     # ------------------------------------------------------------------ steps
 
-    def _command(self, data: bytes):
-        """(stamp, command) of a serialized joint_commands message; NaN (refused by the plant)
-        when malformed, and stamp -1 when not even the stamp can be read."""
-        ns = -1
+    def _decode(self, data: bytes):
+        """The JointStateData of a serialized joint_commands message, or None (counted as
+        malformed) when the bytes are not a JointState."""
         try:
-            msg = self.decode_command(data, "joint_commands")
-            ns = msg.ns
+            return self.decode_command(data, "joint_commands")
+        except InputError as exc:
+            self._malformed(exc)
+            return None
+
+    def _command(self, msg):
+        """(stamp, command) of a decoded joint_commands message; NaN (refused by the plant)
+        when malformed."""
+        try:
             (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands", finite=False)
         except InputError as exc:
-            self.counts["malformed_commands"] += 1
-            if self.counts["malformed_commands"] <= 5 or self.counts["malformed_commands"] % 1000 == 0:
-                self.last_reason = f"refused {exc}"
-                self.get_logger().warning(f"{self.last_reason} (holding the last valid command)")
-            return ns, NAN2
-        return ns, (float(u[0]), float(u[1]))
+            self._malformed(exc)
+            return msg.ns, NAN2
+        return msg.ns, (float(u[0]), float(u[1]))
+
+    def _malformed(self, exc: InputError) -> None:
+        self.counts["malformed_commands"] += 1
+        if self.counts["malformed_commands"] <= 5 or self.counts["malformed_commands"] % 1000 == 0:
+            self.last_reason = f"refused {exc}"
+            self.get_logger().warning(f"{self.last_reason} (holding the last valid command)")
 
     def _step(self, command_ns: int, command, states: bool = True) -> None:
         if self.wall0 is None:
