@@ -45,6 +45,10 @@ from .convert import ControllerStateWriter, read_joint_state, read_trajectory
 from .params import NodeParameters
 from .wire import JointStateDecoder, JointStateEncoder
 
+# a (re)started controller that must rejoin a moving arm waits this long (wall time) for the
+# plan, whose nominal positions time the rejoin, when the reference came first
+PLAN_WAIT = 1.0
+
 
 @dataclass(frozen=True)
 class ControllerSettings:
@@ -108,6 +112,7 @@ class ControllerNode(runtime.GraphNode):
         self.ref = None            # RefData being followed
         self.done = None           # the last one completed (lock-step), so a repeat is ignored
         self.pending = None        # RefData waiting for a state to start on
+        self.pending_since = 0.0   # wall time it came
         self.fresh = True          # no reference followed yet: a moving arm may be rejoined
         self.stopped = None        # reason of the last safe stop
         self.last = None           # newest State
@@ -281,11 +286,15 @@ class ControllerNode(runtime.GraphNode):
         need = self.params.settings.wait_for_subscribers
         if need and self.state_pub.get_subscription_count() < need:  # matched, not just known
             return False
+        rejoin = self.fresh and self.ref is None
+        if (rejoin and self.plan is None and np.max(np.abs(st.velocity)) >= self.params.settings.rejoin_speed
+                and time.monotonic() - self.pending_since < PLAN_WAIT):
+            return False  # the plan is on its way (transient local too): rejoin by it
         self.pending = None
         follower = self._make_follower()  # current gains and tolerances
         try:
-            index = follower.start_index(ref.y, st.position, st.velocity,
-                                         rejoin=self.fresh and self.ref is None, nominal=self._nominal(ref))
+            index = follower.start_index(ref.y, st.position, st.velocity, rejoin=rejoin,
+                                         nominal=self._nominal(ref))
         except InputError as exc:
             self.counts["rejected"] += 1
             self._reason(f"rejected reference_trajectory: {exc}; keeping the last valid one", error=True)
@@ -312,6 +321,8 @@ class ControllerNode(runtime.GraphNode):
                 self._new_reference(value)
             elif kind == "plan":
                 self.plan = value
+                if self.pending is not None:
+                    self._answer_waiting()
             elif kind == "rejected":
                 self.counts["rejected"] += 1
                 self._reason(f"rejected {value}; keeping the last valid one", error=True)
@@ -322,7 +333,10 @@ class ControllerNode(runtime.GraphNode):
                 # the same reference again (a restarted preshaper): keep going / stay put
                 self.get_logger().info("reference_trajectory received again, unchanged: ignored")
                 return
-        self.pending = ref
+        self.pending, self.pending_since = ref, time.monotonic()
+        self._answer_waiting()
+
+    def _answer_waiting(self) -> None:
         st = self.last
         if self.lockstep and st is not None and st.ns != self.answered_ns:
             self._answer(st)  # the plant is waiting on this state
