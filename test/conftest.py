@@ -2,7 +2,7 @@
 
 import pytest
 
-from toc_ros.core.model import load_model
+from toc_ros.core.model.model import load_model
 
 
 @pytest.fixture(scope="session")

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from toc_ros.cli.main import main
-from toc_ros.core.identification import identify_friction
-from toc_ros.core.metrics import evaluate
 from toc_ros.core.planner import equivalent_trapezoid, plan
-from toc_ros.core.runner import simulate
+from toc_ros.core.sim.metrics import evaluate
+from toc_ros.core.sim.runner import simulate
+from toc_ros.core.studies.identification import identify_friction
 from toc_ros.experiments import select
 from toc_ros.experiments.tolerance import ABOVE, BELOW, NONE, abs_, factor, rel
 

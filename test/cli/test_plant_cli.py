@@ -3,7 +3,7 @@
 import json
 
 from toc_ros.cli.main import main
-from toc_ros.core.friction import LinearFriction
+from toc_ros.core.model.friction import LinearFriction
 
 
 def test_identify_friction_json_loads_as_linear_friction(capsys, tmp_path):

@@ -101,7 +101,7 @@ def test_bench_loop_reports_each_plant_level(capsys):
 
 
 def test_a_friction_file_feeds_the_compensation(capsys, tmp_path):
-    from toc_ros.core.friction import LinearFriction
+    from toc_ros.core.model.friction import LinearFriction
 
     good = tmp_path / "fit.json"
     good.write_text(json.dumps(LinearFriction.paper().to_dict()))

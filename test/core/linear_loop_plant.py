@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from toc_ros.core.plant import Measurement
+from toc_ros.core.plant.plant import Measurement
 from toc_ros.core.trajectory import Trajectory
 
 

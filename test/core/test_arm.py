@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from toc_ros.core.arm import FiveBarArm
 from toc_ros.core.config import config_from_dict, load_config, to_dict
 from toc_ros.core.errors import KinematicsError
+from toc_ros.core.model.arm import FiveBarArm
 
 
 def workspace_tips(arm, n=15, min_margin=0.15):

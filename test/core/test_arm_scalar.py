@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from toc_ros.core.arm import FiveBarArm
-from toc_ros.core.arm_scalar import ScalarArm
 from toc_ros.core.errors import KinematicsError
+from toc_ros.core.model.arm import FiveBarArm
+from toc_ros.core.model.arm_scalar import ScalarArm
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import pytest
 
 from toc_ros.core.config import config_from_dict, load_config, to_dict
 from toc_ros.core.errors import ConfigError, PathError
-from toc_ros.core.model import build_model
+from toc_ros.core.model.model import build_model
 
 
 def default_data():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from toc_ros.core.config import ControllerConfig
-from toc_ros.core.controller import PDController, PDGains, invert_pd
+from toc_ros.core.control.controller import PDController, PDGains, invert_pd
 from toc_ros.core.errors import ConfigError, InputError
 
 T = 1e-3

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from toc_ros.core.config import config_from_dict, load_config, to_dict
-from toc_ros.core.driver import CurrentDrive, Driver, check_timing
-from toc_ros.core.encoder import Encoder
 from toc_ros.core.errors import ConfigError
-from toc_ros.core.motor import Motor
-from toc_ros.core.plant import Plant
+from toc_ros.core.plant.driver import CurrentDrive, Driver, check_timing
+from toc_ros.core.plant.encoder import Encoder
+from toc_ros.core.plant.motor import Motor
+from toc_ros.core.plant.plant import Plant
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from toc_ros.core.config import EncoderConfig, config_from_dict, load_config, to_dict
-from toc_ros.core.encoder import Encoder, VelocityEstimator
 from toc_ros.core.errors import ConfigError
+from toc_ros.core.plant.encoder import Encoder, VelocityEstimator
 
 
 def test_host_quantisation_step_is_exactly_2pi_over_65536():

@@ -12,13 +12,13 @@ import pytest
 from linear_loop_plant import LinearPlant, bang_bang
 
 from toc_ros.core.config import PreshaperConfig
-from toc_ros.core.controller import PDController, PDGains
+from toc_ros.core.control.controller import PDController, PDGains
+from toc_ros.core.control.follower import ReferenceFollower
+from toc_ros.core.control.preshaper import DriverGains, Preshaper
 from toc_ros.core.errors import ConfigError, InputError
-from toc_ros.core.follower import ReferenceFollower
-from toc_ros.core.preshaper import DriverGains, Preshaper
-from toc_ros.core.recorder import RunRecorder
-from toc_ros.core.runner import run_closed_loop
-from toc_ros.core.timing import PeriodStats
+from toc_ros.core.sim.recorder import RunRecorder
+from toc_ros.core.sim.runner import run_closed_loop
+from toc_ros.core.sim.timing import PeriodStats
 
 T = 1e-3
 GAINS = PDGains([150.0, 120.0], [0.2, 0.3], [np.inf, np.inf])

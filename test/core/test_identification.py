@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from toc_ros.core.errors import InputError
-from toc_ros.core.friction import LinearFriction
-from toc_ros.core.identification import SquareWaveSettings, fit_lines, identify_friction
-from toc_ros.core.openloop import open_loop
+from toc_ros.core.model.friction import LinearFriction
+from toc_ros.core.studies.identification import SquareWaveSettings, fit_lines, identify_friction
+from toc_ros.core.studies.openloop import open_loop
 
 PAPER = LinearFriction.paper()
 FIELDS = ("offset_pos", "slope_pos", "offset_neg", "slope_neg")

@@ -7,8 +7,8 @@ import pytest
 
 from toc_ros.core.config import config_from_dict, load_config, to_dict
 from toc_ros.core.errors import ConfigError
-from toc_ros.core.friction import LinearFriction
-from toc_ros.core.joint_friction import JointFriction
+from toc_ros.core.model.friction import LinearFriction
+from toc_ros.core.plant.joint_friction import JointFriction
 
 
 def test_from_linear_is_exactly_the_paper_lines_away_from_zero():

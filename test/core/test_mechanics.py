@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from toc_ros.core.mechanics import ArmIntegrator
-from toc_ros.core.plant import Plant
+from toc_ros.core.plant.mechanics import ArmIntegrator
+from toc_ros.core.plant.plant import Plant
 
 
 def _commands(n):

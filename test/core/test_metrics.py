@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from toc_ros.core.metrics import applied_torque, evaluate, nominal_at, tip_errors, torque_lag
-from toc_ros.core.model import load_model
-from toc_ros.core.runner import RunResult
+from toc_ros.core.model.model import load_model
+from toc_ros.core.sim.metrics import applied_torque, evaluate, nominal_at, tip_errors, torque_lag
+from toc_ros.core.sim.result import RunResult
 from toc_ros.core.trajectory import Trajectory
 
 T = 1e-3

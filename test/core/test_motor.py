@@ -8,9 +8,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from toc_ros.core.config import load_config
-from toc_ros.core.driver import CurrentDrive
-from toc_ros.core.encoder import Encoder
-from toc_ros.core.motor import Motor
+from toc_ros.core.plant.driver import CurrentDrive
+from toc_ros.core.plant.encoder import Encoder
+from toc_ros.core.plant.motor import Motor
 
 PHI = np.array([0.0, -2 * np.pi / 3, 2 * np.pi / 3])
 K, R, L, N, K5 = 5.0, 3.0, 3e-3, 100, 0.04

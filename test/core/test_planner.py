@@ -207,7 +207,7 @@ def test_end_knot_rounding_inside_the_path_gives_no_empty_cells():
     # regression: this path's last spline knot came out a few ulps below the path length, the
     # grid kept it as an interior edge and the integration divided by a zero-length cell
     from toc_ros.core.config import config_from_dict, load_config, to_dict
-    from toc_ros.core.model import build_model
+    from toc_ros.core.model.model import build_model
 
     data = to_dict(load_config())
     data["path"]["waypoints"] = [[0.5101, 0.2676], [0.5909, 0.4425], [0.4233, 0.4072],
@@ -228,7 +228,7 @@ def _five_bar(waypoints):
     """The five-bar with the arm of the first calibration (pinned here, whatever the default
     config holds) on a path through `waypoints`."""
     from toc_ros.core.config import config_from_dict, load_config, to_dict
-    from toc_ros.core.model import build_model
+    from toc_ros.core.model.model import build_model
 
     data = to_dict(load_config())
     data["path"]["waypoints"] = waypoints

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from toc_ros.core.errors import InputError
-from toc_ros.core.friction import LinearFriction
+from toc_ros.core.model.friction import LinearFriction
 from toc_ros.core.planner import equivalent_trapezoid, limit_usage, plan, trapezoid
 
 

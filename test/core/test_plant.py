@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from toc_ros.core.arm_scalar import ScalarArm
 from toc_ros.core.config import config_from_dict, to_dict
 from toc_ros.core.errors import ConfigError, InputError
-from toc_ros.core.friction import LinearFriction
-from toc_ros.core.joint_friction import JointFriction
-from toc_ros.core.plant import Measurement, Plant
+from toc_ros.core.model.arm_scalar import ScalarArm
+from toc_ros.core.model.friction import LinearFriction
+from toc_ros.core.plant.joint_friction import JointFriction
+from toc_ros.core.plant.plant import Measurement, Plant
 
 T = 1e-3
 

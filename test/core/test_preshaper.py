@@ -6,11 +6,11 @@ import pytest
 from linear_loop_plant import LinearPlant, bang_bang, closed_form_loop
 
 from toc_ros.core.config import PreshaperConfig
-from toc_ros.core.controller import PDController, PDGains
+from toc_ros.core.control.controller import PDController, PDGains
+from toc_ros.core.control.preshaper import DriverGains, Preshaper
 from toc_ros.core.errors import ConfigError, InputError
-from toc_ros.core.friction import LinearFriction
-from toc_ros.core.preshaper import DriverGains, Preshaper
-from toc_ros.core.runner import run_closed_loop
+from toc_ros.core.model.friction import LinearFriction
+from toc_ros.core.sim.runner import run_closed_loop
 
 T = 1e-3
 J = (1.2, 1.1)

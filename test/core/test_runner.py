@@ -8,12 +8,12 @@ import pytest
 from linear_loop_plant import LinearPlant, along_path, bang_bang, closed_form_loop
 
 from toc_ros.core.config import EncoderConfig, PreshaperConfig
-from toc_ros.core.controller import PDController, PDGains
+from toc_ros.core.control.controller import PDController, PDGains
+from toc_ros.core.control.preshaper import DriverGains, Preshaper
 from toc_ros.core.errors import ConfigError
-from toc_ros.core.metrics import evaluate
-from toc_ros.core.model import build_model, load_model
-from toc_ros.core.preshaper import DriverGains, Preshaper
-from toc_ros.core.runner import run_closed_loop, simulate
+from toc_ros.core.model.model import build_model, load_model
+from toc_ros.core.sim.metrics import evaluate
+from toc_ros.core.sim.runner import run_closed_loop, simulate
 
 T = 1e-3
 

@@ -21,9 +21,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from toc_ros.core.control.preshaper import Reference, extend_at_rest
 from toc_ros.core.planner import plan
-from toc_ros.core.preshaper import Reference, extend_at_rest
-from toc_ros.core.runner import make_preshaper
+from toc_ros.core.sim.runner import make_preshaper
 from toc_ros.nodes import convert, topics
 
 NAMES = ["joint1", "joint2"]

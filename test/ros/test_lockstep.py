@@ -15,8 +15,8 @@ import signal
 
 import pytest
 
-from toc_ros.core.metrics import evaluate
-from toc_ros.core.runner import simulate
+from toc_ros.core.sim.metrics import evaluate
+from toc_ros.core.sim.runner import simulate
 from toc_ros.nodes.launch_tools import params
 
 KEYS_MM = ("mean_tracking_error_mm", "max_tracking_error_mm", "mean_geometric_error_mm",

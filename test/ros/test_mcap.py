@@ -10,7 +10,7 @@ from mcap_ros2.decoder import DecoderFactory
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from toc_ros.core.model import load_model
+from toc_ros.core.model.model import load_model
 from toc_ros.core.planner import plan
 from toc_ros.nodes import topics
 from toc_ros.nodes.convert import joint_state, trajectory_to_msg

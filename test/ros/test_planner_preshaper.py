@@ -15,7 +15,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from toc_ros.core.errors import ConfigError
 from toc_ros.core.planner import plan
-from toc_ros.core.runner import make_preshaper
+from toc_ros.core.sim.runner import make_preshaper
 from toc_ros.nodes import convert, topics
 from toc_ros.nodes.planner_node import PlannerNode
 from toc_ros.nodes.preshaper_node import PreshaperNode

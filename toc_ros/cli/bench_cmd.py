@@ -12,6 +12,10 @@ import statistics
 import sys
 import time
 
+from ..core.errors import InputError
+from ..core.model.model import load_model
+from ..core.planner import METHODS, plan
+from ..core.planner.grid import path_grid
 from .main import add_common, print_json
 
 TARGETS = {
@@ -87,11 +91,6 @@ def bench_planner(args, progress) -> dict:
     timing covers limits -> sampled 1 kHz trajectory (toppra: build + parameterisation +
     the same sampling).
     """
-    from ..core.errors import InputError
-    from ..core.model import load_model
-    from ..core.planner import METHODS, plan
-    from ..core.planner.grid import path_grid
-
     model = load_model(args.config)
     try:
         grids = [int(g) for g in str(args.grids).split(",") if g.strip()]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import shlex
 
 from ..core.errors import InputError
-from ..core.model import load_model
+from ..core.model.model import load_model
 from .main import add_common, print_json
 
 

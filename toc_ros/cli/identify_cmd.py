@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import sys
 
-from ..core.friction import LinearFriction
-from ..core.identification import identify_friction
-from ..core.model import load_model
+from ..core.config import PLANT_LEVELS
+from ..core.model.friction import LinearFriction
+from ..core.model.model import load_model
+from ..core.studies.identification import identify_friction
 from .main import add_common, print_json
-
-LEVELS = ("ideal", "friction", "full")
 
 
 def register(sub):
@@ -19,7 +18,7 @@ def register(sub):
                        "line (offset + slope * speed) per direction per motor to nominal - actual. "
                        "--json prints the lines in the form `simulate --friction FILE` loads.")
     add_common(p)
-    p.add_argument("--plant", choices=LEVELS, default="full", help="plant level (default: %(default)s)")
+    p.add_argument("--plant", choices=PLANT_LEVELS, default="full", help="plant level (default: %(default)s)")
     p.add_argument("--plot", metavar="OUT.png", help="points and fitted lines per motor (like Fig 10)")
     p.set_defaults(func=run)
 

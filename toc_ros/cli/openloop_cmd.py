@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from ..core.model import load_model
-from ..core.openloop import LEVELS, MODELS, open_loop
+from ..core.config import PLANT_LEVELS
+from ..core.model.model import load_model
+from ..core.studies.openloop import MODELS, open_loop
 from .identify_cmd import progress_printer
 from .main import add_common, print_json
 
@@ -23,7 +24,7 @@ def register(sub):
 def table(summary: dict) -> list[str]:
     rows = ["plant level     motor  gap rms N m  gap v>0 N m  gap v<0 N m  ripple rms N m  "
             "position gap rms rad  final rad"]
-    for level in LEVELS:
+    for level in PLANT_LEVELS:
         for m, v in summary["levels"][level].items():
             rows.append(f"{level:<16}{m[-1]:<7}{v['torque_gap_rms_nm']:>11.3f}"
                         f"{v['torque_gap_mean_positive_nm']:>13.3f}{v['torque_gap_mean_negative_nm']:>13.3f}"

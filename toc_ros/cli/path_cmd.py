@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.model import load_model
+from ..core.model.model import load_model
 from .main import add_common, print_json
 
 

@@ -10,8 +10,8 @@ import yaml
 from ..core.columns import write_columns
 from ..core.config import LimitsConfig, build
 from ..core.errors import ConfigError
-from ..core.friction import LinearFriction
-from ..core.model import load_model
+from ..core.model.friction import LinearFriction
+from ..core.model.model import load_model
 from ..core.planner import METHODS, equivalent_trapezoid, limit_usage, plan
 from .main import add_common, print_json
 

@@ -9,8 +9,8 @@ import math
 import statistics
 import time
 
-from ..core.model import load_model
-from ..core.plant import Plant
+from ..core.model.model import load_model
+from ..core.plant.plant import Plant
 
 # (level, driver mode, pwm model); the goals: full >= 5x real time, ideal >= 50x
 CASES = (("ideal", "velocity", "averaged"), ("friction", "velocity", "averaged"),

@@ -8,14 +8,13 @@ from dataclasses import fields, replace
 import numpy as np
 
 from ..core.columns import write_columns
+from ..core.config import DRIVE_MODES, PLANT_LEVELS
 from ..core.errors import ConfigError
-from ..core.friction import LinearFriction
-from ..core.metrics import error_series, evaluate, nominal_at, torque_series
-from ..core.model import load_model
-from ..core.runner import MODES, simulate
+from ..core.model.friction import LinearFriction
+from ..core.model.model import load_model
+from ..core.sim.metrics import error_series, evaluate, nominal_at, torque_series
+from ..core.sim.runner import MODES, loop_benchmark, simulate
 from .main import add_common, print_json
-
-PLANTS = ("ideal", "friction", "full")
 
 
 def register(sub):
@@ -29,10 +28,10 @@ def register(sub):
                    "(default: %(default)s)")
     p.add_argument("--torque-limit", type=float, metavar="NM", default=None,
                    help="planning torque limits ±NM (default: the config's limits)")
-    p.add_argument("--plant", choices=PLANTS, default=None, help="plant level (default: the config's)")
+    p.add_argument("--plant", choices=PLANT_LEVELS, default=None, help="plant level (default: the config's)")
     p.add_argument("--motion-time", type=float, metavar="S", default=None,
                    help="trapezoid mode: motion time (default: the optimal time)")
-    p.add_argument("--drive", choices=("velocity", "torque"), default=None,
+    p.add_argument("--drive", choices=DRIVE_MODES, default=None,
                    help="driver mode (default: the config's controller.mode)")
     p.add_argument("--friction", metavar="FILE", default=None,
                    help="friction lines from `toc-ros identify-friction --json` (default: the config's)")
@@ -155,8 +154,6 @@ def run(args) -> int:
 
 def bench_loop(args, progress) -> dict:
     """`toc-ros bench loop`: the offline closed loop of the optimal motion, per plant level."""
-    from ..core.runner import loop_benchmark
-
     rows = loop_benchmark(load_model(args.config), repeats=args.repeats, progress=progress)
     table = [f"{'plant':<10}{'simulated s':>12}{'median wall s':>15}{'min wall s':>12}{'x real time':>13}"]
     for r in rows:

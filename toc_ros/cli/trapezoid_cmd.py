@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.model import load_model
+from ..core.model.model import load_model
 from ..core.planner import plan, trapezoid
 from .main import add_common, print_json
 from .plan_cmd import add_limit_options, limits_from_args, write_csv

@@ -6,9 +6,11 @@ import sys
 
 import numpy as np
 
-from ..core import tuning
+from ..core.config import PLANT_LEVELS
 from ..core.errors import ConfigError
-from ..core.model import load_model
+from ..core.model.model import load_model
+from ..core.sim.runner import nominal_trajectory
+from ..core.studies import tuning
 from .main import add_common, print_json
 
 
@@ -24,7 +26,7 @@ def register(sub):
     p.add_argument("--zeta", type=float, default=0.8, help="design damping ratio (default: %(default)s)")
     p.add_argument("--derivative-filter", type=float, default=None, metavar="S",
                    help="derivative filter time constant, s (default: the config's)")
-    p.add_argument("--plant", choices=("ideal", "friction", "full"), default="full",
+    p.add_argument("--plant", choices=PLANT_LEVELS, default="full",
                    help="plant level (default: %(default)s)")
     p.set_defaults(func=run)
 
@@ -44,7 +46,6 @@ def run(args) -> int:
     if not (np.isfinite(args.zeta) and args.zeta > 0):
         raise ConfigError(f"--zeta: expected a positive damping ratio, got {args.zeta!r}")
     model = load_model(args.config)
-    from ..core.runner import nominal_trajectory
 
     traj, _ = nominal_trajectory(model, "pd", period=model.config.controller.period)
 

@@ -23,6 +23,17 @@ import yaml
 
 from .errors import ConfigError
 
+# plant levels of detail (docs/plant.md) and drive modes of the driver (paper Fig 4)
+PLANT_LEVELS = ("ideal", "friction", "full")
+DRIVE_MODES = ("velocity", "torque")
+
+
+def check_choice(where: str, value, choices):
+    """`value` if it is one of `choices`, else ConfigError naming `where`."""
+    if value not in choices:
+        raise ConfigError(f"{where}: expected one of {', '.join(choices)}, got {value!r}")
+    return value
+
 # --------------------------------------------------------------------------------------
 # field specification and the generic builder
 
@@ -252,7 +263,7 @@ class ControllerConfig:
     """Discrete PD position loop on the host (paper Fig 4), one gain per joint."""
 
     mode: str = spec("velocity", doc="output: velocity command E_dc to the driver's velocity servo "
-                     "(the paper's) or torque command", choices=("velocity", "torque"), source="paper")
+                     "(the paper's) or torque command", choices=DRIVE_MODES, source="paper")
     period: float = spec(1e-3, doc="sample period of the position loop", unit="s", lo=0.0,
                          lo_open=True, source="paper")
     kp: tuple[float, ...] = spec((447.3, 442.0), doc="velocity mode: position gain K_p (rad/s of "
@@ -399,9 +410,9 @@ class PlantConfig:
 
     level: str = spec("full", doc="ideal: torque = command; friction: ideal + eq. 19-20 as the true "
                       "friction; full: motor electrics, PWM driver, ripple, stiction",
-                      choices=("ideal", "friction", "full"))
+                      choices=PLANT_LEVELS)
     mode: str = spec("velocity", doc="driver mode: velocity servo (the paper's) or torque",
-                     choices=("velocity", "torque"), source="paper")
+                     choices=DRIVE_MODES, source="paper")
     substeps: int = spec(1, doc="full level: integration steps per PWM period", lo=1)
     friction_substeps: int = spec(10, doc="friction level: integration steps per control period",
                                   lo=1)

@@ -15,6 +15,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.errors import InputError
+from ..core.planner import plan
+from ..core.sim.metrics import evaluate
+from ..core.sim.runner import simulate
+from ..core.studies.identification import identify_friction
+from ..core.studies.openloop import open_loop
 
 
 @dataclass(frozen=True)
@@ -54,9 +59,6 @@ class LoopRun:
 
 def offline_loop(model, mode, plant, torque_limit, motion_time, accel) -> LoopRun:
     """The offline closed loop: `runner.simulate`, as `toc-ros simulate` runs it."""
-    from ..core.metrics import evaluate
-    from ..core.runner import simulate
-
     sim = simulate(model, mode, plant, torque_limit=torque_limit, motion_time=motion_time,
                    trapezoid_accel=accel)
     return LoopRun(sim, evaluate(model, sim.trajectory, sim.run, sim.reference))
@@ -126,8 +128,6 @@ def limits_at(model, torque: float):
 
 def plan_case(key: str, attr: str) -> Case:
     def run(ctx: Context) -> str:
-        from ..core.planner import plan
-
         limit = getattr(ctx.settings, attr)
         cfg = ctx.model.config.planner
         result = plan(ctx.model, limits=limits_at(ctx.model, limit), method=cfg.method,
@@ -215,8 +215,6 @@ def sweep_case() -> Case:
 
 def friction_case() -> Case:
     def run(ctx: Context) -> str:
-        from ..core.identification import identify_friction
-
         ctx.results.identification = ident = identify_friction(ctx.model, level=ctx.plant)
         f = ident.friction
         return "motor 1 " + ", ".join(f"{o:+.2f} + {k:.3f} v" for o, k in
@@ -229,8 +227,6 @@ def friction_case() -> Case:
 
 def openloop_case() -> Case:
     def run(ctx: Context) -> str:
-        from ..core.openloop import open_loop
-
         ctx.results.openloop = res = open_loop(ctx.model)
         gap = res.summary["levels"]["full"]["motor1"]["torque_gap_rms_nm"]
         return f"motor 1: nominal - actual torque {gap:.2f} N m rms"

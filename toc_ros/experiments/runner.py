@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..core.config import PLANT_LEVELS
 from ..core.errors import InputError
 from . import figures as _figures
 from .cases import CASES, Context, Results, Settings, Step, case, offline_loop
@@ -95,7 +96,7 @@ def run_experiments(model, out_dir, settings: Settings | None = None, only=None,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     plant = settings.plant or model.config.plant.level
-    if plant not in ("ideal", "friction", "full"):
+    if plant not in PLANT_LEVELS:
         raise InputError(f"experiments.plant: expected ideal, friction or full, got {plant!r}")
     cases, rows, figs = select(only)
     results = Results(path_length=float(model.path.length))

@@ -24,6 +24,7 @@ import sys
 import tempfile
 import time
 
+from ..core.config import PLANT_LEVELS
 from .graph import DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
 
@@ -208,7 +209,7 @@ def bench_ros(args, progress) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m toc_ros.nodes.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--levels", nargs="+", default=["friction", "full"],
-                    choices=["ideal", "friction", "full"])
+                    choices=PLANT_LEVELS)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-realtime", action="store_true")
     ap.add_argument("--domain", type=int, default=None)

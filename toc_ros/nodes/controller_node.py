@@ -1,4 +1,4 @@
-"""controller: the 1 kHz PD loop (`core.controller.PDController` via `core.follower`).
+"""controller: the 1 kHz PD loop (`core.control.controller.PDController` via `core.control.follower`).
 
 Subscribes reference_trajectory and joint_states, publishes joint_commands (velocity
 command, or torque command in torque mode) and controller_state. A reference starts when
@@ -36,10 +36,10 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.config import spec
-from ..core.controller import PDController
+from ..core.control.controller import PDController
+from ..core.control.follower import ReferenceFollower
 from ..core.errors import InputError, TocError
-from ..core.follower import ReferenceFollower
-from ..core.timing import PeriodStats
+from ..core.sim.timing import PeriodStats
 from . import convert, runtime, topics
 from .convert import ControllerStateWriter, read_joint_state, read_trajectory
 from .params import NodeParameters

@@ -332,5 +332,5 @@ def diagnostics(stamp, name: str, level, message: str, values: dict) -> Diagnost
 
 
 def jitter_values(summary: dict) -> dict:
-    """Period statistics (`core.timing.PeriodStats.summary()`) as diagnostic key-values."""
+    """Period statistics (`core.sim.timing.PeriodStats.summary()`) as diagnostic key-values."""
     return {**{k: str(v) for k, v in summary.items()}, "jitter_json": json.dumps(summary)}

@@ -7,8 +7,8 @@ stamp − time_from_start); it only listens, so it is never in the loop's path. 
 reference is the reference sample due at it, and the controller's limit is taken as active
 where the command sits at ±`controller.command_limit` (`torque_limit` in torque mode),
 where the PD's clip puts it.
-The records go into a `core.recorder.RunRecorder`, and when the reference (settle time
-included) is covered, the run is scored with `core.metrics.evaluate`, the function behind
+The records go into a `core.sim.recorder.RunRecorder`, and when the reference (settle time
+included) is covered, the run is scored with `core.sim.metrics.evaluate`, the function behind
 `toc-ros simulate --json`.
 
 Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
@@ -35,13 +35,13 @@ from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core import metrics
 from ..core.columns import write_columns
 from ..core.config import spec
-from ..core.controller import PDGains
+from ..core.control.controller import PDGains
 from ..core.errors import TocError
-from ..core.model import build_model
-from ..core.recorder import RunRecorder
+from ..core.model.model import build_model
+from ..core.sim import metrics
+from ..core.sim.recorder import RunRecorder
 from . import convert, runtime, topics
 from .convert import msg_to_trajectory, read_record, read_trajectory, stamp
 from .params import NodeParameters

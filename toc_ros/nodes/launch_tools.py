@@ -6,19 +6,22 @@
     python -m toc_ros.nodes.launch_tools params-doc       (the parameter tables of docs/ros.md)
 
 The params file has one `/**` section that every node reads (a node ignores the names it
-does not declare); the mode's preshaper stages come from `core.runner.MODES`, the same
+does not declare); the mode's preshaper stages come from `core.sim.runner.MODES`, the same
 table `toc-ros simulate --mode` uses.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 
 import yaml
 
-from ..core.runner import MODES
+from ..core.config import PLANT_LEVELS, load_config, to_dict
+from ..core.sim.runner import MODES
+from .params import get_path, is_read_only, node_leaves
 
 REALTIME_PRIORITY = 50
 
@@ -67,11 +70,6 @@ def summary_table(s: dict) -> str:
 
 def params_doc() -> str:
     """Markdown tables of every node's parameters, from the same metadata the nodes declare."""
-    import importlib
-
-    from ..core.config import load_config, to_dict
-    from .params import _get, is_read_only, node_leaves
-
     config = to_dict(load_config())
     out = []
     for node in ("planner", "preshaper", "controller", "plant", "evaluator"):
@@ -84,7 +82,7 @@ def params_doc() -> str:
         for leaf in node_leaves(**p):
             m = leaf.meta
             src = config if leaf.path[0] in config and leaf.path[0] in p.get("sections", ()) else defaults
-            value = _get(src, leaf.path)
+            value = get_path(src, leaf.path)
             allowed = []
             if m.get("choices"):
                 allowed.append(" / ".join(map(str, m["choices"])))
@@ -107,7 +105,7 @@ def main(argv=None) -> int:
     p = sub.add_parser("params")
     p.add_argument("--mode", choices=list(MODES), default="preshape-friction")
     p.add_argument("--torque-limit", type=float, default=None)
-    p.add_argument("--plant", choices=("ideal", "friction", "full"), default=None)
+    p.add_argument("--plant", choices=PLANT_LEVELS, default=None)
     p.add_argument("--timing", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--out", default="")
     s = sub.add_parser("summary")

@@ -106,7 +106,7 @@ def describe(leaf: Leaf, read_only: bool) -> ParameterDescriptor:
     return d
 
 
-def _get(data: dict, path):
+def get_path(data: dict, path):
     for key in path:
         data = data[key]
     return data
@@ -173,9 +173,9 @@ class NodeParameters:
         base = to_dict(self._file_config)
         defaults = to_dict(settings()) if settings is not None else {}
         for leaf in self.leaves:
-            self._declare(leaf, _get(base, leaf.path))
+            self._declare(leaf, get_path(base, leaf.path))
         for leaf in self.setting_leaves:
-            self._declare(leaf, _get(defaults, leaf.path))
+            self._declare(leaf, get_path(defaults, leaf.path))
         self.config, self.settings = self._build({})
         if check is not None:
             self.prepared = check(self.config, self.settings)

@@ -17,8 +17,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.config import spec
 from ..core.errors import TocError
-from ..core.friction import LinearFriction
-from ..core.model import build_model
+from ..core.model.friction import LinearFriction
+from ..core.model.model import build_model
 from ..core.planner import equivalent_trapezoid, plan
 from . import runtime, topics
 from .convert import trajectory_to_msg

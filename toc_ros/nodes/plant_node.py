@@ -1,4 +1,4 @@
-"""plant: the simulated arm, motors, driver and encoders (`core.plant.Plant`).
+"""plant: the simulated arm, motors, driver and encoders (`core.plant.plant.Plant`).
 
 Subscribes joint_commands, publishes joint_states (encoder position, the driver's velocity
 estimate, the motor torque of the period just ended), plant_state (the record the evaluator
@@ -36,9 +36,9 @@ from std_msgs.msg import Float64MultiArray
 
 from ..core.config import spec
 from ..core.errors import InputError
-from ..core.model import build_model
-from ..core.plant import Plant
-from ..core.timing import PeriodStats
+from ..core.model.model import build_model
+from ..core.plant.plant import Plant
+from ..core.sim.timing import PeriodStats
 from . import convert, runtime, topics
 from .convert import PlantRecord, read_joint_state
 from .params import NodeParameters

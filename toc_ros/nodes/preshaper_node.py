@@ -1,4 +1,4 @@
-"""preshaper: turns planned_trajectory into reference_trajectory (`core.preshaper.Preshaper`).
+"""preshaper: turns planned_trajectory into reference_trajectory (`core.control.preshaper.Preshaper`).
 
 The stages are parameters (`preshaper.friction_compensation`, `preshaper.feedforward`,
 `preshaper.invert_controller`); with all three off the positions and velocities pass through
@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.controller import PDGains
+from ..core.control.controller import PDGains
+from ..core.control.preshaper import DriverGains, Preshaper, extend_at_rest
 from ..core.errors import TocError
-from ..core.friction import LinearFriction
-from ..core.preshaper import DriverGains, Preshaper, extend_at_rest
+from ..core.model.friction import LinearFriction
 from . import runtime, topics
 from .convert import msg_to_trajectory, reference_to_msg
 from .params import NodeParameters

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..core.friction import LinearFriction  # noqa: E402
+from ..core.model.friction import LinearFriction  # noqa: E402
 
 
 def plot_friction(ident, out: str) -> None:

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..core.metrics import error_series, nominal_at, torque_series  # noqa: E402
+from ..core.sim.metrics import error_series, nominal_at, torque_series  # noqa: E402
 
 
 def draw_torques(ax, sim, tq: dict, j: int) -> None:

@@ -13,7 +13,7 @@ motion time and the phase-plane data. Two methods:
 
 Examples
 --------
->>> from toc_ros.core.model import load_model
+>>> from toc_ros.core.model.model import load_model
 >>> result = plan(load_model(), grid_points=500)
 >>> round(result.motion_time, 2)
 1.17

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
-from .runner import RunResult
+from ..errors import InputError
+from .result import RunResult
 
 
 class RunRecorder:

@@ -16,7 +16,7 @@ holds the command for one control period (1 ms).
 
 Examples
 --------
->>> from toc_ros.core.model import load_model
+>>> from toc_ros.core.model.model import load_model
 >>> model = load_model()
 >>> plant = Plant(model, level="ideal", mode="torque")
 >>> m = plant.reset(model.path.joint([0.0])[0])
@@ -32,17 +32,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config
+from ..config import DRIVE_MODES, PLANT_LEVELS, Config, check_choice
+from ..errors import InputError
+from ..model.friction import LinearFriction
 from .driver import CurrentDrive, Driver, check_timing
 from .encoder import Encoder
-from .errors import ConfigError, InputError
-from .friction import LinearFriction
 from .joint_friction import JointFriction
 from .mechanics import ArmIntegrator
 from .motor import Motor
-
-LEVELS = ("ideal", "friction", "full")
-MODES = ("velocity", "torque")
 
 
 @dataclass(slots=True)
@@ -86,10 +83,8 @@ class Plant:
         cfg = config if config is not None else model.config
         level = cfg.plant.level if level is None else level
         mode = cfg.plant.mode if mode is None else mode
-        if level not in LEVELS:
-            raise ConfigError(f"plant.level: expected one of {', '.join(LEVELS)}, got {level!r}")
-        if mode not in MODES:
-            raise ConfigError(f"plant.mode: expected one of {', '.join(MODES)}, got {mode!r}")
+        check_choice("plant.level", level, PLANT_LEVELS)
+        check_choice("plant.mode", mode, DRIVE_MODES)
         self.model = model
         self.config = cfg
         self.level = level

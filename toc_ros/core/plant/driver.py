@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import math
 
-from .config import DriverConfig, MotorConfig
+from ..config import DriverConfig, MotorConfig
+from ..errors import ConfigError
 from .encoder import Encoder, VelocityEstimator
-from .errors import ConfigError
 from .motor import Motor
 
 _SQ3 = math.sqrt(3.0)

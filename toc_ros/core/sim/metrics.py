@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .trajectory import Trajectory
+from ..trajectory import Trajectory
 
 MAX_LAG_S = 0.05  # delays searched when aligning actual and target torques
 SMOOTH_SAMPLES = 5  # centred moving mean of the applied torque (samples)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ConfigError, InputError
+from ..errors import ConfigError, InputError
 
 
 class ReferenceFollower:
@@ -34,7 +34,7 @@ class ReferenceFollower:
 
     Examples
     --------
-    >>> from toc_ros.core.controller import PDController, PDGains
+    >>> from toc_ros.core.control.controller import PDController, PDGains
     >>> pd = PDController(PDGains([100.0, 100.0], [0.0, 0.0], [np.inf, np.inf]), 1e-3)
     >>> f = ReferenceFollower(pd, start_tolerance=0.01)
     >>> y = np.array([[0.0, 0.0], [0.01, 0.0]])

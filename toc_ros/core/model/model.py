@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..config import Config, load_config
 from .arm import FiveBarArm
-from .config import Config, load_config
 from .path import TipPath
 
 

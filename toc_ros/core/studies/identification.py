@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .errors import InputError
-from .friction import LinearFriction
-from .plant import Plant
+from ..errors import InputError
+from ..model.friction import LinearFriction
+from ..plant.plant import Plant
 
 log = logging.getLogger(__name__)
 

@@ -29,8 +29,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from .model import build_model
-from .trajectory import Trajectory
+from ..control.preshaper import DriverGains
+from ..model.model import build_model
+from ..sim.metrics import evaluate
+from ..sim.runner import simulate
+from ..trajectory import Trajectory
 
 MAX_OVERSHOOT = 0.05  # step overshoot allowed for "well damped"
 MAX_REST_TORQUE_RMS = 0.5  # N m: torque oscillation at rest above this is a limit cycle
@@ -88,8 +91,6 @@ def step_test(model, level: str = "full", amplitude: float = 0.002, duration: fl
     Returns the overshoot per joint (fraction of the settled step), the 2% settling time and
     the torque rms over the last 40% of the run (a limit cycle at rest shows there).
     """
-    from .runner import simulate
-
     period = model.config.controller.period
     n = int(round(duration / period)) + 1
     th0 = model.path.joint([0.5 * model.path.length])[0]
@@ -131,10 +132,6 @@ def sweep(model, omegas, zeta: float = 0.8, derivative_filter: float | None = No
           trajectory: Trajectory | None = None, progress=None) -> list[dict]:
     """One row per ω: gains, the sampled loop's pole damping, the step test, and (when a
     trajectory is given) the mean tip tracking error of the plain PD on it."""
-    from .metrics import evaluate
-    from .preshaper import DriverGains
-    from .runner import simulate
-
     drv = DriverGains.from_config(model.config)
     J = joint_inertia(model)
     tau_d = model.config.controller.derivative_filter if derivative_filter is None else derivative_filter

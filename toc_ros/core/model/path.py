@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
+from ..config import PathConfig
+from ..errors import KinematicsError, PathError
 from .arm import FiveBarArm
-from .config import PathConfig
-from .errors import KinematicsError, PathError
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import ArmConfig
-from .errors import KinematicsError
+from ..config import ArmConfig
+from ..errors import KinematicsError
 
 _TINY = 1e-12
 

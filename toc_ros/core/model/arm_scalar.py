@@ -14,8 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..errors import KinematicsError
 from .arm import FiveBarArm
-from .errors import KinematicsError
 
 _TINY = 1e-12
 

@@ -21,10 +21,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import Config, JointFrictionConfig, StictionDirection
+from ..config import PLANT_LEVELS, Config, JointFrictionConfig, StictionDirection
 from .identification import Estimate, Record, SquareWaveSettings, estimate, run_square_wave
 
-LEVELS = ("ideal", "friction", "full")
 # models of the full plant: name -> (plant level, change of the true friction)
 MODELS = {"rigid": ("ideal", None), "motor": ("full", "none"), "motor_stiction": ("full", "stiction"),
           "friction_lines": ("friction", None)}
@@ -74,12 +73,12 @@ def open_loop(model, config: Config | None = None, settings: SquareWaveSettings 
     """Run the square wave on each plant level and each model of the full plant."""
     settings = settings if settings is not None else SquareWaveSettings()
     cfg = config if config is not None else model.config
-    names = list(LEVELS) + [m for m in MODELS if m not in ("rigid", "friction_lines")]
+    names = list(PLANT_LEVELS) + [m for m in MODELS if m not in ("rigid", "friction_lines")]
     res = OpenLoopResult(settings)
     total = 2 * len(names)
     done = 0
     for name in names:
-        level, change = (name, None) if name in LEVELS else MODELS[name]
+        level, change = (name, None) if name in PLANT_LEVELS else MODELS[name]
         variant = _friction_variant(cfg, change)
         res.runs[name] = []
         for j in range(2):
@@ -100,7 +99,7 @@ def summarise(res: OpenLoopResult) -> dict:
     s = res.settings
     out = {"amplitude_nm": s.amplitude, "period_s": s.period, "cycles": s.cycles, "levels": {},
            "models_vs_full": {}}
-    for level in LEVELS:
+    for level in PLANT_LEVELS:
         per = {}
         for j in range(2):
             run, nominal = res.runs[level][j], res.runs["ideal"][j]

@@ -21,8 +21,8 @@ from __future__ import annotations
 import logging
 from math import exp
 
-from .arm import FiveBarArm
-from .arm_scalar import ScalarArm
+from ..model.arm import FiveBarArm
+from ..model.arm_scalar import ScalarArm
 from .joint_friction import JointFriction
 
 log = logging.getLogger(__name__)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import FrictionConfig
+from ..config import FrictionConfig
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import JointFrictionConfig
-from .friction import LinearFriction
+from ..config import JointFrictionConfig
+from ..model.friction import LinearFriction
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from .config import EncoderConfig
+from ..config import EncoderConfig
 
 
 class Encoder:

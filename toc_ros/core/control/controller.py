@@ -22,9 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
-from .errors import ConfigError, InputError
-
-MODES = ("velocity", "torque")
+from ..config import DRIVE_MODES, check_choice
+from ..errors import ConfigError, InputError
 
 
 @dataclass(frozen=True)
@@ -60,7 +59,7 @@ class PDGains:
     @classmethod
     def from_config(cls, cfg, mode: str | None = None) -> PDGains:
         """Gains for `mode` (default `cfg.mode`) from a `ControllerConfig`."""
-        mode = _check_mode(mode or cfg.mode)
+        mode = check_choice("controller.mode", mode or cfg.mode, DRIVE_MODES)
         if mode == "velocity":
             return cls(np.array(cfg.kp), np.array(cfg.kv), np.array(cfg.command_limit),
                        cfg.derivative_filter)
@@ -70,12 +69,6 @@ class PDGains:
     def filter_coefficient(self, period: float) -> float:
         """a = τ_d / (τ_d + T): the derivative filter's pole."""
         return self.derivative_filter / (self.derivative_filter + period)
-
-
-def _check_mode(mode: str) -> str:
-    if mode not in MODES:
-        raise ConfigError(f"controller.mode: expected one of {', '.join(MODES)}, got {mode!r}")
-    return mode
 
 
 class PDController:
@@ -102,7 +95,7 @@ class PDController:
             raise ConfigError(f"controller.period: expected a positive time in s, got {period!r}")
         self.gains = gains
         self.period = float(period)
-        self.mode = _check_mode(mode)
+        self.mode = check_choice("controller.mode", mode, DRIVE_MODES)
         self._a = gains.filter_coefficient(self.period)
         self._gains = (gains.kp.tolist(), gains.kv.tolist(), gains.limit.tolist())
         self.reset()

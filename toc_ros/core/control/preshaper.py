@@ -31,10 +31,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import lfilter
 
-from .controller import PDGains, _check_mode, invert_pd
-from .errors import ConfigError, InputError
-from .friction import LinearFriction
-from .trajectory import Trajectory
+from ..config import DRIVE_MODES, check_choice
+from ..errors import ConfigError, InputError
+from ..model.friction import LinearFriction
+from ..trajectory import Trajectory
+from .controller import PDGains, invert_pd
 
 log = logging.getLogger(__name__)
 
@@ -173,7 +174,7 @@ class Preshaper:
     def __init__(self, config, driver: DriverGains | None, gains: PDGains, period: float,
                  friction: LinearFriction | None = None, mode: str = "velocity"):
         self.config = config
-        self.mode = _check_mode(mode)
+        self.mode = check_choice("controller.mode", mode, DRIVE_MODES)
         if self.mode == "velocity" and driver is None:
             raise ConfigError("preshaper: velocity mode needs the driver gains (K_va, K_fv, K_t)")
         self.driver = driver

@@ -17,11 +17,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .controller import PDController, PDGains
-from .errors import ConfigError
-from .friction import LinearFriction
-from .preshaper import DriverGains, Preshaper, Reference
-from .trajectory import Trajectory
+from ..config import PLANT_LEVELS
+from ..control.controller import PDController, PDGains
+from ..control.preshaper import DriverGains, Preshaper, Reference
+from ..errors import ConfigError
+from ..model.friction import LinearFriction
+from ..planner import equivalent_trapezoid, plan
+from ..plant.plant import Plant
+from ..trajectory import Trajectory
+from .result import RunResult
 
 log = logging.getLogger(__name__)
 
@@ -32,39 +36,6 @@ MODES = {
     "preshape-friction": dict(friction_compensation=True, feedforward=True, invert_controller=True),
     "trapezoid": dict(friction_compensation=False, feedforward=False, invert_controller=False),
 }
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """Time series of one closed-loop run.
-
-    Sample arrays have n + 1 rows (t_0 .. t_n); interval arrays n rows, row k covering
-    [t_k, t_k+1). Joint arrays have 2 columns.
-
-    t : (n+1,) s
-    theta, theta_dot : true joint state, rad, rad/s (for metrics; the controller never sees it)
-    position, velocity : encoder position and driver velocity estimate, rad, rad/s
-    reference : (n+1, 2) reference y fed to the PD at each tick, rad
-    tip : (n+1, 2) true tip position, m (None when run without a model)
-    command : (n, 2) controller output (velocity mode rad/s, torque mode N m)
-    torque : (n, 2) actual motor torque averaged over the interval, N m
-    saturated : (n, 2) bool, controller or driver limit active
-    motion_time : s, end of the nominal motion
-    meta : mode, plant level, refused commands, wall time of the loop
-    """
-
-    t: np.ndarray
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    reference: np.ndarray
-    tip: np.ndarray
-    command: np.ndarray
-    torque: np.ndarray
-    saturated: np.ndarray
-    motion_time: float
-    meta: dict = field(default_factory=dict)
 
 
 def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, plant, controller,
@@ -148,8 +119,6 @@ def nominal_trajectory(model, mode: str, torque_limit: float | None = None,
 
     Returns the trajectory and the optimal motion time.
     """
-    from .planner import equivalent_trapezoid, plan
-
     limits = model.config.limits
     if torque_limit is not None:
         if not (np.isfinite(torque_limit) and torque_limit > 0):
@@ -205,8 +174,6 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
     `model.config` for the plant only (e.g. encoder quantisation off); `trajectory` skips
     planning.
     """
-    from .plant import Plant
-
     if mode not in MODES:
         raise ConfigError(f"mode: expected one of {', '.join(MODES)}, got {mode!r}")
     cfg = model.config
@@ -229,7 +196,7 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
                       {"plan_friction": bool(plan_friction)})
 
 
-def loop_benchmark(model, levels=("ideal", "friction", "full"), mode: str = "preshape-friction",
+def loop_benchmark(model, levels=PLANT_LEVELS, mode: str = "preshape-friction",
                    repeats: int = 3, progress=None) -> list[dict]:
     """Wall time of the closed loop over the optimal motion (no settling), per plant level.
 
@@ -238,8 +205,6 @@ def loop_benchmark(model, levels=("ideal", "friction", "full"), mode: str = "pre
     fastest are kept. `realtime_factor` = simulated time / median wall time (> 1: faster than
     real time).
     """
-    from .plant import Plant
-
     cfg = model.config
     drive = cfg.controller.mode
     traj, _ = nominal_trajectory(model, mode, period=cfg.controller.period)
