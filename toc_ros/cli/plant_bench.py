@@ -6,29 +6,26 @@ from __future__ import annotations
 import dataclasses
 import gc
 import math
+import os
+import resource
 import statistics
 import time
 
 from ..core.model.model import load_model
 from ..core.plant.plant import Plant
 
-# (level, driver mode, pwm model); the goals: full >= 5x real time, ideal >= 50x
+# (level, driver mode, pwm model)
 CASES = (("ideal", "velocity", "averaged"), ("friction", "velocity", "averaged"),
          ("full", "velocity", "averaged"), ("full", "torque", "averaged"),
          ("full", "velocity", "switching"))
-GOALS = {"ideal": 50.0, "full": 5.0}
 
 
 def _rss_mb() -> float:
     """Resident set size of this process (MB), from /proc (Linux), else the peak."""
     try:
         with open("/proc/self/statm") as fh:
-            import os
-
             return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
     except OSError:
-        import resource
-
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
@@ -65,8 +62,7 @@ def bench_plant(args, progress) -> dict:
         walls = [_run(plant, theta0, mode, steps) for _ in range(max(args.repeats, 1))]
         wall = statistics.median(walls)
         rows.append({"level": level, "mode": mode, "pwm": pwm, "wall_s_per_simulated_s": wall,
-                     "realtime_factor": 1.0 / wall, "step_us": wall / steps * 1e6,
-                     "goal_realtime_factor": GOALS.get(level) if pwm == "averaged" else None})
+                     "realtime_factor": 1.0 / wall, "step_us": wall / steps * 1e6})
     progress("memory: full plant, 60 s simulated")
     plant = Plant(model, level="full", mode="velocity")
     m = plant.reset(theta0)
@@ -81,12 +77,11 @@ def bench_plant(args, progress) -> dict:
     memory = {"samples": samples, "rss_growth_mb_10_to_60_s": samples[-1]["rss_mb"] - samples[0]["rss_mb"],
               "gc_object_growth_10_to_60_s": samples[-1]["gc_objects"] - samples[0]["gc_objects"]}
     table = [f"{'level':<10}{'mode':<10}{'pwm':<11}{'ms per sim s':>13}{'x real time':>13}"
-             f"{'us/step':>9}{'goal':>7}"]
+             f"{'us/step':>9}"]
     for r in rows:
-        goal = f"{r['goal_realtime_factor']:.0f}x" if r["goal_realtime_factor"] else "-"
         table.append(f"{r['level']:<10}{r['mode']:<10}{r['pwm']:<11}"
                      f"{r['wall_s_per_simulated_s'] * 1e3:>13.1f}{r['realtime_factor']:>13.1f}"
-                     f"{r['step_us']:>9.1f}{goal:>7}")
+                     f"{r['step_us']:>9.1f}")
     table.append("memory over 60 s simulated (full plant): " + ", ".join(
         f"{s['simulated_s']:.0f} s: {s['rss_mb']:.1f} MB / {s['gc_objects']} objects" for s in samples))
     table.append(f"growth 10 s -> 60 s: {memory['rss_growth_mb_10_to_60_s']:+.2f} MB RSS, "

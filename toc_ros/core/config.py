@@ -422,7 +422,7 @@ class PlantConfig:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Time-optimal planning along the path (issue 3)."""
+    """Time-optimal planning along the path."""
 
     method: str = spec("ni", doc="ni: phase-plane numerical integration (the paper's); toppra: "
                        "reachability analysis (cross-check; no viscous friction)", choices=("ni", "toppra"))

@@ -1,6 +1,6 @@
 """Speed of the node graph, measured in one run (not a test): `python -m toc_ros.nodes.bench`.
 
-1. The bare rclpy round trip between two processes on this machine: a JointState out, a
+1. The bare rclpy round trip between two processes on the same host: a JointState out, a
    JointState back, each side blocking on its one subscription (the floor of any lock-step
    loop; the best a 1 kHz lock-step loop can do is this rate / 1000 times real time); with
    the messages serialized by `wire` (as the plant and the controller do) and, for

@@ -26,7 +26,7 @@ DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "toc_ros_domains"
 
 
 class DomainClaim:
-    """A ROS_DOMAIN_ID (1..101) no other claimant on this machine holds: a lock file per id,
+    """A ROS_DOMAIN_ID (1..101) no other claimant on this host holds: a lock file per id,
     flock'ed for as long as the claim lives (test sessions and benchmarks running at the same
     time must not hear each other's nodes). Use as a context manager or call release()."""
 

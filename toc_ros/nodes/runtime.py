@@ -1,6 +1,6 @@
 """Node plumbing shared by the five nodes: `main()`, the executor thread, and the direct path.
 
-The 1 kHz path (state -> command -> state) cannot afford rclpy's executor: on this machine a
+The 1 kHz path (state -> command -> state) cannot afford rclpy's executor: on a 2-core host a
 round trip through two `SingleThreadedExecutor`s costs about 0.75 ms, against 0.26 ms when
 each side blocks on an rcl wait set holding just its one subscription. So the looping nodes
 (plant, controller, evaluator) put their hot subscriptions in a `Bypass` callback group,

@@ -2,7 +2,7 @@
 parts of the record topics (plant_state, controller_state) the evaluator reads.
 
 rclpy's conversion between a JointState object and its serialized form costs about 20 µs
-to serialize and 50 µs to deserialize on this machine, more than half of a lock-step round
+to serialize and 50 µs to deserialize on a 2-core host, more than half of a lock-step round
 trip. The message's layout is plain (a stamp, a string, a string sequence, three double
 sequences), so the plant and the controller publish bytes (`Publisher.publish(bytes)`) and take bytes
 (`raw=True` subscriptions) and convert them here with `struct`. The bytes are the standard

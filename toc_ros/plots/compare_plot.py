@@ -3,21 +3,11 @@ geometric error along the path, joint tracking errors. Each takes runner.Simulat
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..core.sim.metrics import error_series, nominal_at, torque_series  # noqa: E402
-from .run_plot import draw_torques  # noqa: E402
-
-
-def _finish(fig, out: str, title: str) -> None:
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+from ..core.sim.metrics import error_series, nominal_at, torque_series
+from .figure import plt, save
+from .run_plot import draw_torques
 
 
 def _motion_end(ax, sim) -> None:
@@ -33,7 +23,7 @@ def plot_torques(model, sim, out: str, title: str) -> None:
         _motion_end(ax, sim)
         ax.set_xlabel("time [s]")
         ax.grid(True, alpha=0.3)
-    _finish(fig, out, title + " (dashed: end of the nominal motion)")
+    save(fig, out, title + " (dashed: end of the nominal motion)")
 
 
 def _along_path(model, sim):
@@ -62,7 +52,7 @@ def plot_tip_speed(model, sims: dict, out: str) -> None:
         more = axd.get_legend_handles_labels()
         ax.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="lower center")
     axes[-1, 0].set_xlabel("s, distance along the path [m]")
-    _finish(fig, out, "Tip speed along the path")
+    save(fig, out, "Tip speed along the path")
 
 
 def plot_joint_errors(model, sims: dict, out: str) -> None:
@@ -79,7 +69,7 @@ def plot_joint_errors(model, sims: dict, out: str) -> None:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
-    _finish(fig, out, "Tracking error per joint (dashed: end of the nominal motion)")
+    save(fig, out, "Tracking error per joint (dashed: end of the nominal motion)")
 
 
 def plot_geometric_error(model, sims: dict, out: str) -> None:
@@ -96,4 +86,4 @@ def plot_geometric_error(model, sims: dict, out: str) -> None:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1, 0].set_xlabel("s, distance along the path [m]")
-    _finish(fig, out, "Geometric error (distance of the tip to the path) over the motion")
+    save(fig, out, "Geometric error (distance of the tip to the path) over the motion")

@@ -3,13 +3,10 @@ the fitted lines, and the paper's eq. 19-20."""
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..core.model.friction import LinearFriction  # noqa: E402
+from ..core.model.friction import LinearFriction
+from .figure import plt, save
 
 
 def plot_friction(ident, out: str) -> None:
@@ -37,7 +34,4 @@ def plot_friction(ident, out: str) -> None:
         ax.axvline(0.0, color="0.6", lw=0.5)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper left", markerscale=4)
-    fig.suptitle("Friction identification: ±5 N m square waves in torque mode", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    save(fig, out, "Friction identification: ±5 N m square waves in torque mode", dpi=120)

@@ -3,10 +3,7 @@ and the models of the full plant."""
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from .figure import plt, save
 
 STYLE = {"ideal": ("k", "nominal (rigid model)"), "friction": ("C2", "friction level (eq. 19-20)"),
          "full": ("C3", "full plant"), "motor": ("C1", "model: motor only (eq. 17-18)"),
@@ -39,7 +36,4 @@ def plot_open_loop(res, out: str) -> None:
         ax.set_xlabel("time [s]")
         ax.legend(fontsize=6, loc="lower left")
         ax.grid(True, alpha=0.3)
-    fig.suptitle("Open loop: ±5 N m square-wave torque commands (torque mode)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    save(fig, out, "Open loop: ±5 N m square-wave torque commands (torque mode)")

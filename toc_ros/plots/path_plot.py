@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .figure import plt, save
 
 
 def plot_path(model, out: str) -> None:
@@ -27,6 +25,4 @@ def plot_path(model, out: str) -> None:
     ax.set_title("Five-bar arm and the default tip path")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    save(fig, out, dpi=120)

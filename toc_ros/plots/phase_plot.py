@@ -3,11 +3,9 @@ points, optionally the equivalent trapezoid; below it the joint torques against 
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .figure import plt, save
 
 _MARKERS = {"tangent": ("^", "C3"), "discontinuity": ("s", "C4"), "singular": ("*", "C5")}
 
@@ -52,6 +50,4 @@ def plot_phase(result, out: str, limits=None, trapezoid=None) -> None:
     axt.set_ylabel("torque [N m]")
     axt.grid(True, alpha=0.3)
     axt.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    save(fig, out, dpi=120)

@@ -3,13 +3,10 @@
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..core.sim.metrics import error_series, nominal_at, torque_series  # noqa: E402
+from ..core.sim.metrics import error_series, nominal_at, torque_series
+from .figure import plt, save
 
 
 def draw_torques(ax, sim, tq: dict, j: int) -> None:
@@ -76,6 +73,4 @@ def plot_run(model, sim, out: str) -> None:
     limit = "" if sim.torque_limit is None else f", plan limits ±{sim.torque_limit:g} N m"
     fig.suptitle(f"{sim.mode} on the {sim.plant_level} plant{limit}, {run.meta['mode']} mode: "
                  f"motion {run.motion_time:.3f} s")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    save(fig, out)

@@ -3,10 +3,7 @@ the motion time, the time-optimal point marked."""
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from .figure import plt, save
 
 
 def plot_sweep(points: list[dict], out: str, torque_limit: float | None = None,
@@ -41,7 +38,4 @@ def plot_sweep(points: list[dict], out: str, torque_limit: float | None = None,
     ax2.set_title("Fig 25: required torque vs motion time", fontsize=9)
     for ax in (ax1, ax2):
         ax.legend(fontsize=8)
-    fig.suptitle("Trapezoidal tip-speed profile at motion times from the optimal up", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    save(fig, out, "Trapezoidal tip-speed profile at motion times from the optimal up")
