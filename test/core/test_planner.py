@@ -19,6 +19,7 @@ from planner_toys import (
 
 from toc_ros.core.errors import InputError, PlanningError
 from toc_ros.core.planner import limit_usage, plan
+from toc_ros.core.planner.sampling import least_overshoot
 
 
 def torque_ratio(model, traj, lim):
@@ -204,8 +205,8 @@ def test_path_with_a_joint_space_cusp_is_refused():
 
 
 def test_end_knot_rounding_inside_the_path_gives_no_empty_cells():
-    # regression: this path's last spline knot came out a few ulps below the path length, the
-    # grid kept it as an interior edge and the integration divided by a zero-length cell
+    # this path's last spline knot lies a few ulps below the path length: kept as an interior
+    # edge it would make a zero-length cell, which the integration would divide by
     from toc_ros.core.config import config_from_dict, load_config, to_dict
     from toc_ros.core.model.model import build_model
 
@@ -218,14 +219,14 @@ def test_end_knot_rounding_inside_the_path_gives_no_empty_cells():
     assert math.isfinite(result.motion_time) and abs(result.trajectory.t[-1] - result.motion_time) < 1e-3
 
 
-# ---------------------------------------------------------------- regressions at dynamic singularities
+# ---------------------------------------------------------------- dynamic singularities and angle wraps
 
 KNOT_ROUNDING_PATH = [[0.5101, 0.2676], [0.5909, 0.4425], [0.4233, 0.4072], [0.1318, 0.3574],
                       [-0.1217, 0.6861]]
 
 
 def _five_bar(waypoints):
-    """The five-bar with the arm of the first calibration (pinned here, whatever the default
+    """The five-bar with a fixed set of link parameters (pinned here, whatever the default
     config holds) on a path through `waypoints`."""
     from toc_ros.core.config import config_from_dict, load_config, to_dict
     from toc_ros.core.model.model import build_model
@@ -240,10 +241,9 @@ def _five_bar(waypoints):
 
 
 def test_singular_switch_points_on_the_five_bar_respect_the_limits():
-    # regression: the sweeps restarted and left the MVC at the node beside s*, where the MVC
-    # lies above the profile and its control (the other joint's limit) is not the profile's;
-    # the trapezoidal steps rang around s* and the sample after it, above the MVC, was moved to
-    # the midpoint of [β, α]: 1.11 x the limit at s = 0.796 m (t = 1.126 s)
+    # a sweep that restarts and leaves the MVC at the node beside s* (where the MVC lies above
+    # the profile and its control, the other joint's limit, is not the profile's) rings around
+    # s*, and a sample above the MVC moved to the midpoint of [β, α] exceeds the limit;
     # the optimum on this path touches the MVC at three dynamic singularities (a_1 = 0 at
     # s = 0.184 and 0.796 m, a_2 = 0 at 0.538 m)
     model = _five_bar(KNOT_ROUNDING_PATH)
@@ -278,8 +278,8 @@ class _WrappedAngles:
 
 
 def test_path_whose_angles_wrap_plans_as_the_unwrapped_one():
-    # regression: between two nodes either side of the wrap the quintic interpolant of θ swept
-    # through a whole turn (the trajectory's θ jumped by 2π)
+    # between two nodes either side of the wrap, an interpolant of the wrapped θ would sweep
+    # through a whole turn (the trajectory's θ would jump by 2π)
     d = np.array([1.0, -2.2])
     line = LinePath(np.array([3.0, 0.3]), d, 1.0)  # joint 1 crosses π at s = 0.14
     lim = limits((-25.0, -10.0), (25.0, 10.0))
@@ -292,9 +292,9 @@ def test_path_whose_angles_wrap_plans_as_the_unwrapped_one():
 
 
 def test_five_bar_path_through_the_angle_wrap_respects_the_limits():
-    # regression: both joint angles cross ±π on this path (the inverse kinematics wraps them);
-    # the samples inside those cells had θ off by up to 2π and the torques recomputed from
-    # them reached 3.46 x the limit
+    # both joint angles cross ±π on this path (the inverse kinematics wraps them); samples
+    # inside those cells must not be off by 2π, which would put the recomputed torques far
+    # beyond the limit
     model = _five_bar([[-0.0201, 0.481], [-0.258, 0.3475], [-0.3469, 0.0896], [-0.4395, -0.167],
                        [-0.3839, -0.4341]])
     res = plan(model, grid_points=1000, sample_period=1e-4)
@@ -302,14 +302,12 @@ def test_five_bar_path_through_the_angle_wrap_respects_the_limits():
 
 
 def test_samples_above_the_mvc_take_the_least_overshoot():
-    from toc_ros.core.planner.sampling import _least_overshoot
-
     rng = np.random.default_rng(3)
     tmin, tmax = np.array([-10.0, -8.0]), np.array([12.0, 10.0])
     a = rng.normal(size=(200, 2)) * np.array([[1e-3, 3.0]])  # joint 1 near a dynamic singularity
     torque = rng.uniform(-12.0, 12.0, size=(200, 2))
     u0 = rng.normal(size=200)
-    u = _least_overshoot(u0, a, torque, tmin, tmax)
+    u = least_overshoot(u0, a, torque, tmin, tmax)
 
     def worst(v):
         tau = torque + a * (v - u0)[..., None] if np.ndim(v) == 1 else torque[:, None] + a[:, None] * (

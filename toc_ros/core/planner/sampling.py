@@ -94,7 +94,7 @@ def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tma
     inside the limits). Returns (s̈, rigid torque, torque, facts): the worst torque / limit
     before, the largest change of s̈ and the number of samples changed. A sample above the
     velocity limit curve (α > β, by the O(h²) of the interpolation) takes the s̈ of least
-    worst torque / limit instead (`_least_overshoot`).
+    worst torque / limit instead (`least_overshoot`).
     """
     bad = np.nonzero(np.any((torque > tmax) | (torque < tmin), axis=1))[0]
     worst = torque[bad] if len(bad) else torque
@@ -108,7 +108,7 @@ def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tma
     above = np.nonzero(alpha > beta)[0]
     if len(above):
         q = bad[above]
-        new[above] = _least_overshoot(sdd[q], a[q], torque[q], tmin, tmax)
+        new[above] = least_overshoot(sdd[q], a[q], torque[q], tmin, tmax)
     info["projection_max_m_s2"] = float(np.max(np.abs(new - sdd[bad])))
     sdd, rigid, torque = sdd.copy(), rigid.copy(), torque.copy()
     delta = (new - sdd[bad])[:, None] * a[bad]
@@ -118,7 +118,7 @@ def project_controls(s, sd, sdd, a, b, c, fp, friction, rigid, torque, tmin, tma
     return sdd, rigid, torque, info
 
 
-def _least_overshoot(u0, a, torque, tmin, tmax):
+def least_overshoot(u0, a, torque, tmin, tmax):
     """s̈ (m,) minimising max_j max(τ_j/τ_max,j, τ_j/τ_min,j) with τ_j = torque_j + a_j (s̈ - u0).
 
     Each joint's ratio is a V in s̈, so the minimum of their maximum lies where two of the
