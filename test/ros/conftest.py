@@ -1,7 +1,7 @@
 """Fixtures of the ROS tests: an isolated domain per test, in-process probe nodes, node processes.
 
 Every test gets a ROS_DOMAIN_ID of its own (claimed with a lock file, so that concurrent
-pytest sessions on this machine do not share one), with
+pytest sessions on the same host do not share one), with
 discovery limited to this machine and ROS_PYTHON_CHECK_FIELDS=1, so that a wrongly typed
 message field fails at once. Node processes are started through `NodeGraph`, whose exit
 stops all of them (process groups, SIGKILL after a grace period) even when the test failed.
@@ -40,7 +40,7 @@ def pytest_collection_modifyitems(items):
 @pytest.fixture
 def domain_id(monkeypatch):
     """A domain of this test's own: a lock file per id keeps concurrent test sessions (and
-    benchmarks) on this machine apart."""
+    benchmarks) on the same host apart."""
     claim = DomainClaim(os.getpid() * 7 + next(_domains))
     d = claim.id
     monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
