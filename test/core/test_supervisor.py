@@ -108,10 +108,15 @@ def test_a_refused_reference_leaves_the_running_one_going():
         sup.on_state(ns(k), y[k], REST, k * T)
     far = ramp(50, start=(1.0, 1.0))
     sup.on_reference(*far, 0.01)
-    assert "rejected reference_trajectory: first point" in sup.on_state(ns(3), y[3], REST, 0.011).logs[0][1]
     p = y[3] - [0.001, 0.0]
+    out = sup.on_state(ns(3), p, REST, 0.011)
+    assert "rejected reference_trajectory: first point" in out.logs[0][1]
+    # the state it was refused on is answered all the same (lock-step: the plant waits on it),
+    # from the running reference's sample 3, and the next from sample 4
+    (c,) = out.commands
+    np.testing.assert_allclose(c.value, KP * (y[3] - p), rtol=1e-12)
     (c,) = sup.on_state(ns(4), p, REST, 0.012).commands
-    np.testing.assert_allclose(c.value, KP * (y[3] - p), rtol=1e-12)  # still the first one, sample 3
+    np.testing.assert_allclose(c.value, KP * (y[4] - p), rtol=1e-12)
     assert sup.counts["started"] == 1
 
 

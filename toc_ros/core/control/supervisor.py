@@ -284,8 +284,8 @@ class ControlSupervisor:
         if st.ns == self.answered_ns:
             self._send(st.ns, self.last_command)
             return
-        if self.pending is not None and not self._try_start(st, now):
-            return
+        if self.pending is not None:
+            self._try_start(st, now)  # refused or waiting: a running reference carries on
         if self.ref is None:
             return
         self._control(st)
