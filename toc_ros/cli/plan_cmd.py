@@ -10,9 +10,9 @@ import yaml
 from ..core.columns import write_columns
 from ..core.config import LimitsConfig, build
 from ..core.errors import ConfigError
-from ..core.model.friction import LinearFriction
 from ..core.model.model import load_model
 from ..core.planner import METHODS, equivalent_trapezoid, limit_usage, plan
+from ..core.sim.runner import nominal_plan
 from .main import add_common, print_json
 
 
@@ -68,16 +68,9 @@ def plan_from_args(args):
     cfg = model.config.planner
     limits = limits_from_args(model, args)
     aware = cfg.friction_aware if args.friction_aware is None else args.friction_aware
-    friction = None
-    if aware:
-        if model.config.friction is None:
-            raise ConfigError("--friction-aware: the config has no friction section (eq. 19-20 lines)")
-        friction = LinearFriction.from_config(model.config.friction)
-    method = args.method or cfg.method
-    grid = args.grid if args.grid is not None else cfg.grid_points
-    result = plan(model, limits=limits, method=method, grid_points=grid, friction=friction,
-                  sample_period=cfg.sample_period)
-    return model, limits, friction, result
+    nominal = nominal_plan(model, limits=limits, method=args.method, grid_points=args.grid,
+                           friction_aware=aware, period=cfg.sample_period)
+    return model, limits, nominal.friction, nominal.result
 
 
 def summary(model, limits, friction, result) -> dict:

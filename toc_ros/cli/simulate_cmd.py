@@ -7,12 +7,11 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from ..core.columns import write_columns
 from ..core.config import DRIVE_MODES, PLANT_LEVELS
 from ..core.errors import ConfigError
 from ..core.model.friction import LinearFriction
 from ..core.model.model import load_model
-from ..core.sim.metrics import error_series, evaluate, nominal_at, torque_series
+from ..core.sim.report import summary, write_run_csv
 from ..core.sim.runner import MODES, loop_benchmark, simulate
 from .main import add_common, print_json
 
@@ -69,41 +68,16 @@ def unquantised(config):
     return replace(config, encoder=replace(config.encoder, counts_per_rev=2**50, divider=1))
 
 
-def result_dict(sim, metrics, quantised: bool) -> dict:
-    out = dict(metrics)
-    out.update({"mode": sim.mode, "plant": sim.plant_level, "torque_limit_nm": sim.torque_limit,
-                "drive": sim.run.meta["mode"], "quantisation": quantised,
-                "optimal_motion_time_s": sim.plan_motion_time,
-                "plan_friction": bool(sim.meta.get("plan_friction", False)),
-                "refused_commands": sim.run.meta["refused_commands"],
-                "samples_beyond_command_limit": sim.reference.meta["samples_beyond_limit"],
-                "loop_wall_time_s": sim.run.meta["loop_wall_time_s"]})
-    return out
-
-
-def write_csv(path: str, model, sim) -> None:
-    """Time series, one row per control period (interval quantities over [t, t + T))."""
-    run, traj = sim.run, sim.trajectory
-    err = error_series(model, traj, run)
-    tq = torque_series(model, traj, run, sim.reference)
-    n = len(run.command)
-    theta_d = nominal_at(traj, run.t[:n])
-    cols = {"t_s": run.t[:n]}
-    for j in range(2):
-        cols[f"reference{j + 1}_rad"] = run.reference[:n, j]
-        cols[f"nominal{j + 1}_rad"] = theta_d[:, j]
-        cols[f"theta{j + 1}_rad"] = run.theta[:n, j]
-        cols[f"encoder{j + 1}_rad"] = run.position[:n, j]
-        cols[f"command{j + 1}"] = run.command[:, j]
-        cols[f"nominal_torque{j + 1}_nm"] = tq["nominal"][:, j]
-        cols[f"target_torque{j + 1}_nm"] = tq["target"][:, j]
-        cols[f"motor_torque{j + 1}_nm"] = tq["motor"][:, j]
-        cols[f"torque_difference{j + 1}_nm"] = tq["motor"][:, j] - tq["target"][:, j]
-        cols[f"applied_torque{j + 1}_nm"] = tq["applied"][:, j]
-        cols[f"saturated{j + 1}"] = run.saturated[:, j].astype(int)
-    cols["tracking_error_mm"] = 1e3 * err["tracking_error"][:n]
-    cols["geometric_error_mm"] = 1e3 * err["geometric_error"][:n]
-    write_columns(path, cols)
+def result_dict(model, sim, quantised: bool) -> dict:
+    """The `--json` summary of a simulation (`core.sim.report.summary`); `sim.torque_limit`
+    set to the limit planned with."""
+    return summary(model, sim.trajectory, sim.run, sim.reference.T_d, mode=sim.mode, plant=sim.plant_level,
+                   torque_limit=sim.torque_limit, drive=sim.run.meta["mode"], quantisation=quantised,
+                   loop_wall_time=sim.run.meta["loop_wall_time_s"],
+                   optimal_motion_time_s=sim.plan_motion_time,
+                   plan_friction=bool(sim.meta.get("plan_friction", False)),
+                   refused_commands=sim.run.meta["refused_commands"],
+                   samples_beyond_command_limit=sim.reference.meta["samples_beyond_limit"])
 
 
 def run(args) -> int:
@@ -114,12 +88,11 @@ def run(args) -> int:
     plant_config = unquantised(cfg) if args.no_quantisation else None
     sim = simulate(model, args.mode, level, args.torque_limit, args.motion_time, args.settle, friction,
                    args.drive, plant_config, plan_friction=args.plan_friction)
-    metrics = evaluate(model, sim.trajectory, sim.run, sim.reference)
     if sim.torque_limit is None:
         sim = replace(sim, torque_limit=float(max(cfg.limits.torque_max)))
-    info = result_dict(sim, metrics, not args.no_quantisation)
+    info = result_dict(model, sim, not args.no_quantisation)
     if args.csv:
-        write_csv(args.csv, model, sim)
+        write_run_csv(args.csv, model, sim.trajectory, sim.run, sim.reference.T_d)
         info["csv"] = args.csv
     if args.plot:
         from ..plots.run_plot import plot_run

@@ -9,7 +9,7 @@ import numpy as np
 from ..core.config import PLANT_LEVELS
 from ..core.errors import ConfigError
 from ..core.model.model import load_model
-from ..core.sim.runner import nominal_trajectory
+from ..core.sim.runner import nominal_plan
 from ..core.studies import tuning
 from .main import add_common, print_json
 
@@ -47,7 +47,7 @@ def run(args) -> int:
         raise ConfigError(f"--zeta: expected a positive damping ratio, got {args.zeta!r}")
     model = load_model(args.config)
 
-    traj, _ = nominal_trajectory(model, "pd", period=model.config.controller.period)
+    traj = nominal_plan(model).trajectory
 
     def progress(row):
         print(f"  ω = {row['omega_rad_s']:.0f} rad/s done", file=sys.stderr, flush=True)

@@ -2,7 +2,7 @@
 
 A case is one job (a plan, a closed-loop run, the friction identification, the trapezoid
 sweep); `steps()` splits it into the steps the runner times and reports (the sweep gives one
-step per motion time). Cases only call the public core functions (`plan`, `simulate`,
+step per motion time). Cases only call the public core functions (`nominal_plan`, `simulate`,
 `evaluate`, `identify_friction`, ...); the numbers of the table are read from what they keep
 in `Results`.
 """
@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.errors import InputError
-from ..core.planner import plan
 from ..core.sim.metrics import evaluate
-from ..core.sim.runner import simulate
+from ..core.sim.runner import nominal_plan, simulate
 from ..core.studies.identification import identify_friction
 from ..core.studies.openloop import open_loop
 
@@ -129,9 +128,7 @@ def limits_at(model, torque: float):
 def plan_case(key: str, attr: str) -> Case:
     def run(ctx: Context) -> str:
         limit = getattr(ctx.settings, attr)
-        cfg = ctx.model.config.planner
-        result = plan(ctx.model, limits=limits_at(ctx.model, limit), method=cfg.method,
-                      grid_points=cfg.grid_points, sample_period=ctx.model.config.controller.period)
+        result = nominal_plan(ctx.model, torque_limit=limit).result
         ctx.results.plans[key] = result
         return f"T = {result.motion_time:.4f} s"
 

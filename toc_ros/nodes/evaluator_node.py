@@ -8,8 +8,8 @@ reference is the reference sample due at it, and the controller's limit is taken
 where the command sits at ±`controller.command_limit` (`torque_limit` in torque mode),
 where the PD's clip puts it.
 The records go into a `core.sim.recorder.RunRecorder`, and when the reference (settle time
-included) is covered, the run is scored with `core.sim.metrics.evaluate`, the function behind
-`toc-ros simulate --json`.
+included) is covered, the run is scored and written by `core.sim.report` (`summary`,
+`write_run_csv`), the functions behind `toc-ros simulate --json` and `--csv`.
 
 Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
 error, both m; z = time since the start, s) every `live_period` s of simulated time. At the
@@ -27,7 +27,6 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -35,12 +34,11 @@ from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.columns import write_columns
 from ..core.config import spec
 from ..core.control.controller import PDGains
 from ..core.errors import TocError
 from ..core.model.model import build_model
-from ..core.sim import metrics
+from ..core.sim import metrics, report
 from ..core.sim.recorder import RunRecorder
 from . import convert, runtime, topics
 from .convert import msg_to_trajectory, read_record, read_trajectory, stamp
@@ -224,18 +222,17 @@ class EvaluatorNode(runtime.GraphNode):
         wall = time.monotonic() - self.wall
         s = self.params.settings
         plan, reference = self.scored
+        cfg = self.params.config
         try:
             run = rec.result(self.model, plan.duration, lockstep=s.timing == "lockstep")
-            ref = SimpleNamespace(T_d=reference.effort)  # metrics.evaluate reads T_d only
-            out = metrics.evaluate(self.model, plan, run, ref)
+            out = report.summary(self.model, plan, run, reference.effort, mode=s.mode_label or None,
+                                 plant=cfg.plant.level, torque_limit=max(cfg.limits.torque_max),
+                                 drive=cfg.controller.mode, quantisation=True, loop_wall_time=wall,
+                                 timing=s.timing)
         except TocError as exc:
             self.get_logger().error(f"motion not scored: {exc}")
             return
-        cfg = self.params.config
-        out.update({"mode": s.mode_label or None, "plant": cfg.plant.level,
-                    "torque_limit_nm": float(max(cfg.limits.torque_max)), "drive": cfg.controller.mode,
-                    "quantisation": True, "timing": s.timing, "loop_wall_time_s": wall,
-                    "real_time_factor": out["simulated_time_s"] / wall if wall > 0 else None,
+        out.update({"real_time_factor": out["simulated_time_s"] / wall if wall > 0 else None,
                     "samples": run.meta["samples"], "source": "ros"})
         plant, ctrl = self.reports.get("plant", {}), self.reports.get("controller", {})
         if "refused_commands" in plant:
@@ -261,31 +258,13 @@ class EvaluatorNode(runtime.GraphNode):
     def _write(self, out_dir: Path, summary: dict, run, plan, target) -> None:
         try:
             out_dir.mkdir(parents=True, exist_ok=True)
-            write_csv(out_dir / "run.csv", self.model, plan, run, target)
+            # the records carry no encoder readings: the run's positions are the true state
+            report.write_run_csv(out_dir / "run.csv", self.model, plan, run, target, encoder=False)
             tmp = out_dir / ".summary.json.tmp"
             tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
             os.replace(tmp, out_dir / "summary.json")  # appears whole, for whoever waits on it
         except OSError as exc:
             self.get_logger().error(f"cannot write to output_dir {str(out_dir)!r}: {exc}")
-
-
-def write_csv(path: Path, model, plan, run, target) -> None:
-    """The run as CSV: per tick the time, reference, true position, command, target and motor
-    torque, limit flags, and the tip errors (mm)."""
-    err = metrics.error_series(model, plan, run)
-    n = len(run.command)
-    idx = np.minimum(np.arange(n), len(target) - 1)
-    cols = {"t_s": run.t[:n]}
-    for j in range(2):
-        cols[f"reference{j + 1}_rad"] = run.reference[:n, j]
-        cols[f"theta{j + 1}_rad"] = run.theta[:n, j]
-        cols[f"command{j + 1}"] = run.command[:, j]
-        cols[f"target_torque{j + 1}_nm"] = target[idx, j]
-        cols[f"motor_torque{j + 1}_nm"] = run.torque[:, j]
-        cols[f"saturated{j + 1}"] = run.saturated[:, j].astype(int)
-    cols["tracking_error_mm"] = 1e3 * err["tracking_error"][:n]
-    cols["geometric_error_mm"] = 1e3 * err["geometric_error"][:n]
-    write_columns(path, cols)
 
 
 def main(args=None) -> int:

@@ -1,7 +1,7 @@
 """planner: plans the motion along the configured path and publishes it on planned_trajectory.
 
-The time-optimal plan (`core.planner.plan`) or the equivalent trapezoid
-(`core.planner.equivalent_trapezoid`), as `toc-ros simulate` makes them. A change of a
+The time-optimal plan or the equivalent trapezoid, made by `core.sim.runner.nominal_plan` as
+for `toc-ros simulate` (a friction-aware plan needs the config's friction section). A change of a
 planning parameter (torque limits, method, grid, friction-aware, profile, config_file) is
 planned before it is accepted: an infeasible one is refused with the planner's reason and
 the last plan stays published. `~/replan` (std_srvs/Trigger) plans again and republishes.
@@ -17,9 +17,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.config import spec
 from ..core.errors import TocError
-from ..core.model.friction import LinearFriction
 from ..core.model.model import build_model
-from ..core.planner import equivalent_trapezoid, plan
+from ..core.sim.runner import nominal_plan
 from . import runtime, topics
 from .convert import trajectory_to_msg
 from .params import NodeParameters
@@ -47,21 +46,15 @@ class Plan:
 
 
 def make_plan(model, config, settings: PlannerSettings) -> Plan:
-    """Plan with the node's parameters: the same calls as `runner.nominal_trajectory`."""
-    period = config.controller.period
-    friction = None
-    if settings.friction_aware:
-        friction = LinearFriction.from_config(config.friction) if config.friction else LinearFriction.paper()
-    model = replace(model, config=config)
-    result = plan(model, limits=config.limits, method=settings.method, grid_points=settings.grid_points,
-                  friction=friction, sample_period=period)
-    t_opt = float(result.motion_time)
-    if settings.profile == "optimal":
-        return Plan(result.trajectory, t_opt, t_opt,
-                    f"time-optimal {t_opt:.4f} s ({settings.method}, {result.grid_points} grid points, "
-                    f"{1e3 * result.solve_time_s:.1f} ms)")
-    t = settings.motion_time or t_opt
-    traj = equivalent_trapezoid(model, t, accel=settings.trapezoid_accel, sample_period=period)
+    """Plan with the node's parameters through `runner.nominal_plan`, as `toc-ros simulate` does."""
+    n = nominal_plan(replace(model, config=config), settings.profile, method=settings.method,
+                     grid_points=settings.grid_points, friction_aware=settings.friction_aware,
+                     trapezoid_accel=settings.trapezoid_accel, motion_time=settings.motion_time or None)
+    t_opt, traj = n.optimal_time, n.trajectory
+    if n.profile == "optimal":
+        r = n.result
+        return Plan(traj, t_opt, t_opt, f"time-optimal {t_opt:.4f} s ({r.method}, {r.grid_points} grid "
+                    f"points, {1e3 * r.solve_time_s:.1f} ms)")
     return Plan(traj, traj.duration, t_opt, f"trapezoid {traj.duration:.4f} s at "
                 f"{settings.trapezoid_accel:g} m/s^2 (optimal {t_opt:.4f} s)")
 

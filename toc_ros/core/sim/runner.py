@@ -2,11 +2,14 @@
 
 At tick k (t_k = k T) the controller reads the encoder position of the plant's measurement
 at t_k and the reference y_k, and its command is held by the plant over [t_k, t_k+1); the
-plant returns the measurement at t_k+1. Nothing depends on wall time or random state, so two
+plant returns the measurement at t_k+1. The ticks go through `control.follower.ReferenceFollower`,
+as the controller node's do. Nothing depends on wall time or random state, so two
 runs with the same inputs give identical arrays.
 
-`simulate` is the whole offline pipeline behind `toc-ros simulate`: plan (or the equivalent
-trapezoid), preshape according to the mode, run, and keep everything for the metrics.
+`nominal_plan` is the one way a nominal motion is planned (time-optimal or the equivalent
+trapezoid), for `toc-ros simulate`, the planner node and the other commands. `simulate` is the
+whole offline pipeline behind `toc-ros simulate`: plan, preshape according to the mode, run,
+and keep everything for the metrics.
 """
 
 from __future__ import annotations
@@ -19,10 +22,11 @@ import numpy as np
 
 from ..config import PLANT_LEVELS
 from ..control.controller import PDController, PDGains
+from ..control.follower import ReferenceFollower
 from ..control.preshaper import DriverGains, Preshaper, Reference
 from ..errors import ConfigError
 from ..model.friction import LinearFriction
-from ..planner import equivalent_trapezoid, plan
+from ..planner import PlanResult, equivalent_trapezoid, plan
 from ..plant.plant import Plant
 from ..trajectory import Trajectory
 from .result import RunResult
@@ -67,16 +71,18 @@ def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, 
     saturated = np.zeros((n, 2), bool)
     t = np.empty(n + 1)
 
+    # the tolerance only matters to `start_index`; the loop starts the plant at y's first point
+    follower = ReferenceFollower(controller, start_tolerance=np.pi)
     wall = time.perf_counter()
     m = plant.reset(reference.theta_d[0])
-    controller.reset()
+    follower.start(reference.y, 0)  # resets the controller; y is held after its last sample
     for k in range(n + 1):
         t[k] = m.t
         theta[k], theta_dot[k] = m.theta, m.theta_dot
         position[k], velocity[k] = m.position, m.velocity
         if k == n:
             break
-        u = controller.update(y[k], m.position)
+        u = follower.tick(m.position)
         command[k] = u
         m = plant.step(u)
         torque[k] = m.torque
@@ -109,32 +115,81 @@ class Simulation:
     meta: dict = field(default_factory=dict)
 
 
-def nominal_trajectory(model, mode: str, torque_limit: float | None = None,
-                       motion_time: float | None = None, period: float = 1e-3,
-                       trapezoid_accel: float = 8.0,
-                       plan_friction: LinearFriction | None = None) -> tuple[Trajectory, float]:
-    """The time-optimal plan at ±torque_limit (default: the config limits), or for mode
-    "trapezoid" the equivalent trapezoid at `motion_time` (default: the optimal time).
-    `plan_friction` plans with that friction inside the limits (u_d + T_f within them).
+PROFILES = ("optimal", "trapezoid")
 
-    Returns the trajectory and the optimal motion time.
+
+@dataclass(frozen=True)
+class NominalPlan:
+    """A planned nominal motion.
+
+    trajectory : what the loop is to follow (the time-optimal plan, or the trapezoid)
+    optimal_time : s, the time-optimal plan's motion time
+    result : the time-optimal `PlanResult` (method, grid, solve time, phase plane)
+    profile : "optimal" or "trapezoid"
+    limits : the torque limits planned with
+    friction : the friction lines kept inside the limits, None for a rigid-body plan
     """
-    limits = model.config.limits
+
+    trajectory: Trajectory
+    optimal_time: float
+    result: PlanResult
+    profile: str
+    limits: object
+    friction: LinearFriction | None = None
+
+
+def nominal_plan(model, profile: str = "optimal", *, limits=None, torque_limit: float | None = None,
+                 method: str | None = None, grid_points: int | None = None, friction_aware: bool = False,
+                 friction: LinearFriction | None = None, trapezoid_accel: float = 8.0,
+                 motion_time: float | None = None, period: float | None = None) -> NominalPlan:
+    """Plan the nominal motion: the time-optimal plan, or for profile "trapezoid" the
+    equivalent trapezoid at `motion_time` (default: the optimal time).
+
+    Parameters
+    ----------
+    model : Model; its config gives every default
+    profile : "optimal" or "trapezoid"
+    limits : LimitsConfig (default `model.config.limits`); `torque_limit` (N m) replaces it
+        by ±torque_limit on both joints
+    method, grid_points : the planner's (default `model.config.planner`)
+    friction_aware : keep u_d + T_f within the limits, with the lines `friction` (default:
+        the config's friction section); ConfigError when there are none
+    trapezoid_accel : m/s², tip acceleration and deceleration of the trapezoid
+    motion_time : s, the trapezoid's motion time (only with profile "trapezoid")
+    period : s, the trajectory's clock (default `model.config.controller.period`)
+    """
+    cfg = model.config
+    if profile not in PROFILES:
+        raise ConfigError(f"profile: expected one of {', '.join(PROFILES)}, got {profile!r}")
+    if limits is None:
+        limits = cfg.limits
     if torque_limit is not None:
         if not (np.isfinite(torque_limit) and torque_limit > 0):
             raise ConfigError(f"torque_limit: expected a positive torque in N m, got {torque_limit!r}")
         limits = replace(limits, torque_max=(torque_limit,) * 2, torque_min=(-torque_limit,) * 2)
-    if mode != "trapezoid" and motion_time is not None:
-        raise ConfigError("motion_time: only the trapezoid mode takes a motion time (the optimal "
-                          "plan's time follows from the torque limits)")
-    result = plan(model, limits=limits, sample_period=period, friction=plan_friction)
-    if mode != "trapezoid":
-        return result.trajectory, float(result.motion_time)
-    if motion_time is not None and not (np.isfinite(motion_time) and motion_time > 0):
-        raise ConfigError(f"motion_time: expected a positive time in s, got {motion_time!r}")
-    traj = equivalent_trapezoid(model, motion_time or float(result.motion_time), accel=trapezoid_accel,
-                                sample_period=period)
-    return traj, float(result.motion_time)
+    if motion_time is not None:
+        if profile != "trapezoid":
+            raise ConfigError("motion_time: only the trapezoid mode takes a motion time (the optimal "
+                              "plan's time follows from the torque limits)")
+        if not (np.isfinite(motion_time) and motion_time > 0):
+            raise ConfigError(f"motion_time: expected a positive time in s, got {motion_time!r}")
+    lines = None
+    if friction_aware:
+        lines = config_friction(model, friction)
+        if lines is None:
+            raise ConfigError("friction_aware: no friction model to plan with (the config has no "
+                              "`friction` section and no fitted lines were given)")
+    method = method or cfg.planner.method
+    grid_points = cfg.planner.grid_points if grid_points is None else grid_points
+    period = cfg.controller.period if period is None else period
+    result = plan(model, limits=limits, method=method, grid_points=grid_points, friction=lines,
+                  sample_period=period)
+    t_opt = float(result.motion_time)
+    traj = result.trajectory
+    if profile == "trapezoid":
+        traj = equivalent_trapezoid(model, motion_time or t_opt, accel=trapezoid_accel, sample_period=period,
+                                    limits=limits, grid_points=grid_points)
+    return NominalPlan(traj, t_opt, result, profile, limits, lines)
 
 
 def config_friction(model, friction: LinearFriction | None = None) -> LinearFriction | None:
@@ -181,11 +236,11 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
     period = cfg.controller.period
     settle = cfg.runner.settle_time if settle_time is None else float(settle_time)
     friction = config_friction(model, friction)
-    if plan_friction and friction is None:
-        raise ConfigError("plan_friction: no friction model (config `friction` or a fitted file)")
     if trajectory is None:
-        trajectory, t_opt = nominal_trajectory(model, mode, torque_limit, motion_time, period,
-                                               trapezoid_accel, friction if plan_friction else None)
+        nominal = nominal_plan(model, "trapezoid" if mode == "trapezoid" else "optimal",
+                               torque_limit=torque_limit, friction_aware=plan_friction, friction=friction,
+                               trapezoid_accel=trapezoid_accel, motion_time=motion_time, period=period)
+        trajectory, t_opt = nominal.trajectory, nominal.optimal_time
     else:
         t_opt = trajectory.duration
     reference = make_preshaper(model, mode, drive, friction).shape(trajectory, settle)
@@ -207,7 +262,7 @@ def loop_benchmark(model, levels=PLANT_LEVELS, mode: str = "preshape-friction",
     """
     cfg = model.config
     drive = cfg.controller.mode
-    traj, _ = nominal_trajectory(model, mode, period=cfg.controller.period)
+    traj = nominal_plan(model, "trapezoid" if mode == "trapezoid" else "optimal").trajectory
     reference = make_preshaper(model, mode, drive).shape(traj)
     rows = []
     for level in levels:
