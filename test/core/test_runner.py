@@ -1,5 +1,6 @@
-"""Offline closed loop: matches the closed-form linear loop, is deterministic, and on the real
-plant levels the preshaper does what the physics says it should."""
+"""Offline closed loop: matches the closed-form linear loop and a plain tick loop, is
+deterministic, plans through `nominal_plan`, and on the real plant levels the preshaper does
+what the physics says it should."""
 
 from dataclasses import replace
 
@@ -12,8 +13,9 @@ from toc_ros.core.control.controller import PDController, PDGains
 from toc_ros.core.control.preshaper import DriverGains, Preshaper
 from toc_ros.core.errors import ConfigError
 from toc_ros.core.model.model import build_model, load_model
+from toc_ros.core.plant.plant import Plant
 from toc_ros.core.sim.metrics import evaluate
-from toc_ros.core.sim.runner import run_closed_loop, simulate
+from toc_ros.core.sim.runner import make_controller, make_preshaper, nominal_plan, run_closed_loop, simulate
 
 T = 1e-3
 
@@ -41,6 +43,38 @@ def test_runner_matches_the_closed_form_loop():
         np.testing.assert_allclose(run.theta[:-1, j], theta[:-1], rtol=0, atol=1e-11)
         np.testing.assert_allclose(run.command[:, j], u, rtol=0, atol=1e-9)
     assert run.t[-1] == pytest.approx(len(ref) * T)
+
+
+def plain_loop(reference, plant, controller, settle_ticks):
+    """The loop written out: reset both, then per tick update on the encoder position and step;
+    y held at its last sample while settling."""
+    m = plant.reset(reference.theta_d[0])
+    controller.reset()
+    states, commands, saturated = [m], [], []
+    for k in range(len(reference) + settle_ticks):
+        u = np.array(controller.update(reference.y[min(k, len(reference) - 1)], m.position))
+        m = plant.step(u)
+        commands.append(u)
+        saturated.append(np.asarray(m.saturated, bool) | controller.saturated)
+        states.append(m)
+    return states, np.array(commands), np.array(saturated)
+
+
+@pytest.mark.parametrize("level", ["ideal", "full"])
+def test_runner_ticks_exactly_as_a_plain_loop(model, level):
+    traj = along_path(model, accel=4.0, fraction=0.1)
+    ref = make_preshaper(model, "preshape-friction").shape(traj)
+    run = run_closed_loop(model, traj, ref, Plant(model, model.config, level), make_controller(model),
+                          settle_time=0.02)
+    plant = Plant(model, model.config, level)
+    states, commands, saturated = plain_loop(ref, plant, make_controller(model), 20)
+    assert len(run.command) == len(ref) + 20
+    assert np.array_equal(run.command, commands)
+    assert np.array_equal(run.saturated, saturated)
+    for name in ("t", "theta", "theta_dot", "position", "velocity"):
+        assert np.array_equal(getattr(run, name), np.array([getattr(m, name) for m in states])), name
+    assert np.array_equal(run.torque, np.array([m.torque for m in states[1:]]))
+    assert np.array_equal(run.reference[len(ref):], np.repeat(ref.y[-1:], 21, axis=0))
 
 
 def test_two_runs_on_the_full_plant_are_identical(model):
@@ -79,3 +113,35 @@ def test_mismatched_periods_are_refused(model):
                     T).shape(traj)
     with pytest.raises(ConfigError, match="plant period 0.002 s differs"):
         run_closed_loop(None, traj, ref, LinearPlant(period=2e-3), PDController(gains, T))
+
+
+def test_nominal_plan_trapezoid_keeps_the_optimal_time_and_refuses_bad_input(model):
+    opt = nominal_plan(model)
+    trap = nominal_plan(model, "trapezoid", trapezoid_accel=8.0)
+    # the equivalent trapezoid ends within a sample of the optimal time
+    assert trap.optimal_time == opt.optimal_time
+    assert abs(trap.trajectory.duration - opt.trajectory.duration) <= 1e-3
+    assert trap.trajectory.meta["trapezoid"]["accel_m_s2"] == 8.0
+    slow = nominal_plan(model, "trapezoid", motion_time=2.0)
+    assert slow.trajectory.duration == pytest.approx(2.0, abs=1e-3)
+    with pytest.raises(ConfigError, match="only the trapezoid mode takes a motion time"):
+        nominal_plan(model, motion_time=2.0)
+    with pytest.raises(ConfigError, match="profile: expected one of optimal, trapezoid"):
+        nominal_plan(model, "bang-bang")
+    with pytest.raises(ConfigError, match="torque_limit: expected a positive torque"):
+        nominal_plan(model, torque_limit=0.0)
+
+
+def test_friction_aware_plan_needs_friction_lines(model):
+    bare = build_model(replace(model.config, friction=None))
+    with pytest.raises(ConfigError, match="friction_aware: no friction model"):
+        nominal_plan(bare, friction_aware=True)
+    with pytest.raises(ConfigError, match="friction_aware: no friction model"):
+        simulate(bare, "preshape", "ideal", plan_friction=True)
+    aware = nominal_plan(model, friction_aware=True)
+    rigid = nominal_plan(model)
+    # friction eats into the limits: the friction-aware motion is slower
+    assert aware.friction is not None and rigid.friction is None
+    assert aware.optimal_time > rigid.optimal_time
+    tau = aware.trajectory.torque  # u_d + T_f, within ±10 N m up to the planner's projection
+    assert np.abs(tau).max() <= 10.0 * (1 + 1e-6)
