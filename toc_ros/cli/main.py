@@ -2,7 +2,10 @@
 
 Each subcommand lives in its own module exposing `register(subparsers)`, which adds its
 parser and sets `func(args) -> int`. Errors from the core (`TocError`) become a one-line
-reason on stderr and exit status 2, never a traceback.
+reason on stderr and exit status 2, never a traceback. A reader that closes stdout early
+(`toc-ros plan | head`) is not an error: the command stops quietly with status 141, the
+status a shell reports for any tool stopped by SIGPIPE (128 + 13), so that a pipeline under
+`set -o pipefail` sees the same as with `seq 100000 | head`.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 
 from .. import __version__
@@ -45,7 +49,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# exit status when the reader of stdout has gone: 128 + SIGPIPE, as a shell reports it
+EXIT_PIPE_CLOSED = 141
+
+
 def main(argv=None) -> int:
+    try:
+        try:
+            return _run(argv)
+        finally:
+            sys.stdout.flush()  # a closed pipe raises here, not in the interpreter's final flush
+    except BrokenPipeError:
+        # what is still buffered goes nowhere: the interpreter's flush at exit must not raise
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return EXIT_PIPE_CLOSED
+
+
+def _run(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -56,6 +78,8 @@ def main(argv=None) -> int:
     except TocError as exc:
         print(f"toc-ros {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader of stdout has gone: `main` ends quietly
+        raise
     except OSError as exc:
         print(f"toc-ros {args.command}: error: {exc}", file=sys.stderr)
         return 2
