@@ -8,8 +8,12 @@ unit, range or choices, and `read_only` where the node cannot change it while ru
 Nested lists of records (the arm's links, the path's waypoints, friction tables) have no
 ROS parameter type: they come from the YAML file named by the `config_file` parameter.
 
-Parameters are dynamically typed so that ``[10, 10]`` in a params file is accepted for a
-list of floats; `build` does the checking and its message is the refusal reason, both at
+Each parameter is declared with the ROS type of its field (``PARAMETER_DOUBLE``,
+``PARAMETER_DOUBLE_ARRAY``, ...), so `ros2 param describe` shows it and a value of another
+type is refused. An integer where a float is expected is what people write (``10``,
+``[400, 400]``), so it is converted to a float, at start (params file, ``--ros-args -p``)
+and on `set_parameters`; any other type mismatch is refused with a reason naming the
+parameter. `build` then checks the values, and its message is the refusal reason, both at
 start (`NodeParameters` raises ConfigError) and on `set_parameters` (the result carries it).
 """
 
@@ -28,6 +32,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.parameter import Parameter
 
 from ..core.config import Config, build, config_from_dict, load_config, to_dict
 from ..core.errors import ConfigError, TocError
@@ -95,8 +100,7 @@ def describe(leaf: Leaf, read_only: bool) -> ParameterDescriptor:
     if m.get("source") == "paper":
         text += " (the paper's value)"
     d = ParameterDescriptor(name=leaf.name, type=leaf.ros_type, description=text,
-                            additional_constraints="; ".join(limits), read_only=read_only,
-                            dynamic_typing=True)
+                            additional_constraints="; ".join(limits), read_only=read_only)
     lo, hi = m.get("lo"), m.get("hi")
     if leaf.ros_type == ParameterType.PARAMETER_DOUBLE and (lo is not None or hi is not None):
         d.floating_point_range = [FloatingPointRange(from_value=-math.inf if lo is None else float(lo),
@@ -104,6 +108,41 @@ def describe(leaf: Leaf, read_only: bool) -> ParameterDescriptor:
     if leaf.ros_type == ParameterType.PARAMETER_INTEGER and lo is not None and hi is not None:
         d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     return d
+
+
+_EXPECTED = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
+_EXPECTED_ITEMS = {float: "numbers", int: "integers", bool: "true/false values", str: "strings"}
+_ARRAY_TYPES = set(_ARRAYS.values())
+
+
+def _item(kind: type, value):
+    """`value` as a `kind` (an int widened to a float where a float is expected), or None."""
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if kind in (int, float) and isinstance(value, bool):
+        return None
+    return value if isinstance(value, kind) else None
+
+
+def typed(leaf: Leaf, value) -> Parameter:
+    """The parameter `leaf` holding `value`, in the type `leaf` declares.
+
+    Integers become floats where floats are expected (``10`` -> ``10.0``, ``[400, 400]`` ->
+    ``[400.0, 400.0]``). Raises ConfigError naming the parameter for any other type.
+    """
+    value = _plain(value)
+    if leaf.ros_type in _ARRAY_TYPES:
+        if not isinstance(value, list):
+            raise ConfigError(f"{leaf.name}: expected a list, got {value!r}")
+        items = [_item(leaf.scalar, v) for v in value]
+        if any(v is None for v in items):
+            raise ConfigError(f"{leaf.name}: expected a list of {_EXPECTED_ITEMS[leaf.scalar]}, "
+                              f"got {value!r}")
+    else:
+        items = _item(leaf.scalar, value)
+        if items is None:
+            raise ConfigError(f"{leaf.name}: expected {_EXPECTED[leaf.scalar]}, got {value!r}")
+    return Parameter(leaf.name, Parameter.Type(leaf.ros_type), items)
 
 
 def get_path(data: dict, path):
@@ -167,6 +206,8 @@ class NodeParameters:
             description="YAML config with the model and the defaults ('' = the packaged "
                         "config/dda.yaml); parameters below override its values"))
         self.config_file = node.get_parameter("config_file").value or None
+        self._config_file_leaf = Leaf("config_file", ("config_file",), ParameterType.PARAMETER_STRING,
+                                      str, {})
         self._file_config = load_config(self.config_file)
         self.leaves = node_leaves(self.sections, None, include)
         self.setting_leaves = leaves(settings) if settings is not None else []
@@ -176,9 +217,13 @@ class NodeParameters:
             self._declare(leaf, get_path(base, leaf.path))
         for leaf in self.setting_leaves:
             self._declare(leaf, get_path(defaults, leaf.path))
+        self._by_name = {leaf.name: leaf for leaf in
+                         [self._config_file_leaf, *self.leaves, *self.setting_leaves]}
+        self._refused: dict[str, str] = {}
         self.config, self.settings = self._build({})
         if check is not None:
             self.prepared = check(self.config, self.settings)
+        node.add_pre_set_parameters_callback(self._convert)
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._applied)
 
@@ -194,11 +239,45 @@ class NodeParameters:
         return is_read_only(name, self._read_only)
 
     def _declare(self, leaf: Leaf, default) -> None:
-        value = _plain(default)
+        """Declare `leaf` with its start value: the override if there is one, else `default`.
+
+        rclpy would refuse an integer override of a float parameter, so the override is
+        read and converted here and the parameter declared with it (`ignore_override`).
+        rclpy keeps the overrides (params files, ``-p``, `parameter_overrides`) in
+        `Node._parameter_overrides` and offers no public accessor.
+        """
+        override = getattr(self.node, "_parameter_overrides", {}).get(leaf.name)
+        value = default if override is None else override.value
         try:
-            self.node.declare_parameter(leaf.name, value, describe(leaf, self._is_read_only(leaf.name)))
-        except Exception as exc:  # rclpy refuses an override outside the declared range
+            start = typed(leaf, value)
+        except ConfigError as exc:
+            raise ConfigError(f"parameter {exc}") from None
+        try:
+            self.node.declare_parameter(leaf.name, start.value, describe(leaf, self._is_read_only(leaf.name)),
+                                        ignore_override=True)
+        except Exception as exc:  # rclpy refuses a value outside the declared range
             raise ConfigError(f"parameter {leaf.name}: {exc}") from None
+
+    def _convert(self, params) -> list:
+        """Pre-set callback: each value in its parameter's declared type (integers widened).
+
+        A value that cannot be converted is replaced by the parameter's current value and
+        its reason kept, so that `_validate` refuses the whole change with a reason that
+        names the parameter (rclpy's own type check does not name it).
+        """
+        self._refused = {}
+        out = []
+        for p in params:
+            leaf = self._by_name.get(p.name)
+            if leaf is None or p.type_ == Parameter.Type.NOT_SET:
+                out.append(p)
+                continue
+            try:
+                out.append(typed(leaf, p.value))
+            except ConfigError as exc:
+                self._refused[p.name] = str(exc)
+                out.append(self.node.get_parameter(p.name))
+        return out
 
     def _build(self, changes: dict):
         """Config and settings from the current values with `changes` (name -> value) applied."""
@@ -220,6 +299,9 @@ class NodeParameters:
         return _plain(changes[name] if name in changes else self.node.get_parameter(name).value)
 
     def _validate(self, params) -> SetParametersResult:
+        refused, self._refused = self._refused, {}
+        if refused:
+            return SetParametersResult(successful=False, reason="; ".join(refused.values()))
         changes = {p.name: p.value for p in params}
         for name in changes:
             if name != "config_file" and self._is_read_only(name):
