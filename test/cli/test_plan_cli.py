@@ -65,7 +65,9 @@ def test_plan_plot_with_trapezoid(tmp_path, capsys):
 
 def test_trapezoid_json(capsys):
     out = run_json(capsys, ["trapezoid", "--json"])
-    assert out["vlc_crossings"] >= 1
+    # the README's results table (as the paper's Fig 13): the equivalent trapezoid at the
+    # paper's 8 m/s^2 crosses the velocity limit curve twice, going above it and back below
+    assert out["accel_m_s2"] == 8.0 and out["vlc_crossings"] == 2
     assert out["motion_time_s"] == pytest.approx(out["optimal_motion_time_s"])
     assert out["max_torque_ratio"] > 2.0
     slow = run_json(capsys, ["trapezoid", "--json", "--max-speed", "0.3", "--accel", "2"])

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from toc_ros.cli.main import main
+from toc_ros.core.planner import plan
 
 KEYS = ["mean_tracking_error_mm", "max_tracking_error_mm", "mean_geometric_error_mm",
         "max_geometric_error_mm", "motion_time_s", "max_abs_motor_torque_nm", "saturated_fraction",
@@ -41,7 +42,7 @@ def test_preshaping_with_friction_beats_the_plain_pd_on_the_full_plant(capsys, t
     pd = run_json(capsys, "--mode", "pd")
     png, table = tmp_path / "run.png", tmp_path / "run.csv"
     ps = run_json(capsys, "--mode", "preshape-friction", "--plot", str(png), "--csv", str(table))
-    # the paper: 2.16 -> 0.30 mm (7.2x); the issue asks for at least 5x
+    # the paper: 2.16 -> 0.30 mm (7.2x); held to at least 5x, a margin below the paper's factor
     assert ps["mean_tracking_error_mm"] < pd["mean_tracking_error_mm"] / 5
     assert ps["mean_geometric_error_mm"] < pd["mean_geometric_error_mm"] / 5
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -91,12 +92,16 @@ def test_tune_gains_reports_one_row_per_frequency(capsys):
     assert finite(out)
 
 
-def test_bench_loop_reports_each_plant_level(capsys):
+def test_bench_loop_reports_each_plant_level(capsys, model):
     assert main(["bench", "loop", "--repeats", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [r["level"] for r in out["rows"]] == ["ideal", "friction", "full"]
+    # the loop runs one tick per sample of the optimal motion (no settling): samples every
+    # period from t = 0 to the first at or after the motion time T, the end point
+    period = model.config.controller.period
+    ticks = math.ceil(plan(model).motion_time / period) + 1
     for r in out["rows"]:  # figures, not a timing assertion
-        assert r["simulated_time_s"] == pytest.approx(1.174, abs=2e-3)
+        assert r["simulated_time_s"] == pytest.approx(ticks * period, abs=1e-12)
         assert r["realtime_factor"] == pytest.approx(r["simulated_time_s"] / r["wall_time_s"])
 
 

@@ -1,8 +1,8 @@
 """The five nodes in separate processes, lock-step: the run's metrics equal the offline runner's.
 
 Both sides make the same calls in the same order (plan -> preshape -> reset the PD and the
-plant -> update/step per tick), so the numbers agree to rounding; the issue asks for the
-mean tracking error within 1 µm, and the other metrics are held to comparable tolerances.
+plant -> update/step per tick), so the numbers agree to rounding: the mean tracking error
+within 1 µm, and the other metrics to comparable tolerances.
 
 Restarts: the simulation is frozen (SIGSTOP to the plant; lock-step time stops with it)
 while a node is restarted, so that the restart falls inside the motion however slowly the
@@ -11,10 +11,12 @@ undisturbed; a restarted controller rejoins the moving arm and the graph reaches
 final state.
 """
 
+import math
 import signal
 
 import pytest
 
+from toc_ros.core.planner import plan
 from toc_ros.core.sim.metrics import evaluate
 from toc_ros.core.sim.runner import simulate
 from toc_ros.nodes.launch_tools import params
@@ -38,11 +40,22 @@ def offline(model):
     return out
 
 
-def test_lockstep_metrics_equal_the_offline_runner(graph, offline):
+def reference_ticks(model) -> int:
+    """Controller ticks of the default motion: one per reference sample. The plan is sampled
+    every period from t = 0 to the first sample at or after its motion time T (the end point),
+    and the reference adds the settle time at rest."""
+    period = model.config.controller.period
+    moving = math.ceil(plan(model).motion_time / period) + 1
+    return moving + round(model.config.runner.settle_time / period)
+
+
+def test_lockstep_metrics_equal_the_offline_runner(graph, offline, model):
     graph.start_all(graph.write_params(run_params(graph.out)))
     got = graph.summary(timeout=90)
     want = offline["full"]
-    assert got["samples"] == 1475 and got["timing"] == "lockstep"
+    ticks = reference_ticks(model)
+    # a plant sample before the first tick and one after each tick: every one is recorded
+    assert got["samples"] == ticks + 1 and got["timing"] == "lockstep"
     assert abs(got["mean_tracking_error_mm"] - want["mean_tracking_error_mm"]) < 1e-3  # 1 µm
     for k in KEYS_MM:
         assert got[k] == pytest.approx(want[k], abs=1e-6), k
@@ -51,7 +64,7 @@ def test_lockstep_metrics_equal_the_offline_runner(graph, offline):
     assert got["saturated_fraction"] == want["saturated_fraction"]
     assert got["motion_time_s"] == pytest.approx(want["motion_time_s"], abs=1e-12)
     assert got["refused_commands"] == 0
-    assert (graph.out / "run.csv").read_text().count("\n") == 1 + 1474
+    assert (graph.out / "run.csv").read_text().count("\n") == 1 + ticks  # the header, a row per tick
 
 
 def _freeze_mid_motion(graph, probe):

@@ -1,4 +1,10 @@
-"""The recorder node writes an MCAP file that the mcap reader decodes back to what was sent."""
+"""The recorder node writes an MCAP file that the mcap reader decodes back to what was sent.
+
+Every message must arrive: the states go through queues that cannot overflow (the test's
+publisher keeps all of them until the recorder acknowledges them; the recorder's own queue
+holds 10,000), and the recorder is stopped only once it has acknowledged all of them and
+had time to take them from its queue, so the count in the file is exact.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,8 @@ import signal
 import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from rclpy.duration import Duration
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -16,6 +24,9 @@ from toc_ros.nodes import topics
 from toc_ros.nodes.convert import joint_state, trajectory_to_msg
 
 N_STATES = 300
+# reliable, as the loop's joint_states, with a history that holds every state until acknowledged
+ALL_STATES = QoSProfile(depth=N_STATES, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_LAST)
 
 
 def test_recorder_round_trip(graph, probe, tmp_path):
@@ -24,14 +35,16 @@ def test_recorder_round_trip(graph, probe, tmp_path):
     # the plan is latched before the recorder exists: transient local must still deliver it
     planned = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
     planned.publish(trajectory_to_msg(traj))
-    states = probe.publisher(JointState, topics.JOINT_STATES, topics.LOOP)
+    states = probe.publisher(JointState, topics.JOINT_STATES, ALL_STATES)
     graph.start("recorder", ros_args=["-p", f"output:={out}"])
     probe.spin_until(lambda: states.get_subscription_count() >= 1 and planned.get_subscription_count() >= 1,
                      timeout=30, what="the recorder to subscribe")
     names = list(traj.joint_names)
     for k in range(N_STATES):
         states.publish(joint_state(names, k * 1_000_000, position=traj.theta[k], velocity=traj.theta_dot[k]))
-        probe.spin_for(0.001)
+    # every state is in the recorder's queue once acknowledged; its loop takes what is queued
+    # each time it wakes (at least every 20 ms): 0.5 s leaves it 25 of those before the stop
+    assert states.wait_for_all_acked(Duration(seconds=30)), "states not acknowledged by the recorder"
     probe.spin_for(0.5)
     assert graph.stop("recorder", sig=signal.SIGINT) == 0
 
