@@ -1,4 +1,4 @@
-"""The planner on the default arm and path: the issue's numbers (paper §6).
+"""The planner on the default arm and path: the paper's numbers (§6) on our reconstruction.
 
 Torques are recomputed here with the arm's own inverse dynamics from the 1 kHz samples
 (θ, θ̇, θ̈), independently of the planner's interpolated path coefficients.
