@@ -13,6 +13,7 @@ from toc_ros.core.control.supervisor import (
     ControllerSettings,
     ControlSupervisor,
     check_sample_times,
+    integrate_velocities,
 )
 from toc_ros.core.errors import InputError
 
@@ -45,9 +46,9 @@ def texts(out):
 
 
 # a plan of M samples at constant joint speeds W and a reference of N samples shaped from it:
-# y runs LEAD samples ahead of the nominal θ_d (as the preshaper's correction makes it), then
-# the settle time holds the end
-M, N, LEAD = 400, 450, 4
+# y starts at θ_d and runs ahead of it by a lead that grows to LEAD samples over RAMP samples
+# (as the preshaper's correction does from rest), then the settle time holds the end
+M, N, LEAD, RAMP = 400, 450, 4, 50
 W = np.array([0.5, -0.25])  # rad/s: moving (rejoin_speed 0.05)
 THETA0 = np.array([0.3, 0.8])
 
@@ -57,7 +58,8 @@ def shaped():
     theta_d = THETA0 + np.arange(M)[:, None] * T * W
     plan_vel = np.repeat(W[None], M, axis=0)
     nominal = np.concatenate([theta_d, np.repeat(theta_d[-1:], N - M, axis=0)])
-    y = nominal[np.minimum(np.arange(N) + LEAD, N - 1)]
+    lead = LEAD * T * np.clip(np.arange(N) / RAMP, 0.0, 1.0)[:, None] * W * (np.arange(N) < M)[:, None]
+    y = nominal + lead
     ref_vel = np.concatenate([plan_vel, np.zeros((N - M, 2))])
     effort = np.zeros((N, 2))
     return dict(theta_d=theta_d, plan_vel=plan_vel, y=y, ref_vel=ref_vel, effort=effort)
@@ -152,11 +154,12 @@ def test_moving_arm_rejoins_at_the_sample_nearest_by_the_nominal_positions(shape
                           "(rejoined a moving arm)"]
     (c,) = out.commands
     np.testing.assert_allclose(c.value, KP * W * LEAD * T, rtol=1e-9)  # the lead of y over θ_d
-    # a plan that is not the reference's (other velocities) does not time the rejoin: y does
+    # a plan that is not the reference's (other velocities) does not time the rejoin: the
+    # reference's own velocities do, integrated from its first point (here exactly θ_d)
     sup = supervisor()
-    sup.on_plan(shaped["theta_d"], shaped["plan_vel"] * 2, 0.0)
+    sup.on_plan(shaped["theta_d"] + 0.1, shaped["plan_vel"] * 2, 0.0)
     sup.on_reference(shaped["y"], shaped["ref_vel"], shaped["effort"], 0.001)
-    assert sup.on_state(ns(0), p, W, 0.002).started == k0 - LEAD
+    assert sup.on_state(ns(0), p, W, 0.002).started == k0
 
 
 def test_reference_before_the_plan_waits_for_the_plan_then_rejoins(shaped):
@@ -182,9 +185,9 @@ def test_without_a_plan_by_the_deadline_it_decides_without_it(shaped):
     sup.on_reference(shaped["y"], shaped["ref_vel"], shaped["effort"], 10.0)
     assert sup.on_state(ns(0), p, W, 10.0 + PLAN_WAIT - 0.01).commands == []
     out = sup.on_state(ns(0), p, W, 10.0 + PLAN_WAIT + 0.01)  # the resend after the deadline
-    assert out.started == k0 - LEAD  # nearest by y, the only positions it has
+    assert out.started == k0  # by the reference's velocities integrated from its first point
     (c,) = out.commands
-    assert np.array_equal(c.value, [0.0, 0.0])  # y[k0 - LEAD] is where the arm is
+    np.testing.assert_allclose(c.value, KP * W * LEAD * T, rtol=1e-9)
 
 
 def test_arm_at_rest_does_not_wait_for_a_plan():
@@ -321,3 +324,11 @@ def test_bad_states_are_counted_and_said_now_and_then():
     assert sum(said) == 5 + 2  # the first five, the 1000th and the 2000th
     assert sup.counts["bad_states"] == 2000
     assert sup.last_reason == "dropped joint_states: position: expected 2 values (2000 so far)"
+
+
+def test_integrated_velocities_are_exact_for_piecewise_linear_speed():
+    t = np.arange(101) * T
+    v = np.column_stack([3.0 * t, np.full_like(t, -0.5)])  # θ = 1.5 t², -0.5 t
+    theta = integrate_velocities([0.2, 0.1], v, T)
+    np.testing.assert_allclose(theta[:, 0], 0.2 + 1.5 * t**2, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(theta[:, 1], 0.1 - 0.5 * t, rtol=0, atol=1e-15)

@@ -16,7 +16,8 @@ Timing (`timing`, read-only):
   the reference (settle time included) is done it stops answering; the arm stays at the
   final state. A restarted controller rejoins a moving arm at the sample whose nominal
   position (from planned_trajectory) is nearest the arm; if the reference comes first, it
-  waits for the plan (up to `supervisor.PLAN_WAIT`, 1 s of wall time) before it answers.
+  waits for the plan (up to `supervisor.PLAN_WAIT`, 1 s of wall time) before it answers;
+  without it, the reference's own velocities integrated from its first point time the rejoin.
 - ``realtime``: a wall-clock loop at the control period; each tick takes the newest state,
   sends a command (zero while idle), and its period jitter and overruns since the current
   reference started go to /diagnostics.

@@ -11,7 +11,8 @@ lines with their level, and a safe stop with its reason. It drives a `ReferenceF
 - A controller that has followed no reference yet and finds the arm moving rejoins the
   reference at the sample whose nominal position (from the plan, `on_plan`) is nearest the
   arm. If the reference came before the plan it waits (no command, no start) until the plan
-  comes or `PLAN_WAIT` s have passed since the reference, then decides with what it has.
+  comes or `PLAN_WAIT` s have passed since the reference, then times the rejoin by the
+  reference's own velocities integrated from its first point.
 - ``lockstep``: each state is one step of the simulation and is answered by one command
   stamped with the state's stamp (a repeated stamp gets the same command again); while no
   reference runs nothing is answered, so simulated time stops. After the last sample it stops
@@ -127,6 +128,14 @@ class _State:
     position: np.ndarray
     velocity: np.ndarray
     now: float
+
+
+def integrate_velocities(start, velocity, period: float) -> np.ndarray:
+    """Positions (n, 2) from `start` (rad) and velocities (n, 2) sampled every `period` s, by the
+    trapezoidal rule (exact for velocities linear between samples)."""
+    v = np.asarray(velocity, float)
+    steps = 0.5 * period * (v[1:] + v[:-1])
+    return np.asarray(start, float) + np.concatenate([np.zeros((1, v.shape[1])), np.cumsum(steps, axis=0)])
 
 
 def check_sample_times(t, period: float, where: str = "reference_trajectory") -> None:
@@ -342,14 +351,16 @@ class ControlSupervisor:
                                              self.follower.controller.saturated))
 
     def _nominal(self, ref: _Reference):
-        """θ_d along the reference, from the plan it was shaped from (its velocities are the
-        plan's, sample for sample; the settle time holds the end), or None."""
-        if self.plan is None:
-            return None
-        positions, velocities = self.plan
-        if len(positions) > len(ref.y) or not np.array_equal(velocities, ref.velocity[:len(positions)]):
-            return None
-        return np.concatenate([positions, np.repeat(positions[-1:], len(ref.y) - len(positions), axis=0)])
+        """θ_d along the reference: from the plan it was shaped from (its velocities are the
+        plan's, sample for sample; the settle time holds the end), else from the reference's
+        own velocities θ̇_d integrated from its first point (the preshaper's correction y − θ_d
+        is small at rest, where the motion starts, so this is off by far less than a sample)."""
+        if self.plan is not None:
+            positions, velocities = self.plan
+            if len(positions) <= len(ref.y) and np.array_equal(velocities, ref.velocity[:len(positions)]):
+                hold = np.repeat(positions[-1:], len(ref.y) - len(positions), axis=0)
+                return np.concatenate([positions, hold])
+        return integrate_velocities(ref.y[0], ref.velocity, self.period)
 
     def _make_follower(self) -> ReferenceFollower:
         s = self.settings

@@ -113,6 +113,20 @@ def _solve_y(hi0, hi1, D0, D1, y):
     return y
 
 
+def _step_end(H0, L0, D0, R0, H1, L1, D1, R1, K, x, visc):
+    """End of one trapezoidal step from speed² `x` with K = x ± h u: the largest end speed²
+    both joints' bounds admit, and whether the other joint's lower bound admits it too (each
+    joint's own interval is never empty, L < H, so only the other joint's can cut)."""
+    hi0 = H0 + R0 * K
+    hi1 = H1 + R1 * K
+    if visc:
+        y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x))
+        hi0, hi1, L0, L1 = hi0 - D0 * y, hi1 - D1 * y, L0 - D0 * y, L1 - D1 * y
+    if hi0 < hi1:
+        return hi0, L1 + R1 * K <= hi0
+    return hi1, L0 + R0 * K <= hi1
+
+
 def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.ndarray,
                     singular=()) -> Profile:
     """Backward and forward sweeps (rest to rest) on a grid with cell lengths h_cells (N,).
@@ -150,16 +164,7 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
         else:
             H0, L0, R0, H1, L1, R1, h, m, um = row
         Kp = x - h * u
-        hi0 = H0 + R0 * Kp
-        hi1 = H1 + R1 * Kp
-        if visc:
-            y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x))
-            hi0, hi1, L0, L1 = hi0 - D0 * y, hi1 - D1 * y, L0 - D0 * y, L1 - D1 * y
-        # each joint's own interval is never empty (L < H): only the other joint's lo can cut
-        if hi0 < hi1:
-            hi, feasible = hi0, L1 + R1 * Kp <= hi0
-        else:
-            hi, feasible = hi1, L0 + R0 * Kp <= hi1
+        hi, feasible = _step_end(H0, L0, D0, R0, H1, L1, D1, R1, Kp, x, visc)
         if feasible and 0.0 <= hi <= m and (hi < m * _PINNED or k not in singular):
             x = hi
             u = (Kp - hi) / h
@@ -208,15 +213,8 @@ def optimal_profile(bounds, h_cells: np.ndarray, x_mvc: np.ndarray, u_mvc: np.nd
             H0, L0, R0, H1, L1, R1 = fwd[k + 1]
         h = hs[k]
         K = x + h * u
-        hi0 = H0 + R0 * K
-        hi1 = H1 + R1 * K
-        if visc:
-            y = _solve_y(hi0, hi1, D0, D1, math.sqrt(x))
-            hi0, hi1, L0, L1 = hi0 - D0 * y, hi1 - D1 * y, L0 - D0 * y, L1 - D1 * y
-        if hi0 < hi1:
-            hi, feasible = hi0, L1 + R1 * K <= hi0 and hi0 >= 0.0
-        else:
-            hi, feasible = hi1, L0 + R0 * K <= hi1 and hi1 >= 0.0
+        hi, feasible = _step_end(H0, L0, D0, R0, H1, L1, D1, R1, K, x, visc)
+        feasible = feasible and hi >= 0.0
         if feasible and hi <= xb[k + 1]:
             uL[k] = u
             u_next = (hi - K) / h
