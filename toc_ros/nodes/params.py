@@ -241,13 +241,14 @@ class NodeParameters:
     def _declare(self, leaf: Leaf, default) -> None:
         """Declare `leaf` with its start value: the override if there is one, else `default`.
 
-        rclpy would refuse an integer override of a float parameter, so the override is
-        read and converted here and the parameter declared with it (`ignore_override`).
-        rclpy keeps the overrides (params files, ``-p``, `parameter_overrides`) in
-        `Node._parameter_overrides` and offers no public accessor.
+        rclpy would refuse an integer override (params file, ``-p``) of a float parameter, so
+        the name is first declared untyped, which takes the override as it is; its value is
+        converted and the name declared again with its type (`ignore_override`).
         """
-        override = getattr(self.node, "_parameter_overrides", {}).get(leaf.name)
-        value = default if override is None else override.value
+        untyped = ParameterDescriptor(dynamic_typing=True)
+        probe = self.node.declare_parameter(leaf.name, _plain(default), untyped)
+        value = probe.value
+        self.node.undeclare_parameter(leaf.name)
         try:
             start = typed(leaf, value)
         except ConfigError as exc:
