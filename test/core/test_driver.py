@@ -61,7 +61,7 @@ def test_overspeed_protection_cuts_current_that_would_speed_up(cfg):
 def test_inverter_keeps_legs_within_the_bus_and_switching_mean_equals_average(cfg):
     mc = cfg.motor
     motor = Motor(mc.torque_constant[0], mc.resistance[0], mc.inductance[0], mc.rotor_teeth[0], 0.0)
-    drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder))
+    drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder), mc.peak_torque[0])
     vdc = cfg.driver.bus_voltage
     rng = np.random.default_rng(5)
     for _ in range(50):
@@ -110,43 +110,50 @@ def test_timing_must_divide_the_control_period(cfg):
 def test_current_loop_gains_from_bandwidth(cfg):
     mc = cfg.motor
     motor = Motor(mc.torque_constant[0], mc.resistance[0], mc.inductance[0], mc.rotor_teeth[0], 0.0)
-    drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder))
+    drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder), mc.peak_torque[0])
     assert drive.kp == pytest.approx(2 * math.pi * cfg.driver.current_loop_bandwidth * mc.inductance[0])
     assert drive.ki / drive.kp == pytest.approx(mc.resistance[0] / mc.inductance[0])  # zero on the pole
 
 
 def _period_by_methods(drive, i_cmd, th0, w0, acc, ia, ib, t_pwm, n_pwm, k):
     """One control period through the public per-PWM methods (`reference`, `voltages`,
-    `Motor.step`): the definition `averaged_period` inlines."""
+    `Motor.step`, `limit`, `hold_integration`): the definition `averaged_period` inlines."""
     native, h = drive.encoder.native_step, t_pwm / k
-    torques, total, e_tot, cu_tot, limited_any = [], 0.0, 0.0, 0.0, False
+    torques, total, e_tot, cu_tot, limited_any, clipped_any = [], 0.0, 0.0, 0.0, False, False
     for p in range(n_pwm):
         t0 = p * t_pwm
         th_s = th0 + t0 * (w0 + 0.5 * acc * t0)
         ra, rb = drive.reference(i_cmd, math.floor(th_s / native + 0.5) * native)
         va, vb, _, limited = drive.voltages(ra, rb, ia, ib)
         limited_any = limited_any or limited
+        clipped_pwm = False
         for s in range(k):
             tm = t0 + (s + 0.5) * h
-            ia, ib, tq, e_in, cu = drive.motor.step(ia, ib, va, vb, th0 + tm * (w0 + 0.5 * acc * tm),
-                                                    w0 + acc * tm, h)
+            step = drive.motor.step(ia, ib, va, vb, th0 + tm * (w0 + 0.5 * acc * tm), w0 + acc * tm, h)
+            ia, ib, tq, e_in, cu, clipped = drive.limit(*step)
+            clipped_pwm = clipped_pwm or clipped
             torques.append(tq)
             total, e_tot, cu_tot = total + tq, e_tot + e_in, cu_tot + cu
-    return torques, total, e_tot, cu_tot, limited_any, ia, ib
+        if clipped_pwm:
+            drive.hold_integration()
+            clipped_any = True
+    return torques, total, e_tot, cu_tot, limited_any, clipped_any, ia, ib
 
 
-@pytest.mark.parametrize("bus, k", [(200.0, 1), (200.0, 3), (12.0, 1)])
-def test_averaged_period_is_the_per_pwm_methods_bit_for_bit(cfg, bus, k):
-    """Moving, at rest, both current directions, asymmetric gain, and (12 V bus) the bus
-    limit: torques, currents, PI state, flags and energies identical to the method loop."""
+@pytest.mark.parametrize("bus, k, torque_limit", [(200.0, 1, 30.0), (200.0, 3, 30.0), (12.0, 1, 30.0),
+                                                  (200.0, 1, 6.0), (200.0, 3, 6.0), (12.0, 1, 6.0)])
+def test_averaged_period_is_the_per_pwm_methods_bit_for_bit(cfg, bus, k, torque_limit):
+    """Moving, at rest, both current directions, asymmetric gain, (12 V bus) the bus limit
+    and (6 N m) the current limiter: torques, currents, PI state, flags and energies
+    identical to the method loop."""
     mc = cfg.motor
     motor = Motor(mc.torque_constant[1], mc.resistance[1], mc.inductance[1], mc.rotor_teeth[1],
                   mc.flux_harmonic[1])
     drv = dataclasses.replace(cfg.driver, bus_voltage=bus)
-    fast, slow = (CurrentDrive(drv, motor, -0.015, Encoder(cfg.encoder)) for _ in range(2))
+    fast, slow = (CurrentDrive(drv, motor, -0.015, Encoder(cfg.encoder), torque_limit) for _ in range(2))
     rng = np.random.default_rng(11)
     ia = ib = 0.0
-    limited_seen = 0
+    limited_seen = clipped_seen = 0
     for n in range(60):
         i_cmd = float(rng.normal(0.0, 2.0))
         th0 = float(rng.uniform(-1.0, 1.0))
@@ -155,6 +162,56 @@ def test_averaged_period_is_the_per_pwm_methods_bit_for_bit(cfg, bus, k):
         b = _period_by_methods(slow, i_cmd, th0, w0, acc, ia, ib, 1e-4, 10, k)
         assert a == b
         assert (fast.za, fast.zb) == (slow.za, slow.zb)
-        ia, ib = a[5], a[6]
+        assert max(map(abs, a[0])) <= torque_limit
+        ia, ib = a[6], a[7]
         limited_seen += a[4]
+        clipped_seen += a[5]
     assert (limited_seen > 10) == (bus < 100.0)
+    # |i_cmd| ~ 2 A gives up to about 20 N m: the 6 N m limiter acts, the 30 N m one never
+    assert (clipped_seen > 10) == (torque_limit < 10.0)
+
+
+def test_limiter_scales_the_currents_to_the_torque_limit(cfg):
+    """A step beyond the limit keeps its current direction and delivers exactly the limit;
+    energy scales with the current, copper loss with its square; within the limit nothing
+    changes."""
+    mc = cfg.motor
+    motor = Motor(mc.torque_constant[0], mc.resistance[0], mc.inductance[0], mc.rotor_teeth[0], 0.0)
+    drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder), 30.0)
+    assert drive.limit(1.0, -2.0, -40.0, 3.0, 2.0) == pytest.approx((0.75, -1.5, -30.0, 2.25, 1.125, True))
+    assert drive.limit(1.0, -2.0, 29.0, 3.0, 2.0) == (1.0, -2.0, 29.0, 3.0, 2.0, False)
+    with pytest.raises(ConfigError, match="motor.peak_torque"):
+        CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder), 0.0)
+
+
+@pytest.mark.parametrize("pwm", ["averaged", "switching"])
+@pytest.mark.parametrize("mode, amplitude", [("torque", 60.0), ("velocity", 40.0)])
+def test_bang_bang_never_exceeds_the_rated_peak_torque(model, cfg, pwm, mode, amplitude):
+    """Commands of twice the ratings, reversing every 40 ms, on the full plant: the current
+    loop's transients, the amplifier gain (+2 %) and the flux ripple (3-4 %) would reach
+    about 31.6 N m; the limiter keeps every internal step's torque, and so each period's
+    mean, within the config's peak torque, and counts the periods it acted in."""
+    d = to_dict(cfg)
+    d["driver"]["pwm"] = pwm
+    c = config_from_dict(d)
+    peak = np.array(c.motor.peak_torque)
+    p = Plant(model, c, level="full", mode=mode)
+    steps = []
+    advance = p.mech.advance
+
+    def recorded(torques, period):
+        steps.extend(torques)
+        return advance(torques, period)
+
+    p.mech.advance = recorded
+    p.reset(model.path.joint([0.5 * model.path.length])[0])
+    n_limited = np.zeros(2, int)
+    for k in range(400 if pwm == "averaged" else 120):
+        s = 1.0 if (k // 40) % 2 == 0 else -1.0
+        m = p.step((s * amplitude, -s * amplitude))
+        assert np.all(np.abs(m.torque) <= peak)
+        n_limited += m.saturated & (m.limited > n_limited)
+        assert np.array_equal(m.limited, n_limited)
+    assert np.all(np.abs(np.array(steps)) <= peak)
+    assert np.all(m.limited > 10)  # the limiter did act
+    assert np.abs(np.array(steps)).max() > 0.999 * peak.min()  # and the torque reached the rating

@@ -49,3 +49,22 @@ def test_fast_paths_equal_the_general_step(model, level, monkeypatch):
     assert np.array_equal(slow, quick)
     assert e_slow == e_quick
     assert n_slow == 9000 and n_quick < 0.05 * n_slow  # the fast paths did the work
+
+
+def test_fast_paths_equal_the_general_step_under_the_current_limiter(model):
+    """Bang-bang commands of twice the rated torque (full level, the limiter acting in most
+    periods): the inlined steps still give the general step's trajectory exactly."""
+    theta0 = model.path.joint([0.5 * model.path.length])[0]
+    runs = []
+    for fast in (False, True):
+        p = Plant(model, level="full", mode="torque")
+        p.mech.fast_paths = fast
+        p.reset(theta0)
+        rows = []
+        for k in range(300):
+            s = 60.0 if (k // 30) % 2 == 0 else -60.0
+            m = p.step((s, -s))
+            rows.append(np.r_[m.theta, m.theta_dot, m.torque])
+        runs.append((np.array(rows), p.energy(), m.limited.copy()))
+    assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
+    assert np.array_equal(runs[0][2], runs[1][2]) and np.all(runs[1][2] > 100)

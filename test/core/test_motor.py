@@ -98,7 +98,7 @@ def test_stall_torque_through_current_loop_is_kt_i_within_the_ripple_bound():
     motor = Motor(mc.torque_constant[0], mc.resistance[0], mc.inductance[0], mc.rotor_teeth[0],
                   mc.flux_harmonic[0])
     a = cfg.driver.current_gain_asymmetry[0]
-    drive = CurrentDrive(cfg.driver, motor, a, Encoder(cfg.encoder))
+    drive = CurrentDrive(cfg.driver, motor, a, Encoder(cfg.encoder), mc.peak_torque[0])
     t_pwm = 1.0 / cfg.driver.pwm_frequency
     worst = 0.0
     for i_cmd in (2.0, -1.3):

@@ -13,6 +13,7 @@ from toc_ros.core.model.arm_scalar import ScalarArm
 from toc_ros.core.model.friction import LinearFriction
 from toc_ros.core.plant.joint_friction import JointFriction
 from toc_ros.core.plant.plant import Measurement, Plant
+from toc_ros.core.sim.runner import simulate
 
 T = 1e-3
 
@@ -208,7 +209,19 @@ def test_saturation_is_reported(model, theta0):
     p.reset(theta0)
     m = p.step((50.0, 3.0))
     assert m.saturated.tolist() == [True, False]
-    assert m.torque[0] < 31.0 * 1.03  # rated 30 N m (plus amplifier gain and ripple)
+    assert m.torque[0] <= model.config.motor.peak_torque[0]
+
+
+@pytest.mark.parametrize("mode", ["pd", "preshape-friction"])
+def test_saturated_closed_loop_never_exceeds_the_rated_peak_torque(model, mode):
+    """A ±30 N m plan through the PD on the full plant: the motors saturate for most of the
+    motion, and the torque of each period stays within the rated peak."""
+    sim = simulate(model, mode=mode, torque_limit=30.0, settle_time=0.05)
+    torque, sat = sim.run.torque, sim.run.saturated
+    peak = np.array(model.config.motor.peak_torque)
+    assert sat.mean() > 0.3
+    assert np.all(np.abs(torque) <= peak)
+    assert np.abs(torque).max() > 0.999 * peak.min()
 
 
 @pytest.mark.parametrize("key,value,field", [

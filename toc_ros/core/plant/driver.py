@@ -5,14 +5,16 @@ Per joint, once per loop period (1 kHz, paper §4):
     velocity mode:  i = K_va (E_dc − K_fv θ̇_est)     E_dc clamped to the rated speed
     torque mode:    i = T / K_t                       T clamped to the rated torque
 
-then i is clamped to the current limit, and set to zero while the joint is over its rated
-speed in the direction of i (the driver's over-speed protection). Every clamp is reported
+then i is clamped to the current limit (and to the peak torque / K_t), and set to zero while
+the joint is over its rated speed in the direction of i (the driver's over-speed protection). Every clamp is reported
 as saturation. θ̇_est is the native encoder count difference over the loop period.
 
 At the `full` plant level `CurrentDrive` turns i into phase voltages: commutation from the
 encoder angle, a PI current loop in the stationary (αβ) frame sampled at the PWM frequency,
 and a three-phase inverter with a bus-voltage limit (min-max common mode, i.e. space-vector
-range) and dead time. The inverter is simulated either averaged over each PWM period (the
+range) and dead time. Its current limiter clips the winding currents of any step whose torque
+would exceed the rated peak (current-loop transients, amplifier gain, flux ripple), so that
+the motor never delivers more than the rating. The inverter is simulated either averaged over each PWM period (the
 default) or switch by switch; `docs/plant.md` shows the two agree at the 1 ms scale.
 """
 
@@ -44,8 +46,9 @@ class Driver:
         self.kva = driver.velocity_loop_gain
         self.kfv = driver.velocity_feedback_gain
         self.kt = motor.torque_constant
-        self.i_max = driver.current_limit
         self.t_max = motor.peak_torque
+        # the current that gives the peak torque bounds the command as the limit does
+        self.i_max = [min(i, t / k) for i, t, k in zip(driver.current_limit, self.t_max, self.kt)]
         self.w_max = motor.peak_speed
         self.estimators = [VelocityEstimator(encoder, driver.loop_period, driver.velocity_filter)
                            for _ in range(2)]
@@ -99,10 +102,20 @@ class CurrentDrive:
     T = K_t i (eq. 18); g(i) = (1 ± a) i is the amplifier's direction asymmetry. A PI
     controller (zero on the winding pole, gain 2π f_c L) sampled at the start of each PWM
     period sets the voltage held over the period.
+
+    The current limiter (`limit`) acts on the winding currents: a step whose mean torque
+    would exceed `torque_limit` (N m, the rated peak torque) has its currents scaled so that
+    it delivers exactly the limit, and the PI controller does not integrate over a PWM
+    period in which the limiter acted (`hold_integration`), so that it does not wind up
+    against the limit.
     """
 
-    def __init__(self, driver: DriverConfig, motor: Motor, asymmetry: float, encoder: Encoder):
+    def __init__(self, driver: DriverConfig, motor: Motor, asymmetry: float, encoder: Encoder,
+                 torque_limit: float):
+        if not torque_limit > 0.0:
+            raise ConfigError(f"motor.peak_torque: expected a positive torque limit, got {torque_limit!r}")
         self.motor = motor
+        self.torque_limit = float(torque_limit)
         self.encoder = encoder
         self.asym = asymmetry
         self.vdc = driver.bus_voltage
@@ -116,6 +129,7 @@ class CurrentDrive:
 
     def reset(self) -> None:
         self.za = self.zb = 0.0  # PI integrator states (V)
+        self._dz = (0.0, 0.0)  # what the last `voltages` call added to them
 
     def reference(self, i_cmd: float, theta_enc: float) -> tuple[float, float]:
         """αβ phase-current reference (A) for current command `i_cmd` at encoder angle."""
@@ -141,9 +155,11 @@ class CurrentDrive:
         if limited:  # scale the voltage vector back onto the hexagon, keep its direction
             k = self.vdc / span
             va, vb, ua, ub, uc, hi, lo = va * k, vb * k, ua * k, ub * k, uc * k, hi * k, lo * k
+            self._dz = (0.0, 0.0)
         else:  # conditional integration (anti-windup): integrate only when not limited
-            self.za += self.ki * self.t_pwm * ea
-            self.zb += self.ki * self.t_pwm * eb
+            self._dz = (self.ki * self.t_pwm * ea, self.ki * self.t_pwm * eb)
+            self.za += self._dz[0]
+            self.zb += self._dz[1]
         cm = -0.5 * (hi + lo)
         # dead time (`_leg`)
         dv, half = self.v_dead, 0.5 * self.vdc
@@ -153,21 +169,44 @@ class CurrentDrive:
         dc = _leg(uc + cm, -ia - i_b, dv, half)
         return (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3, (da, db, dc), limited
 
+    def limit(self, ia: float, ib: float, torque: float, energy_in: float, copper: float):
+        """The current limiter on one `Motor.step` result (end currents A, mean torque N m,
+        energy in and copper loss J): beyond ±`torque_limit` the step's currents are scaled
+        by s = limit / |torque|, so that it delivers the limit, takes s times the energy and
+        loses s² times the copper loss. Returns the five values and whether it acted."""
+        lim = self.torque_limit
+        if torque > lim or torque < -lim:
+            s = lim / abs(torque)
+            return ia * s, ib * s, (lim if torque > 0.0 else -lim), energy_in * s, copper * (s * s), True
+        return ia, ib, torque, energy_in, copper, False
+
+    def hold_integration(self) -> None:
+        """Take back what the last `voltages` call integrated: no integration over a PWM
+        period in which the current limiter acted."""
+        self.za -= self._dz[0]
+        self.zb -= self._dz[1]
+        self._dz = (0.0, 0.0)
+
     def averaged_period(self, i_cmd: float, th0: float, w0: float, acc: float, ia: float, ib: float,
                         t_pwm: float, n_pwm: int, k: int):
         """One control period of the averaged inverter and the motor: `n_pwm` PWM periods
-        (t_pwm s each) of `reference` (at the encoder angle), `voltages` and `k` `Motor.step`
-        calls; the rotor follows θ0 + ω0 t + acc t²/2 over the period.
+        (t_pwm s each) of `reference` (at the encoder angle), `voltages`, `k` `Motor.step`
+        calls each followed by `limit`, and `hold_integration` after a period in which the
+        limiter acted; the rotor follows θ0 + ω0 t + acc t²/2 over the period.
 
         The same arithmetic as those methods, inlined with their constants hoisted: this is
         the full plant's hot loop. Returns (torques of the n_pwm k steps (N m), their sum,
-        electrical energy in (J), copper loss (J), whether the bus limited, i_α, i_β (A)).
+        electrical energy in (J), copper loss (J), whether the bus limited, whether the
+        current limiter acted, i_α, i_β (A)).
         """
         key = (t_pwm, n_pwm, k)
         const = self._const.get(key) or self._const.setdefault(key, self._averaged_constants(*key))
         (times, native, N, k5, K, R, e, m, q, kt, eh, ch, m2, kp, kit, vdc, dv, half, nhalf,
          hs3) = const
         za, zb = self.za, self.zb
+        dza, dzb = self._dz
+        lim, nlim = self.torque_limit, -self.torque_limit
+        clipped_any = False
         kref = -2.0 / 3.0 * (i_cmd * (1.0 + self.asym if i_cmd >= 0.0 else 1.0 - self.asym))
         nkref = -kref
         ha = 0.5 * acc
@@ -213,7 +252,9 @@ class CurrentDrive:
                 limited_any = True
                 s = vdc / span
                 ua, ub, uc, hi, lo = ua * s, ub * s, uc * s, hi * s, lo * s
+                dza = dzb = 0.0
             else:
+                dza, dzb = kea, keb
                 za += kea
                 zb += keb
             cm = -0.5 * (hi + lo)
@@ -239,6 +280,7 @@ class CurrentDrive:
             else:
                 dc = half if u > 0.0 else nhalf
             va, vb = (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3
+            clipped = False
             for tm in mids:  # `Motor.step` with the voltages held, at the steps' midpoints
                 if moving:
                     x = N * (th0 + tm * (w0 + ha * tm))
@@ -250,13 +292,25 @@ class CurrentDrive:
                 da, db = ia - ca, ib - cb
                 mean_a, mean_b = ca + da * m, cb + db * m
                 tq = kt * (mean_a * fa + mean_b * fb)
+                de = eh * (va * mean_a + vb * mean_b)
+                dcu = ch * (ca * ca + cb * cb + m2 * (ca * da + cb * db) + q * (da * da + db * db))
+                ia, ib = ca + da * e, cb + db * e
+                if tq > lim or tq < nlim:  # `limit`
+                    s = lim / abs(tq)
+                    ia, ib, tq, de, dcu = ia * s, ib * s, (lim if tq > 0.0 else nlim), de * s, dcu * (s * s)
+                    clipped = True
                 append(tq)
                 total += tq
-                e_in += eh * (va * mean_a + vb * mean_b)
-                cu += ch * (ca * ca + cb * cb + m2 * (ca * da + cb * db) + q * (da * da + db * db))
-                ia, ib = ca + da * e, cb + db * e
+                e_in += de
+                cu += dcu
+            if clipped:  # `hold_integration`
+                clipped_any = True
+                za -= dza
+                zb -= dzb
+                dza = dzb = 0.0
         self.za, self.zb = za, zb
-        return torques, total, e_in, cu, limited_any, ia, ib
+        self._dz = (dza, dzb)
+        return torques, total, e_in, cu, limited_any, clipped_any, ia, ib
 
     def _averaged_constants(self, t_pwm: float, n_pwm: int, k: int) -> tuple:
         """The constants of `averaged_period` (the PWM and step times, motor and drive

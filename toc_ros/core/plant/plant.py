@@ -28,7 +28,7 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -49,7 +49,9 @@ class Measurement:
     t: time (s); position: encoder position the host reads (quantised, rad); velocity: the
     driver's velocity estimate (rad/s); torque: actual motor torque averaged over the period
     (N m); theta, theta_dot: true state (for metrics only); saturated: a driver or bus limit
-    acted on the joint this period; refused: non-finite commands refused so far.
+    acted on the joint this period; refused: non-finite commands refused so far; limited: per
+    joint, the periods so far in which the driver's current limiter held the motor torque at
+    the rated peak (`full` level).
     """
 
     t: float
@@ -60,6 +62,7 @@ class Measurement:
     theta_dot: np.ndarray
     saturated: np.ndarray
     refused: int
+    limited: np.ndarray = field(default_factory=lambda: np.zeros(2, int))
 
 
 class Plant:
@@ -106,8 +109,9 @@ class Plant:
             mc = cfg.motor
             self.motors = [Motor(mc.torque_constant[j], mc.resistance[j], mc.inductance[j],
                                  mc.rotor_teeth[j], mc.flux_harmonic[j]) for j in range(2)]
-            self.drives = [CurrentDrive(cfg.driver, self.motors[j],
-                                        cfg.driver.current_gain_asymmetry[j], self.encoder)
+            # the limiter's torque: the rated peak, or less where the current limit is lower
+            self.drives = [CurrentDrive(cfg.driver, self.motors[j], cfg.driver.current_gain_asymmetry[j],
+                                        self.encoder, self.driver.i_max[j] * self.kt[j])
                            for j in range(2)]
         self.friction = friction
         self.internal_steps = n
@@ -124,6 +128,7 @@ class Plant:
         self.driver.reset(theta, theta_dot)
         self.t = 0.0
         self.refused = 0
+        self.limited = [0, 0]
         self._last = [0.0, 0.0]
         self._torque = [0.0, 0.0]
         self.energy_in = 0.0
@@ -186,7 +191,8 @@ class Plant:
         v = self.driver.velocity
         a = np.array((pos(th[0]), pos(th[1]), v[0], v[1], self._torque[0], self._torque[1],
                       th[0], th[1], w[0], w[1]))
-        return Measurement(self.t, a[0:2], a[2:4], a[4:6], a[6:8], a[8:10], np.array(sat), self.refused)
+        return Measurement(self.t, a[0:2], a[2:4], a[4:6], a[6:8], a[8:10], np.array(sat), self.refused,
+                           np.array(self.limited))
 
     def _electrical(self, i_cmd, sat) -> list:
         """Currents and torques of both motors over one control period (full level).
@@ -205,13 +211,15 @@ class Plant:
             w0, a = (mech.theta_dot[j], mech.accel[j]) if mech.direction[j] else (0.0, 0.0)
             ia, ib = self.currents[j]
             if drive.switching:
-                tq, total, e_in, cu, limited, ia, ib = self._switching(drive, i_cmd[j], mech.theta[j],
-                                                                       w0, a, ia, ib)
+                tq, total, e_in, cu, limited, clipped, ia, ib = self._switching(
+                    drive, i_cmd[j], mech.theta[j], w0, a, ia, ib)
             else:
-                tq, total, e_in, cu, limited, ia, ib = drive.averaged_period(
+                tq, total, e_in, cu, limited, clipped, ia, ib = drive.averaged_period(
                     i_cmd[j], mech.theta[j], w0, a, ia, ib, t_pwm, n_pwm, k)
-            if limited:
+            if limited or clipped:
                 sat[j] = True
+            if clipped:
+                self.limited[j] += 1
             e_total += e_in
             cu_total += cu
             per_joint.append(tq)
@@ -223,14 +231,15 @@ class Plant:
 
     def _switching(self, drive, i_j, th0, w0, a, ia, ib):
         """`CurrentDrive.averaged_period` with the inverter switch by switch: each PWM
-        period's mean torque is held over its k internal steps (same returns)."""
+        period's mean torque, through the current limiter, is held over its k internal steps
+        (same returns)."""
         n_pwm, k = self.n_pwm, self.substeps
         t_pwm = self.period / n_pwm
         native = self.encoder.native_step
         step = drive.motor.step
         torques = []
         total = e_total = cu_total = 0.0
-        limited_any = False
+        limited_any = clipped_any = False
         for p in range(n_pwm):
             t0 = p * t_pwm
             th_s = th0 + t0 * (w0 + 0.5 * a * t0)
@@ -239,13 +248,18 @@ class Plant:
             limited_any = limited_any or limited
             tm = t0 + 0.5 * t_pwm
             th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
-            tq = 0.0
+            tq = e_p = cu_p = 0.0
             for dt, ua, ub in drive.switching_intervals(legs):
                 ia, ib, t_i, e_in, cu = step(ia, ib, ua, ub, th_m, w_m, dt)
                 tq += t_i * dt
-                e_total += e_in
-                cu_total += cu
-            tq /= t_pwm
+                e_p += e_in
+                cu_p += cu
+            ia, ib, tq, e_p, cu_p, clipped = drive.limit(ia, ib, tq / t_pwm, e_p, cu_p)
+            if clipped:
+                clipped_any = True
+                drive.hold_integration()
+            e_total += e_p
+            cu_total += cu_p
             torques.extend([tq] * k)
             total += tq * k
-        return torques, total, e_total, cu_total, limited_any, ia, ib
+        return torques, total, e_total, cu_total, limited_any, clipped_any, ia, ib
