@@ -7,7 +7,8 @@ Per joint, once per loop period (1 kHz, paper §4):
 
 then i is clamped to the current limit (and to the peak torque / K_t), and set to zero while
 the joint is over its rated speed in the direction of i (the driver's over-speed
-protection). Every clamp is reported as saturation. θ̇_est is the native encoder count difference over the loop period.
+protection). Every clamp is reported as saturation. θ̇_est is the native encoder count
+difference over the loop period.
 
 At the `full` plant level `CurrentDrive` turns i into phase voltages: commutation from the
 encoder angle, a PI current loop in the stationary (αβ) frame sampled at the PWM frequency,
@@ -15,7 +16,8 @@ and a three-phase inverter with a bus-voltage limit (min-max common mode, i.e. s
 range) and dead time. Its current limiter clips the winding currents of any step whose torque
 would exceed the rated peak (current-loop transients, amplifier gain, flux ripple), so that
 the motor never delivers more than the rating. The inverter is simulated either averaged
-over each PWM period (the default) or switch by switch; `docs/plant.md` shows the two agree at the 1 ms scale.
+over each PWM period (the default) or switch by switch; `docs/plant.md` shows the two agree
+at the 1 ms scale.
 """
 
 from __future__ import annotations
