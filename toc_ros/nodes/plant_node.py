@@ -15,10 +15,14 @@ Timing (`timing`, read-only):
   is stamped t_0 + k T, and a late loop integrates the periods it missed (the arm does not
   wait), so that simulated time keeps to the wall clock.
 
-A command that is malformed (joint names, sizes) or non-finite is refused as the driver
-refuses a bad value (the last valid command is held) and counted; a command beyond the
-driver's limits is saturated by the driver model and flagged in plant_state. Counts go to
-/diagnostics.
+A command that is malformed (joint names, sizes) or has a non-finite value in any field
+(position, velocity or effort, used by the drive mode or not) is refused as the driver
+refuses a bad value (the last valid command is held), counted and logged; a lock-step
+command stamped other than the step the plant waits for is stale: ignored, counted and
+logged. The logs are rate-limited (the first `LOG_FIRST` of a kind, then every
+`LOG_EVERY`-th). A command beyond the driver's limits is saturated by the driver model and
+flagged in plant_state; the periods in which the driver's current limiter held a motor at
+its rated peak torque are counted per joint. Counts go to /diagnostics.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from .wire import JointStateDecoder, JointStateEncoder, encode_clock
 SECTIONS = ("plant", "motor", "driver", "encoder")
 NAN2 = (math.nan, math.nan)
 MAX_CATCH_UP = 50  # real time: periods a late loop integrates at once before time slips
+LOG_FIRST, LOG_EVERY = 5, 1000  # bad commands at 1 kHz: say it a few times, then now and then
 
 
 @dataclass(frozen=True)
@@ -85,8 +90,8 @@ class PlantNode(runtime.GraphNode):
         self.period_ns = int(round(self.plant.period * 1e9))
         self.theta0 = model.path.joint([0.0])[0]
         self.lockstep = s.timing == "lockstep"
-        self.counts = {"steps": 0, "malformed_commands": 0, "stale_commands": 0, "republished": 0,
-                       "saturated_steps": 0, "resyncs": 0}
+        self.counts = {"steps": 0, "malformed_commands": 0, "non_finite_commands": 0, "stale_commands": 0,
+                       "republished": 0, "saturated_steps": 0, "resyncs": 0}
         self.last_reason = ""
         self.stats = PeriodStats(self.plant.period)
         self.wall0 = None
@@ -147,7 +152,8 @@ class PlantNode(runtime.GraphNode):
                     if msg is None:
                         continue
                     if msg.ns != want:
-                        self.counts["stale_commands"] += 1
+                        self._count("stale_commands", f"ignored a stale joint_commands stamped {msg.ns} ns "
+                                    f"(the plant waits for the answer to {want} ns)")
                         continue
                     self._step(*self._command(msg))
                     want = self.k * self.period_ns
@@ -216,19 +222,30 @@ class PlantNode(runtime.GraphNode):
 
     def _command(self, msg):
         """(stamp, command) of a decoded joint_commands message; NaN (refused by the plant)
-        when malformed."""
+        when malformed or when any of its fields holds a non-finite value."""
+        for f in ("position", "velocity", "effort"):
+            v = getattr(msg, f)
+            if not all(map(math.isfinite, v)):
+                self._count("non_finite_commands", f"refused joint_commands: {f}: non-finite value "
+                            f"{list(v)} (holding the last valid command)")
+                return msg.ns, NAN2
         try:
-            (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands", finite=False)
+            (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands")
         except InputError as exc:
             self._malformed(exc)
             return msg.ns, NAN2
         return msg.ns, (float(u[0]), float(u[1]))
 
     def _malformed(self, exc: InputError) -> None:
-        self.counts["malformed_commands"] += 1
-        if self.counts["malformed_commands"] <= 5 or self.counts["malformed_commands"] % 1000 == 0:
-            self.last_reason = f"refused {exc}"
-            self.get_logger().warning(f"{self.last_reason} (holding the last valid command)")
+        self._count("malformed_commands", f"refused {exc} (holding the last valid command)")
+
+    def _count(self, kind: str, reason: str) -> None:
+        """Count a bad command of `kind`; log it the first LOG_FIRST times, then every
+        LOG_EVERY-th time."""
+        n = self.counts[kind] = self.counts[kind] + 1
+        self.last_reason = reason
+        if n <= LOG_FIRST or n % LOG_EVERY == 0:
+            self.get_logger().warning(f"{reason} ({n} {kind.replace('_', ' ')} so far)")
 
     def _step(self, command_ns: int, command, states: bool = True) -> None:
         if self.wall0 is None:
@@ -237,9 +254,7 @@ class PlantNode(runtime.GraphNode):
         self.m = self.plant.step(command)
         self.k += 1
         self.counts["steps"] += 1
-        if self.m.refused > refused:
-            if not math.isnan(command[0]):
-                self.last_reason = f"refused a non-finite command {list(command)} (holding the last one)"
+        if self.m.refused > refused:  # `_command` said why
             self.applied = (command_ns, self.applied[1])
         else:
             self.applied = (command_ns, command)
@@ -268,6 +283,7 @@ class PlantNode(runtime.GraphNode):
         values = {"level": self.plant.level, "mode": self.plant.mode,
                   "timing": self.params.settings.timing, "simulated_time_s": f"{m.t:.3f}",
                   "refused_commands": str(m.refused), **{k: str(v) for k, v in self.counts.items()},
+                  **{f"current_limited_steps.{n}": str(int(c)) for n, c in zip(self.names, m.limited)},
                   "last_reason": self.last_reason}
         if self.wall0 is not None and self.lockstep:
             wall = time.monotonic() - self.wall0
