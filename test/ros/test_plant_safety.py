@@ -100,8 +100,8 @@ def test_commands_beyond_the_limits_never_exceed_the_rated_peak_torque(graph, pr
         msg = JointState(name=NAMES, effort=[s, -s])
         msg.header.stamp = convert.stamp(k * 1_000_000)
         cmd.publish(msg)
-        probe.spin_until(lambda k=k: any(convert.to_ns(m.header.stamp) == (k + 1) * 1_000_000 for m in states),
-                         20, f"state {k + 1}")
+        want = (k + 1) * 1_000_000
+        probe.spin_until(lambda: any(convert.to_ns(m.header.stamp) == want for m in states), 20, f"state {k + 1}")
     probe.spin_until(lambda: sum(len(convert.read_record(m, NAMES)) for m in truth) >= n, 10, "the records")
     rows = np.array([r for m in truth for r in convert.read_record(m, NAMES)])
     peak = np.array(model.config.motor.peak_torque)
