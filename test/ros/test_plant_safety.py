@@ -28,6 +28,11 @@ def plant_status(box):
     return [{kv.key: kv.value for kv in s.values} for m in box for s in m.status if s.name == "toc_ros/plant"]
 
 
+def answered(states, k):
+    """Whether the plant has published the state of step k + 1 (it took the answer to step k)."""
+    return lambda: any(convert.to_ns(s.header.stamp) == (k + 1) * 1_000_000 for s in states)
+
+
 def test_non_finite_and_stale_commands_are_refused_counted_and_logged(graph, probe, model):
     graph.start("plant", graph.write_params({"plant.level": "full", "diagnostics_period": 0.2}))
     states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
@@ -43,8 +48,7 @@ def test_non_finite_and_stale_commands_are_refused_counted_and_logged(graph, pro
 
     def answer(k, **fields):
         send(k, **fields)
-        probe.spin_until(lambda: any(convert.to_ns(s.header.stamp) == (k + 1) * 1_000_000 for s in states),
-                         20, f"state {k + 1}")
+        probe.spin_until(answered(states, k), 20, f"state {k + 1}")
 
     # the plant is in velocity mode: only `velocity` drives it, yet every field is checked
     answer(0, velocity=[0.1, -0.1])                                         # fine
@@ -100,8 +104,7 @@ def test_commands_beyond_the_limits_never_exceed_the_rated_peak_torque(graph, pr
         msg = JointState(name=NAMES, effort=[s, -s])
         msg.header.stamp = convert.stamp(k * 1_000_000)
         cmd.publish(msg)
-        want = (k + 1) * 1_000_000
-        probe.spin_until(lambda: any(convert.to_ns(m.header.stamp) == want for m in states), 20, f"state {k + 1}")
+        probe.spin_until(answered(states, k), 20, f"state {k + 1}")
     probe.spin_until(lambda: sum(len(convert.read_record(m, NAMES)) for m in truth) >= n, 10, "the records")
     rows = np.array([r for m in truth for r in convert.read_record(m, NAMES)])
     peak = np.array(model.config.motor.peak_torque)
