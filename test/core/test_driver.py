@@ -129,8 +129,9 @@ def _period_by_methods(drive, i_cmd, th0, w0, acc, ia, ib, t_pwm, n_pwm, k):
         clipped_pwm = False
         for s in range(k):
             tm = t0 + (s + 0.5) * h
-            step = drive.motor.step(ia, ib, va, vb, th0 + tm * (w0 + 0.5 * acc * tm), w0 + acc * tm, h)
-            ia, ib, tq, e_in, cu, clipped = drive.limit(*step)
+            w = w0 + acc * tm
+            step = drive.motor.step(ia, ib, va, vb, th0 + tm * (w0 + 0.5 * acc * tm), w, h)
+            ia, ib, tq, e_in, cu, clipped = drive.limit(ia, ib, w, h, *step)
             clipped_pwm = clipped_pwm or clipped
             torques.append(tq)
             total, e_tot, cu_tot = total + tq, e_tot + e_in, cu_tot + cu
@@ -173,13 +174,14 @@ def test_averaged_period_is_the_per_pwm_methods_bit_for_bit(cfg, bus, k, torque_
 
 def test_limiter_scales_the_currents_to_the_torque_limit(cfg):
     """A step beyond the limit keeps its current direction and delivers exactly the limit;
-    energy scales with the current, copper loss with its square; within the limit nothing
-    changes."""
+    within the limit nothing changes. (Its energy booking is checked by the full plant's
+    energy balance under the limiter, test_plant.py.)"""
     mc = cfg.motor
     motor = Motor(mc.torque_constant[0], mc.resistance[0], mc.inductance[0], mc.rotor_teeth[0], 0.0)
     drive = CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder), 30.0)
-    assert drive.limit(1.0, -2.0, -40.0, 3.0, 2.0) == pytest.approx((0.75, -1.5, -30.0, 2.25, 1.125, True))
-    assert drive.limit(1.0, -2.0, 29.0, 3.0, 2.0) == (1.0, -2.0, 29.0, 3.0, 2.0, False)
+    ia, ib, tq, _, _, acted = drive.limit(0.5, 0.5, 2.0, 1e-4, 1.0, -2.0, -40.0, 3.0, 2.0)
+    assert (ia, ib, tq, acted) == pytest.approx((0.75, -1.5, -30.0, True))
+    assert drive.limit(0.5, 0.5, 2.0, 1e-4, 1.0, -2.0, 29.0, 3.0, 2.0) == (1.0, -2.0, 29.0, 3.0, 2.0, False)
     with pytest.raises(ConfigError, match="motor.peak_torque"):
         CurrentDrive(cfg.driver, motor, 0.0, Encoder(cfg.encoder), 0.0)
 

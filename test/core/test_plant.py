@@ -134,13 +134,18 @@ def test_stiction_holds_below_breakaway_and_releases_above(model, theta0, level)
             assert all(x == 0.0 for x in w)  # exactly at rest, every period
 
 
-def test_energy_balance_of_the_full_plant(model, theta0):
+@pytest.mark.parametrize("scale", [1.0, 12.0])
+def test_energy_balance_of_the_full_plant(model, theta0, scale):
     """Electrical input = copper losses + friction losses + change of magnetic and kinetic
-    energy. Measured ~1e-5 relative; the bound 1e-3 still catches a 10% error in K_b."""
+    energy, within the ratings and (×12: ±60 / ±48 N m) with the current limiter acting.
+    Measured 7e-6 and 3e-5 relative; the bound 1e-3 still catches a 10% error in K_b, and a
+    limiter that scaled the step's energy and copper loss by s and s² alone (4e-2)."""
     p = Plant(model, level="full", mode="torque")
     p.reset(theta0)
     for k in range(800):
-        m = p.step((5.0 if (k // 250) % 2 == 0 else -5.0, -4.0 if (k // 150) % 2 == 0 else 4.0))
+        m = p.step((scale * (5.0 if (k // 250) % 2 == 0 else -5.0),
+                    scale * (-4.0 if (k // 150) % 2 == 0 else 4.0)))
+    assert (m.limited.min() > 100) == (scale > 1.0)
     e = p.energy()
     d_ke = model.arm.kinetic_energy(m.theta, m.theta_dot) - model.arm.kinetic_energy(theta0, [0, 0])
     out = e["copper"] + e["magnetic"] + e["friction_work"] + d_ke

@@ -171,15 +171,24 @@ class CurrentDrive:
         dc = _leg(uc + cm, -ia - i_b, dv, half)
         return (2.0 / 3.0) * (da - 0.5 * db - 0.5 * dc), (db - dc) / _SQ3, (da, db, dc), limited
 
-    def limit(self, ia: float, ib: float, torque: float, energy_in: float, copper: float):
-        """The current limiter on one `Motor.step` result (end currents A, mean torque N m,
-        energy in and copper loss J): beyond ±`torque_limit` the step's currents are scaled
-        by s = limit / |torque|, so that it delivers the limit, takes s times the energy and
-        loses s² times the copper loss. Returns the five values and whether it acted."""
+    def limit(self, ia0: float, ib0: float, omega: float, h: float, ia: float, ib: float,
+              torque: float, energy_in: float, copper: float):
+        """The current limiter on one `Motor.step` of h s at speed ω (rad/s) from currents
+        (ia0, ib0) (A), given its result (end currents A, mean torque N m, energy in and
+        copper loss J). Beyond ±`torque_limit` the step's current path is scaled by
+        s = limit / |torque|, so that it delivers the limit: with W = T ω h the work of the
+        unscaled step, the inverter gives s² (E_in − W) + s W, the windings lose s² times the
+        copper loss plus the magnetic energy (1 − s²) E_mag(i0) the limiter takes out of the
+        start currents, and the energy balance stays exact. Returns the five values and
+        whether it acted."""
         lim = self.torque_limit
         if torque > lim or torque < -lim:
             s = lim / abs(torque)
-            return ia * s, ib * s, (lim if torque > 0.0 else -lim), energy_in * s, copper * (s * s), True
+            ss = s * s
+            w = torque * omega * h
+            e = ss * (energy_in - w) + s * w
+            c = ss * copper + self.motor.magnetic_energy(ia0, ib0) * (1.0 - ss)
+            return ia * s, ib * s, (lim if torque > 0.0 else -lim), e, c, True
         return ia, ib, torque, energy_in, copper, False
 
     def hold_integration(self) -> None:
@@ -204,7 +213,7 @@ class CurrentDrive:
         key = (t_pwm, n_pwm, k)
         const = self._const.get(key) or self._const.setdefault(key, self._averaged_constants(*key))
         (times, native, N, k5, K, R, e, m, q, kt, eh, ch, m2, kp, kit, vdc, dv, half, nhalf,
-         hs3) = const
+         hs3, h, ml) = const
         za, zb = self.za, self.zb
         dza, dzb = self._dz
         lim, nlim = self.torque_limit, -self.torque_limit
@@ -289,18 +298,25 @@ class CurrentDrive:
                     x5 = 5.0 * x
                     fa = sin(x) + k5 * sin(x5)
                     fb = k5 * cos(x5) - cos(x)
-                wk = (w0 + acc * tm) * K
+                w = w0 + acc * tm
+                wk = w * K
                 ca, cb = (va + wk * fa) / R, (vb + wk * fb) / R
                 da, db = ia - ca, ib - cb
                 mean_a, mean_b = ca + da * m, cb + db * m
                 tq = kt * (mean_a * fa + mean_b * fb)
                 de = eh * (va * mean_a + vb * mean_b)
                 dcu = ch * (ca * ca + cb * cb + m2 * (ca * da + cb * db) + q * (da * da + db * db))
-                ia, ib = ca + da * e, cb + db * e
                 if tq > lim or tq < nlim:  # `limit`
                     s = lim / abs(tq)
-                    ia, ib, tq, de, dcu = ia * s, ib * s, (lim if tq > 0.0 else nlim), de * s, dcu * (s * s)
+                    ss = s * s
+                    wt = tq * w * h
+                    de = ss * (de - wt) + s * wt
+                    dcu = ss * dcu + ml * (ia * ia + ib * ib) * (1.0 - ss)
+                    ia, ib = (ca + da * e) * s, (cb + db * e) * s
+                    tq = lim if tq > 0.0 else nlim
                     clipped = True
+                else:
+                    ia, ib = ca + da * e, cb + db * e
                 append(tq)
                 total += tq
                 e_in += de
@@ -325,7 +341,7 @@ class CurrentDrive:
         # float(N): N x is then the same product, as a float operation
         return (times, self.encoder.native_step, float(motor.N), motor.k5, motor.K, motor.R, e, m, q,
                 -1.5 * motor.K, 1.5 * h, 1.5 * motor.R * h, 2.0 * m, self.kp, self.ki * self.t_pwm,
-                self.vdc, self.v_dead, half, -half, 0.5 * _SQ3)
+                self.vdc, self.v_dead, half, -half, 0.5 * _SQ3, h, 0.75 * motor.L)
 
     def switching_intervals(self, legs) -> list[tuple[float, float, float]]:
         """Centre-aligned PWM of one period for mean leg voltages `legs` (V, ±V_dc/2):

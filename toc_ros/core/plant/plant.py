@@ -249,12 +249,13 @@ class Plant:
             tm = t0 + 0.5 * t_pwm
             th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
             tq = e_p = cu_p = 0.0
+            ia0, ib0 = ia, ib
             for dt, ua, ub in drive.switching_intervals(legs):
                 ia, ib, t_i, e_in, cu = step(ia, ib, ua, ub, th_m, w_m, dt)
                 tq += t_i * dt
                 e_p += e_in
                 cu_p += cu
-            ia, ib, tq, e_p, cu_p, clipped = drive.limit(ia, ib, tq / t_pwm, e_p, cu_p)
+            ia, ib, tq, e_p, cu_p, clipped = drive.limit(ia0, ib0, w_m, t_pwm, ia, ib, tq / t_pwm, e_p, cu_p)
             if clipped:
                 clipped_any = True
                 drive.hold_integration()
