@@ -17,6 +17,12 @@ arm:
   assembly_mode: elbow_out       # [ours]
   working_mode: [1, -1]          # [ours] elbow 1 counter-clockwise, elbow 2 clockwise of base->tip
   joint_names: [joint1, joint2]
+  # Range of each motor angle a trajectory may ask for [ours]: 6.2 rad, just under one turn, so
+  # that no angle is reachable twice, centred on the middle of the default path (theta1
+  # 1.19..3.25, theta2 -0.04..1.94 rad), which lies more than 2 rad inside each end. The
+  # nodes refuse a trajectory with a point outside it.
+  joint_min: [-0.9, -2.2]        # rad [ours]
+  joint_max: [5.3, 4.1]          # rad [ours]
 
 path:
   # Tip trace in the horizontal plane (paper Fig 12: 1.1 m long; the exact curve is not given).
@@ -111,3 +117,6 @@ plant:                           # simulated plant (docs/plant.md)
     - positive: {breakaway: 1.75, coulomb: 1.36, viscous: 2.89}
       negative: {breakaway: 2.5, coulomb: 2.09, viscous: 2.64}
       stribeck_velocity: 0.05    # rad/s [ours]
+
+trajectory:                      # trajectory messages the nodes accept
+  max_points: 600000             # [ours] 10 minutes at 1 kHz; longer messages are refused unread

@@ -188,8 +188,16 @@ class ArmConfig:
                                          "counter-clockwise of base->tip, -1 clockwise", length=2)
     joint_names: tuple[str, ...] = spec(("joint1", "joint2"), doc="names of the two motor joints",
                                         length=2)
+    joint_min: tuple[float, ...] = spec((-0.9, -2.2), doc="lowest motor angle a trajectory may ask "
+                                        "for, per joint", unit="rad", length=2)
+    joint_max: tuple[float, ...] = spec((5.3, 4.1), doc="highest motor angle a trajectory may ask "
+                                        "for, per joint", unit="rad", length=2)
 
     def validate(self, where):
+        for i, (lo, hi) in enumerate(zip(self.joint_min, self.joint_max)):
+            if not lo < hi:
+                raise ConfigError(f"{_join(where, 'joint_max')}[{i}]: expected > joint_min[{i}]={lo}, "
+                                  f"got {hi!r}")
         for i, link in enumerate(self.links):
             if not 0.0 <= link.com <= link.length:
                 raise ConfigError(f"{_join(where, 'links')}[{i}].com: expected a number in "
@@ -434,6 +442,14 @@ class PlannerConfig:
 
 
 @dataclass(frozen=True)
+class TrajectoryConfig:
+    """What a node accepts as a trajectory message (planned_trajectory, reference_trajectory)."""
+
+    max_points: int = spec(600_000, doc="most points a trajectory message may carry (600,000: "
+                           "10 minutes at 1 kHz)", lo=2)
+
+
+@dataclass(frozen=True)
 class Config:
     arm: ArmConfig = spec(doc="five-bar arm model")
     path: PathConfig = spec(doc="tip path")
@@ -447,6 +463,7 @@ class Config:
     driver: DriverConfig = spec(DriverConfig(), doc="Dynaserv drivers")
     encoder: EncoderConfig = spec(EncoderConfig(), doc="joint encoders")
     plant: PlantConfig = spec(PlantConfig(), doc="simulated plant")
+    trajectory: TrajectoryConfig = spec(TrajectoryConfig(), doc="trajectory messages the nodes accept")
 
 
 # --------------------------------------------------------------------------------------

@@ -90,7 +90,7 @@ class ControllerNode(runtime.GraphNode):
 
     def _on_reference(self, msg: JointTrajectory) -> None:
         try:
-            a = read_trajectory(msg, self.names, "reference_trajectory")
+            a = read_trajectory(msg, self.names, "reference_trajectory", self.params.config)
             check_sample_times(a.t, self.period)
         except TocError as exc:
             reason = str(exc)
@@ -101,7 +101,7 @@ class ControllerNode(runtime.GraphNode):
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:
-            a = read_trajectory(msg, self.names, "planned_trajectory")
+            a = read_trajectory(msg, self.names, "planned_trajectory", self.params.config)
         except TocError:
             return  # only used to time a rejoin; the preshaper reports a bad plan
         self.events.put(lambda now: self.sup.on_plan(a.positions, a.velocities, now))

@@ -3,7 +3,9 @@
 Every reader validates what it takes (joint names, array sizes, finite values, strictly
 increasing time) and raises `InputError` naming the topic and the field, e.g.
 ``planned_trajectory: points[3].positions: expected 2 values, got 1``; the node logs the
-reason, drops the message and keeps its last valid input.
+reason, drops the message and keeps its last valid input. Given the config, the trajectory
+readers also check the motion against the arm (`core.model.motion_check`: the count of
+points before any is converted, joint ranges, rated speed, spacing, assembly).
 
 Point layout of the two trajectories (docs/ros.md):
 
@@ -31,6 +33,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..core.errors import InputError
+from ..core.model.motion_check import check_motion, check_point_count, motion_limits
 from ..core.trajectory import Trajectory
 from .wire import decode_multiarray
 
@@ -107,9 +110,14 @@ class TrajectoryArrays:
         return len(self.t)
 
 
-def read_trajectory(msg: JointTrajectory, joint_names, where: str) -> TrajectoryArrays:
+def read_trajectory(msg: JointTrajectory, joint_names, where: str, limits=None) -> TrajectoryArrays:
     """Validate a JointTrajectory against the configured joints; every point must carry all
-    four fields. Raises InputError naming `where` and the field."""
+    four fields. With `limits` (a `Config` or `motion_check.MotionLimits`; what every node
+    passes) the motion is checked too, its count of points before any point is read. Raises
+    InputError naming `where` and the field."""
+    if limits is not None:
+        limits = motion_limits(limits)
+        check_point_count(len(msg.points), limits, where)
     order = _joint_order(list(msg.joint_names), list(joint_names), f"{where}: joint_names")
     points = msg.points
     if len(points) < 2:
@@ -136,13 +144,18 @@ def read_trajectory(msg: JointTrajectory, joint_names, where: str) -> Trajectory
         raise InputError(f"{where}: points[{k}].time_from_start: expected a time after "
                          f"points[{k - 1}] ({t_ns[k - 1] / NS:.9g} s), got {t_ns[k] / NS:.9g} s "
                          "(times must increase strictly)")
-    return TrajectoryArrays(t_ns / NS, cols["positions"], cols["velocities"], cols["accelerations"],
+    t = t_ns / NS
+    if limits is not None:
+        check_motion(limits, t, cols["positions"], cols["velocities"], where, columns=order)
+    return TrajectoryArrays(t, cols["positions"], cols["velocities"], cols["accelerations"],
                             cols["effort"], to_ns(msg.header.stamp))
 
 
-def msg_to_trajectory(msg: JointTrajectory, joint_names, where: str = "planned_trajectory") -> Trajectory:
-    """The plan a planned_trajectory message carries (torque = u_d)."""
-    a = read_trajectory(msg, joint_names, where)
+def msg_to_trajectory(msg: JointTrajectory, joint_names, where: str = "planned_trajectory",
+                      limits=None) -> Trajectory:
+    """The plan a planned_trajectory message carries (torque = u_d); `limits` as in
+    `read_trajectory`."""
+    a = read_trajectory(msg, joint_names, where, limits)
     return Trajectory(a.t, a.positions, a.velocities, a.accelerations, a.effort,
                       joint_names=tuple(joint_names))
 

@@ -110,13 +110,15 @@ class EvaluatorNode(runtime.GraphNode):
 
     def _on_plan(self, msg) -> None:
         try:
-            self.events.put(("plan", msg_to_trajectory(msg, self.names, "planned_trajectory")))
+            self.events.put(("plan", msg_to_trajectory(msg, self.names, "planned_trajectory",
+                                                             self.params.config)))
         except TocError as exc:
             self.get_logger().error(f"rejected planned_trajectory: {exc}; keeping the last plan")
 
     def _on_reference(self, msg) -> None:
         try:
-            self.events.put(("reference", read_trajectory(msg, self.names, "reference_trajectory")))
+            self.events.put(("reference", read_trajectory(msg, self.names, "reference_trajectory",
+                                                                self.params.config)))
         except TocError as exc:
             self.get_logger().error(f"rejected reference_trajectory: {exc}; keeping the last one")
 

@@ -6,6 +6,10 @@ unchanged (the paper's "PD only"). The preshaper inverts the controller, so its
 `controller.*` gains must be the controller node's (load both from one params file). The
 reference is extended by `runner.settle_time` at rest, as in `toc-ros simulate`. A change
 of any parameter reshapes the last plan and republishes.
+
+A plan is read with the motion checks of `core.model.motion_check` (count of points, joint
+ranges, rated speed, spacing, assembly), and the reference made from it is checked the same
+way before it is published; a refused plan leaves the last reference in place.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from ..core.control.controller import PDGains
 from ..core.control.preshaper import DriverGains, Preshaper, extend_at_rest
 from ..core.errors import TocError
 from ..core.model.friction import LinearFriction
+from ..core.model.motion_check import check_motion
 from . import runtime, topics
 from .convert import msg_to_trajectory, reference_to_msg
 from .params import NodeParameters
@@ -44,6 +49,8 @@ def make_preshaper(config) -> Preshaper:
 def shape(config, trajectory) -> Shaped:
     settle = config.runner.settle_time
     ref = make_preshaper(config).shape(trajectory, settle)
+    # what the controller will check, refused here already, where the plan is known
+    check_motion(config, ref.t, ref.y, ref.theta_dot_d, "preshaper: reference_trajectory")
     accel = extend_at_rest(trajectory, settle).theta_ddot
     stages = [k for k in ("friction_compensation", "feedforward", "invert_controller") if ref.meta[k]]
     return Shaped(reference_to_msg(ref, accel, trajectory.joint_names),
@@ -74,7 +81,7 @@ class PreshaperNode(runtime.GraphNode):
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:
-            traj = msg_to_trajectory(msg, self.names, "planned_trajectory")
+            traj = msg_to_trajectory(msg, self.names, "planned_trajectory", self.params.config)
             shaped = shape(self.params.config, traj)
         except TocError as exc:
             self.get_logger().error(f"rejected planned_trajectory: {exc}; keeping the last reference")

@@ -153,6 +153,19 @@ def _switch_weights(theta_dot, theta_ddot, period) -> np.ndarray:
     return w
 
 
+def _check_finite(traj: Trajectory, results: dict) -> None:
+    """InputError naming the first sample and field of the reference that is not finite."""
+    for name, a in results.items():
+        bad = ~np.isfinite(a)
+        if bad.any():
+            k = int(np.argmax(bad.any(axis=1)))
+            j = int(np.argmax(bad[k]))
+            raise InputError(f"preshaper: reference {name} at sample {k}, joint {j + 1}: non-finite "
+                             f"value {a[k, j]} (the trajectory there: theta {traj.theta[k].tolist()} rad, "
+                             f"theta_dot {traj.theta_dot[k].tolist()} rad/s, torque "
+                             f"{traj.torque[k].tolist()} N m; too large to preshape)")
+
+
 class Preshaper:
     """Pure map Trajectory -> Reference for one controller and driver.
 
@@ -191,23 +204,25 @@ class Preshaper:
                              "period) from t = 0")
         motion_time = traj.duration
         traj = extend_at_rest(traj, settle_time)
-        u_d = np.asarray(traj.meta.get("rigid_torque", traj.torque), float)
-        T_d = u_d.copy()
-        if cfg.friction_compensation and self.friction is not None:
-            T_d = T_d + self.friction.torque(traj.theta_dot)
-        if cfg.torque_hold == "interval":
-            w = _switch_weights(traj.theta_dot, traj.theta_ddot, period)[:, None]
-            T_d = (1.0 - w) * T_d + w * np.concatenate([T_d[1:], T_d[-1:]])
-        if self.mode == "velocity":
-            v = T_d / self.driver.torque_gain
-            if cfg.feedforward:
-                v = v + self.driver.velocity_feedback_gain * self._driver_velocity(traj)
-        else:
-            v = T_d
-        if cfg.invert_controller:
-            y = traj.theta + invert_pd(self.gains, period, v)
-        else:
-            y = traj.theta.copy()
+        with np.errstate(all="ignore"):  # an overflow shows as a non-finite result, refused below
+            u_d = np.asarray(traj.meta.get("rigid_torque", traj.torque), float)
+            T_d = u_d.copy()
+            if cfg.friction_compensation and self.friction is not None:
+                T_d = T_d + self.friction.torque(traj.theta_dot)
+            if cfg.torque_hold == "interval":
+                w = _switch_weights(traj.theta_dot, traj.theta_ddot, period)[:, None]
+                T_d = (1.0 - w) * T_d + w * np.concatenate([T_d[1:], T_d[-1:]])
+            if self.mode == "velocity":
+                v = T_d / self.driver.torque_gain
+                if cfg.feedforward:
+                    v = v + self.driver.velocity_feedback_gain * self._driver_velocity(traj)
+            else:
+                v = T_d
+            if cfg.invert_controller:
+                y = traj.theta + invert_pd(self.gains, period, v)
+            else:
+                y = traj.theta.copy()
+        _check_finite(traj, {"positions y": y, "effort T_d": T_d, "controller output v": v})
         beyond = int(np.count_nonzero(np.any(np.abs(v) > self.gains.limit, axis=1)))
         if beyond and cfg.invert_controller:
             log.warning("preshaper: %d samples ask for a command beyond the controller limit %s",

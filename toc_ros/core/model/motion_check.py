@@ -1,0 +1,161 @@
+"""Checks of a commanded motion against the arm as built, before anything acts on it.
+
+A trajectory (times t, joint positions and velocities at each point) is accepted only if
+
+- it has at most `trajectory.max_points` points (`check_point_count`, made before a reader
+  converts any point);
+- every position lies in its joint's range [`arm.joint_min`, `arm.joint_max`];
+- every velocity is within the motor's rated speed `motor.peak_speed` (the rating itself);
+- consecutive points are consistent with their spacing: |θ_k − θ_k−1| is at most
+  `motor.peak_speed` · (t_k − t_k−1) · (1 + SPACING_MARGIN);
+- the five-bar can be assembled at every point: its two distal links meet
+  (`FiveBarArm.state` raises `KinematicsError` where they cannot).
+
+Each refusal is an `InputError` naming the place, the point index and the field, e.g.
+``reference_trajectory: points[5].positions[1]: 1e+308 rad is outside joint 2's range
+[-2.2, 4.1] rad (arm.joint_min, arm.joint_max)``.
+
+Spacing margin. A trajectory whose speed stays within the rating moves at most the rating
+times Δt between two points (mean value theorem), so the margin only has to cover what the
+reference positions add to the arm's own motion: the preshaper's inverse-PD correction z in
+y = θ_d + z. On the default path its step is at most 1.4 % of a step at the rated speed (0.21
+mrad at ±30 N m, the motors' peak torque, in torque mode; 0.08 mrad at ±10 N m), so
+SPACING_MARGIN = 0.1 covers it seven times over. A jump that no motor can make in one
+period (an angle off by a turn, a garbage value, a lost stretch of points) is refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, KinematicsError
+from .arm import FiveBarArm
+
+SPACING_MARGIN = 0.1
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """What a trajectory may ask of the arm: arrays (2,) per joint, in the configured order.
+
+    joint_min, joint_max : range of each motor angle, rad (arm.joint_min, arm.joint_max)
+    peak_speed : rated speed of each motor, rad/s (motor.peak_speed)
+    max_points : most points of one trajectory (trajectory.max_points)
+    arm : the five-bar whose assembly is checked
+    """
+
+    joint_min: np.ndarray
+    joint_max: np.ndarray
+    peak_speed: np.ndarray
+    max_points: int
+    arm: FiveBarArm
+
+    @classmethod
+    def from_config(cls, config) -> MotionLimits:
+        """From a full `Config` (sections arm, motor, trajectory)."""
+        return cls(np.asarray(config.arm.joint_min, float), np.asarray(config.arm.joint_max, float),
+                   np.asarray(config.motor.peak_speed, float), int(config.trajectory.max_points),
+                   FiveBarArm(config.arm))
+
+
+def motion_limits(limits_or_config) -> MotionLimits:
+    """`limits_or_config` as MotionLimits (a `Config` is converted)."""
+    if isinstance(limits_or_config, MotionLimits):
+        return limits_or_config
+    return MotionLimits.from_config(limits_or_config)
+
+
+def check_point_count(n: int, limits_or_config, where: str) -> None:
+    """InputError when a trajectory of `n` points is longer than allowed."""
+    most = motion_limits(limits_or_config).max_points
+    if n > most:
+        raise InputError(f"{where}: points: {n} points, more than the {most} allowed "
+                         "(trajectory.max_points)")
+
+
+def check_motion(limits_or_config, t, positions, velocities, where: str, columns=None) -> None:
+    """Check a trajectory (t (n,) s; positions, velocities (n, 2) in the configured joint
+    order) against the limits (a `MotionLimits` or a `Config`); InputError naming `where`,
+    the first offending point and the field.
+
+    `columns` (optional) gives, per configured joint, its index in the message's arrays, so
+    that the field named is the one the sender wrote.
+    """
+    lim = motion_limits(limits_or_config)
+    t = np.asarray(t, float)
+    pos = np.asarray(positions, float)
+    vel = np.asarray(velocities, float)
+    n_j = len(lim.joint_min)
+    cols = list(range(n_j)) if columns is None else list(columns)
+    check_point_count(len(t), lim, where)
+    if pos.shape != (len(t), n_j) or vel.shape != (len(t), n_j):
+        raise InputError(f"{where}: expected positions and velocities of shape {(len(t), n_j)}, got "
+                         f"{pos.shape} and {vel.shape}")
+
+    # ranges (written so that NaN fails too)
+    bad = ~((pos >= lim.joint_min) & (pos <= lim.joint_max))
+    if bad.any():
+        k, j = _first(bad)
+        raise InputError(f"{where}: points[{k}].positions[{cols[j]}]: {pos[k, j]:.6g} rad is outside "
+                         f"joint {j + 1}'s range [{lim.joint_min[j]:g}, {lim.joint_max[j]:g}] rad "
+                         "(arm.joint_min, arm.joint_max)")
+    bad = ~(np.abs(vel) <= lim.peak_speed)
+    if bad.any():
+        k, j = _first(bad)
+        raise InputError(f"{where}: points[{k}].velocities[{cols[j]}]: {vel[k, j]:.6g} rad/s is beyond "
+                         f"joint {j + 1}'s rated speed {lim.peak_speed[j]:g} rad/s (motor.peak_speed)")
+
+    # spacing: the positions are within range, so their differences are finite
+    step = np.abs(np.diff(pos, axis=0))
+    dt = np.diff(t)
+    most = lim.peak_speed[None, :] * dt[:, None] * (1.0 + SPACING_MARGIN)
+    bad = ~(step <= most)
+    if bad.any():
+        k, j = _first(bad)
+        raise InputError(f"{where}: points[{k + 1}].positions[{cols[j]}]: a step of {step[k, j]:.6g} rad "
+                         f"from points[{k}] in {dt[k]:.6g} s; joint {j + 1} can move at most "
+                         f"{most[k, j]:.6g} rad in that time (motor.peak_speed {lim.peak_speed[j]:g} rad/s, "
+                         f"margin {SPACING_MARGIN:g})")
+
+    k = _first_unassembled(lim.arm, pos)
+    if k is not None:
+        try:
+            lim.arm.state(pos[k])
+        except KinematicsError as exc:
+            reason = str(exc)
+        raise InputError(f"{where}: points[{k}].positions: {pos[k].tolist()} rad is outside the "
+                         f"assembled workspace ({reason})")
+
+
+def _first(bad: np.ndarray) -> tuple[int, int]:
+    """(point, joint) of the first True of a (n, joints) mask, point-major."""
+    k = int(np.argmax(bad.any(axis=1)))
+    return k, int(np.argmax(bad[k]))
+
+
+def _assembles(arm: FiveBarArm, theta: np.ndarray) -> bool:
+    try:
+        arm.state(theta)
+    except KinematicsError:
+        return False
+    return True
+
+
+def _first_unassembled(arm: FiveBarArm, pos: np.ndarray) -> int | None:
+    """Index of the first configuration where the closed chain cannot be assembled, or None.
+
+    One vectorised call when every point assembles; otherwise a bisection over prefixes
+    (log2(n) calls) finds the first one.
+    """
+    if _assembles(arm, pos):
+        return None
+    lo, hi = 0, len(pos)  # the prefix pos[:lo] assembles, pos[:hi] does not
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if _assembles(arm, pos[:mid]):
+            lo = mid
+        else:
+            hi = mid
+    return lo
