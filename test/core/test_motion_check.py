@@ -82,7 +82,8 @@ def test_a_position_just_outside_a_joint_range_is_refused(config, limits, joint,
     check_motion(edge, t, pos, vel, WHERE)
     eps = 1e-9 * (1 if side == "max" else -1)
     pos[7, joint] = bound + eps
-    with pytest.raises(InputError, match=rf"points\[7\]\.positions\[{joint}\]: .* outside joint {joint + 1}'s"):
+    with pytest.raises(InputError,
+                       match=rf"points\[7\]\.positions\[{joint}\]: .* outside joint {joint + 1}'s"):
         check_motion(config, t, pos, vel, WHERE)
     pos[7, joint] = math.nan  # NaN is no number in range either
     with pytest.raises(InputError, match=rf"points\[7\]\.positions\[{joint}\]: nan rad is outside"):
@@ -158,8 +159,8 @@ def test_consecutive_points_farther_apart_than_the_rated_speed_allows_are_refuse
         if ok:
             check_motion(config, t, pos, vel, WHERE)
         else:
-            with pytest.raises(InputError, match=rf"points\[10\]\.positions\[{joint}\]: a step of .* rad from "
-                               rf"points\[9\] in 0\.001 s; joint {joint + 1} can move at most "):
+            with pytest.raises(InputError, match=rf"points\[10\]\.positions\[{joint}\]: a step of .* rad "
+                               rf"from points\[9\] in 0\.001 s; joint {joint + 1} can move at most "):
                 check_motion(config, t, pos, vel, WHERE)
 
 

@@ -1,6 +1,8 @@
-"""Messages <-> arrays: exact round trips, and every malformed trajectory refused naming the field."""
+"""Messages <-> arrays: exact round trips, and every malformed trajectory refused naming the field;
+with the config, the motion checks (the count of points before any point is read)."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -64,6 +66,60 @@ def _set_time(msg, k, seconds):
 def test_malformed_trajectory_is_refused_naming_the_field(trajectory, edit, match):
     with pytest.raises(InputError, match=match):
         convert.msg_to_trajectory(_bad(trajectory, edit), NAMES, "planned_trajectory")
+
+
+def test_with_the_config_the_plan_passes_the_motion_checks(trajectory, model):
+    back = convert.msg_to_trajectory(convert.trajectory_to_msg(trajectory), NAMES, "planned_trajectory",
+                                     model.config)
+    assert np.array_equal(back.theta, trajectory.theta)
+
+
+def test_with_the_config_positions_out_of_range_are_refused_naming_the_senders_field(trajectory, model):
+    msg = convert.trajectory_to_msg(trajectory)
+    for p in msg.points[5:]:
+        p.positions = [1e308, 1e308]
+    lo, hi = model.config.arm.joint_min[0], model.config.arm.joint_max[0]
+    with pytest.raises(InputError, match=rf"^reference_trajectory: points\[5\]\.positions\[0\]: 1e\+308 rad "
+                       rf"is outside joint 1's range \[{lo:g}, {hi:g}\] rad"):
+        convert.read_trajectory(msg, NAMES, "reference_trajectory", model.config)
+    assert len(convert.read_trajectory(msg, NAMES, "reference_trajectory")) == len(msg.points)  # no limits
+    # the joints in the other order: joint 2 is the sender's column 0
+    msg = convert.trajectory_to_msg(trajectory)
+    msg.joint_names = ["joint2", "joint1"]
+    for p in msg.points:
+        p.positions = [p.positions[1], p.positions[0]]
+        p.velocities = [p.velocities[1], p.velocities[0]]
+    msg.points[9].velocities = [-20.0, msg.points[9].velocities[1]]
+    with pytest.raises(InputError, match=r"points\[9\]\.velocities\[0\]: -20 rad/s is beyond joint 2's "
+                       r"rated"):
+        convert.read_trajectory(msg, NAMES, "reference_trajectory", model.config)
+
+
+class _Points:
+    """A points list of `n` entries that fails if any entry is read."""
+
+    def __init__(self, n):
+        self.n = n
+
+    def __len__(self):
+        return self.n
+
+    def __getitem__(self, k):
+        raise AssertionError("a point was read")
+
+    def __iter__(self):
+        raise AssertionError("a point was read")
+
+
+def test_the_count_of_points_is_checked_before_any_point_is_read(model):
+    most = model.config.trajectory.max_points
+    msg = SimpleNamespace(joint_names=NAMES, points=_Points(10_000_000), header=None)
+    with pytest.raises(InputError, match=rf"^planned_trajectory: points: 10000000 points, more than the "
+                       rf"{most} allowed \(trajectory\.max_points\)$"):
+        convert.msg_to_trajectory(msg, NAMES, "planned_trajectory", model.config)
+    with pytest.raises(AssertionError, match="a point was read"):  # within the bound, the points are read
+        convert.read_trajectory(SimpleNamespace(joint_names=NAMES, points=_Points(most), header=None), NAMES,
+                                "planned_trajectory", model.config)
 
 
 def test_joint_state_reader_checks_names_sizes_and_values():
