@@ -143,19 +143,18 @@ def _assembles(arm: FiveBarArm, theta: np.ndarray) -> bool:
     return True
 
 
-def _first_unassembled(arm: FiveBarArm, pos: np.ndarray) -> int | None:
+def _first_unassembled(arm: FiveBarArm, pos: np.ndarray, chunk: int = 1024) -> int | None:
     """Index of the first configuration where the closed chain cannot be assembled, or None.
 
-    One vectorised call when every point assembles; otherwise a bisection over prefixes
-    (log2(n) calls) finds the first one.
+    One vectorised call when every point assembles; otherwise the first failing chunk of
+    `chunk` points, then the point in it (a few thousand small calls at most).
     """
     if _assembles(arm, pos):
         return None
-    lo, hi = 0, len(pos)  # the prefix pos[:lo] assembles, pos[:hi] does not
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if _assembles(arm, pos[:mid]):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    for start in range(0, len(pos), chunk):
+        block = pos[start:start + chunk]
+        if not _assembles(arm, block):
+            for k, theta in enumerate(block):
+                if not _assembles(arm, theta):
+                    return start + k
+    raise AssertionError("unreachable: the whole trajectory failed but no point does")
