@@ -5,3 +5,21 @@ messages to arrays and back and call the core (`toc_ros.core`). Shared node plum
 `convert` (messages <-> arrays, validation), `params` (ROS parameters from the config
 metadata), `runtime` (main(), the executor thread, waiting on a hot topic directly).
 """
+
+import os as _os
+import signal as _signal
+import sys as _sys
+
+
+def _quiet_exit(signum, frame):
+    raise SystemExit(0)
+
+
+# A node process (`toc-ros-<node>`, `python -m toc_ros.nodes.<node>_node`) interrupted while its
+# modules load (numpy, scipy, rclpy: a second or more) ends quietly; `runtime.main` takes the
+# signals over before rclpy.init. Other programs importing this package keep their handlers.
+_argv = getattr(_sys, "orig_argv", [])[1:3]
+if any(_os.path.basename(a).startswith("toc-ros-") or (a.startswith("toc_ros.nodes.") and a.endswith("_node"))
+       for a in _argv):
+    for _sig in (_signal.SIGINT, _signal.SIGTERM):
+        _signal.signal(_sig, _quiet_exit)

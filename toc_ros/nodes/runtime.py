@@ -15,6 +15,10 @@ from __future__ import annotations
 
 import gc
 import os
+import re
+import signal
+import sys
+import tempfile
 import threading
 
 import rclpy
@@ -140,38 +144,105 @@ class GraphNode(Node):
 
     def close(self) -> None:
         """Stop the background executor (called by `main` before the node is destroyed)."""
-        if self._executor is not None:
-            self._executor.shutdown(timeout_sec=1.0)
-            self._thread.join(timeout=1.0)
+        if self._executor is not None:  # (a callback still running is left to the exit: a daemon thread)
+            self._executor.shutdown(timeout_sec=0.5)
+            self._thread.join(timeout=0.5)
+
+
+class SignalExit:
+    """SIGINT and SIGTERM as KeyboardInterrupt on the main thread, from `rclpy.init` to the
+    node's clean-up.
+
+    The Python handlers are installed before `rclpy.init`, whose own handlers (which shut the
+    context down and wake every wait set) call them in turn. Python runs a handler on the main
+    thread between two bytecodes, so a node interrupted anywhere (its constructor, a callback
+    shaping a long plan, the evaluator scoring a long motion) leaves that code at once, also on
+    SIGTERM, for which Python has no handler of its own. Only the first signal raises; one that
+    comes during the clean-up (a second Ctrl-C, launch.sh's SIGTERM) is noted and ignored.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.received = None  # the first signal's number
+        self.armed = True
+        for sig in self.SIGNALS:
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        if self.received is None:
+            self.received = signum
+        if self.armed:
+            self.armed = False
+            raise KeyboardInterrupt
+
+    def disarm(self) -> None:
+        self.armed = False
+
+
+def init(args, name: str) -> str | None:
+    """`rclpy.init(args)`; the reason in one line when rcl refuses the arguments (a params
+    file it cannot parse, a malformed --ros-args), else None. rcl's own log lines about the
+    refusal are held back, the reason says it."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            rclpy.init(args=args)
+            refused = None
+        except _rclpy.RCLError as exc:
+            refused = " ".join(str(exc).split())
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        if refused is None:  # nothing refused: whatever rcl said goes out as it was
+            held.seek(0)
+            os.write(2, held.read())
+    if refused is None:
+        return None
+    refused = refused.removeprefix("failed to initialize rcl: ")
+    refused = re.sub(r", at /\S+:\d+", "", refused)  # rcl's source locations
+    return f"{name}: refused to start: {refused}"
 
 
 def main(node_cls, args=None) -> int:
     """Body of every node's main(): build, run until SIGINT/SIGTERM/shutdown, clean up.
 
-    Returns 0 on a normal or interrupted end, 2 when the node refuses its start parameters
-    (the reason is logged).
+    Returns 0 on a normal or interrupted end, 2 when the node refuses its start arguments or
+    parameters (the reason is one line on stderr or in the log). SIGINT or SIGTERM at any
+    moment, the node's construction included, ends it with 0 and no traceback.
     """
-    rclpy.init(args=args)
+    signals = SignalExit()
     node, code = None, 0
+    name = node_cls.__name__.removesuffix("Node").lower()
     try:
+        refused = init(sys.argv if args is None else args, name)
+        if refused is not None:
+            print(refused, file=sys.stderr, flush=True)
+            return 2
         node = node_cls()
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except TocError as exc:
-        name = node.get_name() if node is not None else node_cls.__name__
-        rclpy.logging.get_logger(name).error(f"refused to start: {exc}")
-        code = 2
+        if signals.received is None:
+            name = node.get_name() if node is not None else name
+            rclpy.logging.get_logger(name).error(f"refused to start: {exc}")
+            code = 2
     except Exception:
-        if node is None or node.context.ok():
+        # a signal shut the context down while the node was being built or was publishing:
+        # a normal end
+        if signals.received is None and (node is None or node.context.ok()) and rclpy.ok():
             raise
-        # a signal shut the context down while the loop was publishing: a normal end
     finally:
+        signals.disarm()
         try:
             if node is not None:
                 node.close()
                 node.destroy_node()
-        except KeyboardInterrupt:
-            pass
+        except (KeyboardInterrupt, Exception):
+            if signals.received is None:
+                raise
         rclpy.try_shutdown()
     return code

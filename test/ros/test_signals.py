@@ -1,0 +1,70 @@
+"""SIGINT and SIGTERM end a node within 2 s with no traceback, whatever it is doing.
+
+- while the process starts: loading its modules, in `rclpy.init`, building the node (the
+  planner plans in its constructor), at delays spread over its start-up;
+- while it is busy: the preshaper shaping a 100,000-point plan (some seconds of work in one
+  callback).
+
+The bound is the README's 2 s plus the margin a loaded 2-core machine needs for the
+interpreter's exit (`STOP_MARGIN`, as in test_faults.py).
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import pytest
+from rclpy.duration import Duration
+from trajectory_msgs.msg import JointTrajectory
+
+from toc_ros.core.model.model import load_model
+from toc_ros.core.planner import trapezoid
+from toc_ros.nodes import topics
+from toc_ros.nodes.convert import trajectory_to_msg
+
+STOP_LIMIT, STOP_MARGIN = 2.0, 1.0
+LONG_PLAN_S = 100.0  # s at 1 kHz: 100,001 points
+
+
+def stop_time(graph, key: str, sig) -> tuple[float, int]:
+    """Send `sig` to the node's process group; (seconds until it ended, its exit code)."""
+    p = graph.procs[key]
+    t0 = time.monotonic()
+    graph.send_signal(key, sig)
+    try:
+        code = p.wait(timeout=STOP_LIMIT + STOP_MARGIN + 5.0)
+    except subprocess.TimeoutExpired:
+        code = None
+    return time.monotonic() - t0, code
+
+
+@pytest.mark.parametrize("delay", [0.2, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0])
+def test_a_signal_while_the_node_starts_ends_it_quietly(graph, delay):
+    sig = signal.SIGINT if int(delay * 2) % 2 == 0 else signal.SIGTERM
+    graph.start("planner")  # builds the model and plans in its constructor
+    time.sleep(delay)
+    elapsed, code = stop_time(graph, "planner", sig)
+    log = graph.log("planner")
+    assert code is not None and elapsed < STOP_LIMIT + STOP_MARGIN, (elapsed, log[-2000:])
+    assert code == 0, log[-2000:]
+    assert "Traceback" not in log and "RCLError" not in log, log[-3000:]
+
+
+def test_sigterm_while_the_preshaper_shapes_a_long_plan_ends_it(graph, probe):
+    traj = trapezoid(load_model(), motion_time=LONG_PLAN_S)
+    assert len(traj) == int(round(LONG_PLAN_S * 1000)) + 1
+    pub = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    graph.start("preshaper")
+    probe.spin_until(lambda: pub.get_subscription_count() >= 1, 60, "the preshaper to subscribe")
+    pub.publish(trajectory_to_msg(traj))
+    assert pub.wait_for_all_acked(Duration(seconds=60)), "the preshaper did not take the plan"
+    # reading and shaping 100,001 points takes the node some seconds (about 3 s on one core
+    # of the 2-core machine): 0.5 s after it took the message it is at work on it
+    probe.spin_for(0.5)
+    elapsed, code = stop_time(graph, "preshaper", signal.SIGTERM)
+    log = graph.log("preshaper")
+    assert "published reference_trajectory" not in log, "the shaping ended before the signal: " + log
+    assert code is not None and elapsed < STOP_LIMIT + STOP_MARGIN, (elapsed, log[-2000:])
+    assert code == 0 and "Traceback" not in log, log[-3000:]
