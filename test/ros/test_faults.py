@@ -61,7 +61,7 @@ def values(status) -> dict:
 
 
 def test_bad_references_are_rejected_naming_the_field_and_the_run_goes_on(graph, probe, reference_msg):
-    params = graph.write_params({"plant.level": "ideal", "lockstep_timeout": 0.5})
+    params = graph.write_params({"plant.level": "ideal", "lockstep_timeout": 0.5, "wait_for_subscribers": 0})
     graph.start("plant", params)
     graph.start("controller", params)
     pub = probe.publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
@@ -115,7 +115,8 @@ def test_bad_references_are_rejected_naming_the_field_and_the_run_goes_on(graph,
 
 
 def test_silent_joint_states_stop_the_arm_until_a_new_trajectory(graph, probe, reference_msg):
-    params = graph.write_params({"plant.level": "friction", "timing": "realtime", "diagnostics_period": 0.2})
+    params = graph.write_params({"plant.level": "friction", "timing": "realtime", "diagnostics_period": 0.2,
+                                 "wait_for_subscribers": 0})
     graph.start("plant", params)
     graph.start("controller", params)
     cmds = probe.listen(JointState, topics.JOINT_COMMANDS, topics.LOOP)
@@ -163,7 +164,7 @@ def test_silent_joint_states_stop_the_arm_until_a_new_trajectory(graph, probe, r
 
 
 def test_plant_refuses_bad_commands_and_saturates_large_ones(graph, probe, model):
-    params = graph.write_params({"plant.level": "friction", "diagnostics_period": 0.2})
+    params = graph.write_params({"plant.level": "friction", "diagnostics_period": 0.2, "wait_for_subscribers": 0})
     graph.start("plant", params)
     states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
     truth = probe.listen(Float64MultiArray, topics.PLANT_STATE, topics.RECORD)

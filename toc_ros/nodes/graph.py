@@ -100,10 +100,10 @@ class NodeGraph:
     def start(self, node: str, params_file=None, ros_args=(), key: str | None = None) -> subprocess.Popen:
         """Start `node` ("plant", ...); `key` names the process when one node runs twice."""
         key = key or node
-        cmd = [sys.executable, "-m", f"toc_ros.nodes.{node}_node", "--ros-args"]
-        if params_file is not None:
-            cmd += ["--params-file", str(params_file)]
-        cmd += list(ros_args)
+        args = [] if params_file is None else ["--params-file", str(params_file)]
+        args += list(ros_args)
+        # with neither, the node is started with no arguments at all, as by hand
+        cmd = [sys.executable, "-m", f"toc_ros.nodes.{node}_node"] + (["--ros-args", *args] if args else [])
         log = open(self.out / f"{key}.log", "ab")
         self._logs[key] = log
         self.procs[key] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env,

@@ -59,9 +59,9 @@ class PlantSettings:
     publish_clock: bool = spec(True, doc="lockstep: publish /clock at every step")
     record_batch: int = spec(10, doc="samples per plant_state message (sent when full, and at once "
                              "when the simulation waits)", lo=1, hi=1000)
-    wait_for_subscribers: int = spec(0, doc="lockstep: take no step before plant_state has this many "
-                                     "matched subscriptions (the evaluator), so that a run is "
-                                     "recorded from its first step", lo=0)
+    wait_for_subscribers: int = spec(1, doc="lockstep: take no step before plant_state has this many "
+                                     "matched subscriptions (1: the evaluator; 2: and a recorder; 0: "
+                                     "step at once), so that a run is recorded from its first step", lo=0)
     diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
                                      lo=0.0, lo_open=True)
     realtime_priority: int = spec(0, doc="SCHED_FIFO priority of the node's threads, for real time (0: "

@@ -60,9 +60,10 @@ class ControllerSettings:
                                       "periods stops the arm", lo=1)
     lockstep_timeout: float = spec(1.0, doc="lockstep: joint_states silent this long (wall time) "
                                    "during a motion stops the arm", unit="s", lo=0.0, lo_open=True)
-    wait_for_subscribers: int = spec(0, doc="start a reference only once controller_state has this "
-                                     "many subscribers (the evaluator), so the run is recorded "
-                                     "from its first tick", lo=0)
+    wait_for_subscribers: int = spec(1, doc="start a reference only once controller_state has this "
+                                     "many subscribers (1: the evaluator; 2: and a recorder; 0: "
+                                     "start at once), so the run is recorded from its first tick",
+                                     lo=0)
     diagnostics_period: float = spec(1.0, doc="wall time between /diagnostics reports", unit="s",
                                      lo=0.0, lo_open=True)
     realtime_priority: int = spec(0, doc="SCHED_FIFO priority of the node's threads, for real time (0: "
