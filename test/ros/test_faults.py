@@ -164,7 +164,8 @@ def test_silent_joint_states_stop_the_arm_until_a_new_trajectory(graph, probe, r
 
 
 def test_plant_refuses_bad_commands_and_saturates_large_ones(graph, probe, model):
-    params = graph.write_params({"plant.level": "friction", "diagnostics_period": 0.2, "wait_for_subscribers": 0})
+    params = graph.write_params({"plant.level": "friction", "diagnostics_period": 0.2,
+                                 "wait_for_subscribers": 0})
     graph.start("plant", params)
     states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
     truth = probe.listen(Float64MultiArray, topics.PLANT_STATE, topics.RECORD)
