@@ -9,7 +9,9 @@ where the command sits at ±`controller.command_limit` (`torque_limit` in torque
 where the PD's clip puts it.
 The records go into a `core.sim.recorder.RunRecorder`, and when the reference (settle time
 included) is covered, the run is scored and written by `core.sim.report` (`summary`,
-`write_run_csv`), the functions behind `toc-ros simulate --json` and `--csv`.
+`write_run_csv`), the functions behind `toc-ros simulate --json` and `--csv`. A plant sample
+older than the newest one is a new simulation (a restarted plant): the old one's records
+are dropped and its next motion is scored as a new one.
 
 Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
 error, both m; z = time since the start, s) every `live_period` s of simulated time. At the
@@ -85,6 +87,7 @@ class EvaluatorNode(runtime.GraphNode):
         self.history = collections.deque(maxlen=20000)
         self.start_ns = None      # where the latest motion started
         self.finished_start = None  # ... and the last one scored
+        self.last_sample_ns = -1  # stamp of the newest plant sample: one older is a new simulation
         self.scored = None        # (plan, reference) of the motion being recorded
         self.next_live = 0
         self.wall = None
@@ -189,9 +192,26 @@ class EvaluatorNode(runtime.GraphNode):
         # rows as lists of floats: slicing numpy rows costs more than the whole loop (the
         # evaluator shares the 2 cores with the lock-step pair)
         for row in rows.tolist():
+            if row[0] < self.last_sample_ns:
+                self._plant_restarted(row[0])
+            self.last_sample_ns = row[0]
             self.history.append(row)
             if self.recorder is not None:
                 self._add(row)
+
+    def _plant_restarted(self, ns: float) -> None:
+        """A sample older than the newest one: the plant started a new simulation (its clock
+        starts again at 0). The records of the old one are dropped, with a motion still open
+        on it, and a motion on the new one is a new motion even where it starts at the same
+        stamp as the one scored last."""
+        if self.recorder is not None:
+            self.get_logger().warning(f"the plant started a new simulation (sample at t = {ns / NS:.3f} s "
+                                      f"after t = {self.last_sample_ns / NS:.3f} s): the motion started at "
+                                      f"t = {self.start_ns / NS:.3f} s is not scored")
+        else:
+            self.get_logger().info(f"the plant started a new simulation at t = {ns / NS:.3f} s")
+        self.history.clear()
+        self.recorder, self.start_ns, self.finished_start = None, None, None
 
     def _add(self, row) -> None:
         """One plant_state row (list of floats): the sample, and the tick whose command led to it."""
@@ -219,6 +239,7 @@ class EvaluatorNode(runtime.GraphNode):
     def _finish(self) -> None:
         rec, self.recorder = self.recorder, None
         self.finished_start, self.start_ns = self.start_ns, None
+        self.history.clear()  # a later motion of this simulation starts after this one's end
         wall = time.monotonic() - self.wall
         s = self.params.settings
         plan, reference = self.scored
