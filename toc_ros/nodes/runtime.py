@@ -144,9 +144,14 @@ class GraphNode(Node):
 
     def close(self) -> None:
         """Stop the background executor (called by `main` before the node is destroyed)."""
-        if self._executor is not None:  # (a callback still running is left to the exit: a daemon thread)
-            self._executor.shutdown(timeout_sec=0.5)
-            self._thread.join(timeout=0.5)
+        if self._executor is None:
+            return
+        # the executor's spin ends with the context (which wakes it); shutting the executor
+        # down while its thread still waits would free the guard conditions that wait uses
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=1.0)
+        if not self._thread.is_alive():  # (one still in a long callback ends with the process)
+            self._executor.shutdown(timeout_sec=0)
 
 
 class SignalExit:
