@@ -146,3 +146,58 @@ def test_ros2_param_requests_to_the_controller_process(probe, graph, model):
     assert kp.type == T.PARAMETER_DOUBLE_ARRAY and list(kp.double_array_value) == [400.0, 400.0]
     assert timeout.type == T.PARAMETER_DOUBLE and timeout.double_value == 5.0  # `-p ...:=5` at start
     assert kv.type == T.PARAMETER_DOUBLE_ARRAY and tuple(kv.double_array_value) == model.config.controller.kv
+
+
+def _refusal(graph, key: str, node: str, params_file=None, ros_args=(), timeout: float = 90.0) -> str:
+    """Start `node` with these arguments; it must exit with 2 and say why in one line."""
+    p = graph.start(node, params_file, ros_args, key=key)
+    code = p.wait(timeout=timeout)
+    lines = [line for line in graph.log(key).splitlines() if line.strip()]
+    assert code == 2, graph.log(key)[-3000:]
+    assert len(lines) == 1 and "Traceback" not in lines[0], lines
+    return lines[0]
+
+
+@pytest.mark.parametrize("arg, name, close", [("bogus:=1.0", "bogus", None),
+                                              ("kp:=[1.0]", "kp", "controller.kp"),
+                                              ("controller.kpp:=[1.0, 1.0]", "controller.kpp",
+                                               "controller.kp"),
+                                              ("controller:start_tolerence:=0.01", "start_tolerence",
+                                               "start_tolerance")])
+def test_an_unknown_name_on_the_command_line_is_refused_with_the_close_ones(graph, arg, name, close):
+    line = _refusal(graph, "controller", "controller", ros_args=["-p", arg])
+    assert f"unknown parameter {name!r} on the command line" in line
+    if close is None:
+        assert "no known name is close" in line
+    else:
+        assert "close known names: " in line and close in line.split("close known names: ")[1]
+
+
+def test_unknown_names_under_the_nodes_own_section_are_refused_and_under_the_wildcard_kept(graph, probe):
+    own = graph.out / "own.yaml"
+    own.write_text("/**:\n  ros__parameters:\n    profile: optimal\n"  # a planner's name: fine here
+                   "/controller:\n  ros__parameters:\n    controller:\n      kpp: [1.0, 1.0]\n")
+    line = _refusal(graph, "controller", "controller", params_file=own)
+    assert "unknown parameter 'controller.kpp' in" in line and "controller.kp" in line
+    assert "'profile'" not in line
+    # the launch.sh layout: one /** section with names only some nodes declare
+    shared = graph.write_params({"profile": "optimal", "mode_label": "pd", "lockstep_timeout": 5.0})
+    graph.start("controller", shared, key="controller2")
+    d = _call(probe, "controller", DescribeParameters, "describe_parameters",
+              DescribeParameters.Request(names=["lockstep_timeout"]), timeout=90.0)
+    assert [x.type for x in d.descriptors] == [T.PARAMETER_DOUBLE]
+    assert graph.alive("controller2")
+
+
+def test_a_params_file_rcl_cannot_parse_is_refused_in_one_line(graph):
+    bad = graph.out / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    [kp]: 1.0\n")
+    line = _refusal(graph, "planner", "planner", params_file=bad)
+    assert str(bad) in line and "parse" in line
+
+
+def test_a_config_file_that_is_not_utf8_is_refused_in_one_line(graph):
+    cfg = graph.out / "latin1.yaml"
+    cfg.write_bytes("arm:\n  name: bras \u00e0 cinq barres\n".encode("latin-1"))
+    line = _refusal(graph, "planner", "planner", ros_args=["-p", f"config_file:={cfg}"])
+    assert "config_file" in line and str(cfg) in line and "UTF-8" in line

@@ -20,11 +20,14 @@ start (`NodeParameters` raises ConfigError) and on `set_parameters` (the result 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+import sys
 import types
 import typing
 from collections.abc import Callable
 
+import yaml
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -32,7 +35,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_dict_from_yaml_file
 
 from ..core.config import Config, build, config_from_dict, load_config, to_dict
 from ..core.errors import ConfigError, TocError
@@ -208,7 +211,7 @@ class NodeParameters:
         self.config_file = node.get_parameter("config_file").value or None
         self._config_file_leaf = Leaf("config_file", ("config_file",), ParameterType.PARAMETER_STRING,
                                       str, {})
-        self._file_config = load_config(self.config_file)
+        self._file_config = _load_config(self.config_file)
         self.leaves = node_leaves(self.sections, None, include)
         self.setting_leaves = leaves(settings) if settings is not None else []
         base = to_dict(self._file_config)
@@ -220,6 +223,7 @@ class NodeParameters:
         self._by_name = {leaf.name: leaf for leaf in
                          [self._config_file_leaf, *self.leaves, *self.setting_leaves]}
         self._refused: dict[str, str] = {}
+        check_given_names(node)
         self.config, self.settings = self._build({})
         if check is not None:
             self.prepared = check(self.config, self.settings)
@@ -283,7 +287,7 @@ class NodeParameters:
     def _build(self, changes: dict):
         """Config and settings from the current values with `changes` (name -> value) applied."""
         config_file = changes.get("config_file", self.config_file) or None
-        file_config = self._file_config if config_file == self.config_file else load_config(config_file)
+        file_config = self._file_config if config_file == self.config_file else _load_config(config_file)
         data = to_dict(file_config)
         for leaf in self.leaves:
             _set(data, leaf.path, self._value(leaf.name, changes))
@@ -320,7 +324,7 @@ class NodeParameters:
         self.prepared = prepared
         if config_file != self.config_file:
             self.config_file = config_file or None
-            self._file_config = load_config(self.config_file)
+            self._file_config = _load_config(self.config_file)
         self.config, self.settings = config, settings
         names = {p.name for p in params}
         for cb in self._listeners:
@@ -347,3 +351,85 @@ def _section_type(name: str):
     if typing.get_origin(tp) in (typing.Union, types.UnionType):
         (tp,) = [a for a in typing.get_args(tp) if a is not type(None)]
     return tp
+
+
+def _load_config(path):
+    """`load_config`, with a file that is not UTF-8 text refused naming it."""
+    try:
+        return load_config(path)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config_file {str(path)!r}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} "
+                          f"at offset {exc.start})") from None
+
+
+def given_names(argv, node_name: str, fqn: str) -> list[tuple[str, str]]:
+    """The parameter names given to node `node_name` (fully qualified `fqn`) in `argv`, each
+    with where: ``-p name:=value`` (also ``-p node:name:=value`` for this node) after
+    ``--ros-args``, and the names under a section of a ``--params-file`` that names this node
+    exactly (``/plant``, ``plant``, ``/ns/plant``). Names under a wildcard section (``/**``,
+    ``/*/plant``) are not included: such a section is read by every node, each taking the
+    names it declares."""
+    out, files, ros, i = [], [], False, 0
+    argv = list(argv)
+    while i < len(argv):
+        a = argv[i]
+        if a == "--ros-args":
+            ros = True
+        elif a == "--":
+            ros = False
+        elif ros and a in ("-p", "--param") and i + 1 < len(argv):
+            i += 1
+            name = argv[i].split(":=", 1)[0]
+            target, _, bare = name.rpartition(":")
+            if not target or target in (node_name, fqn, fqn.lstrip("/")):
+                out.append((bare, "on the command line"))
+        elif ros and a == "--params-file" and i + 1 < len(argv):
+            i += 1
+            files.append(argv[i])
+        i += 1
+    for path in files:
+        try:
+            with open(path, encoding="utf-8") as f:
+                keys = list((yaml.safe_load(f) or {}).keys())
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, AttributeError) as exc:
+            raise ConfigError(f"params file {path!r}: cannot read it ({type(exc).__name__})") from None
+        for key in keys:
+            if isinstance(key, str) and "*" not in key and key in (fqn, fqn.lstrip("/"), node_name):
+                try:
+                    names = parameter_dict_from_yaml_file(path, target_nodes=[key])
+                except RuntimeError as exc:
+                    raise ConfigError(f"params file {path!r}: {exc}") from None
+                out.extend((name, f"in {path} under {key}") for name in names)
+    return out
+
+
+def close_names(name: str, known) -> list[str]:
+    """Known names close to `name`, as a whole or by their last dotted part (``kp`` ->
+    ``controller.kp``)."""
+    known = sorted(known)
+    close = difflib.get_close_matches(name, known, n=3, cutoff=0.6)
+    last = name.rsplit(".", 1)[-1]
+    by_last = {}
+    for k in known:
+        by_last.setdefault(k.rsplit(".", 1)[-1], []).append(k)
+    for part in difflib.get_close_matches(last, list(by_last), n=3, cutoff=0.75):
+        close += [k for k in by_last[part] if k not in close]
+    return close[:5]
+
+
+def check_given_names(node, argv=None) -> None:
+    """Refuse (ConfigError) a parameter name given to `node` at start that it does not declare,
+    with the close known names. `argv` defaults to sys.argv, whose --ros-args rclpy.init read
+    in a node process."""
+    known = set(node.list_parameters([], 0).names)
+    fqn = node.get_fully_qualified_name()
+    unknown = [(n, where) for n, where in given_names(sys.argv if argv is None else argv,
+                                                     node.get_name(), fqn) if n not in known]
+    if not unknown:
+        return
+    parts = []
+    for name, where in dict(unknown).items():
+        close = close_names(name, known)
+        hint = f"close known names: {', '.join(close)}" if close else "no known name is close"
+        parts.append(f"unknown parameter {name!r} {where} ({hint})")
+    raise ConfigError(f"{fqn}: " + "; ".join(parts))
