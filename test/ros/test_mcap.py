@@ -11,10 +11,11 @@ from __future__ import annotations
 import signal
 
 import numpy as np
+import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.duration import Duration
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -68,3 +69,39 @@ def test_recorder_round_trip(graph, probe, tmp_path):
     t = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in decoded_plan.points])
     assert np.max(np.abs(t - traj.t)) < 1e-9
     assert np.array_equal(np.array(positions), traj.theta[:N_STATES])
+
+
+PROFILE_KEYS = ["history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
+                "liveliness_lease_duration", "avoid_ros_namespace_conventions"]
+
+
+def test_each_channel_carries_the_qos_its_publishers_offered(graph, probe, tmp_path):
+    """rosbag2's `offered_qos_profiles`: what `ros2 bag play` offers again on replay."""
+    out = tmp_path / "qos.mcap"
+    planned = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)  # reliable, transient local
+    planned.publish(trajectory_to_msg(plan(load_model(), grid_points=200).trajectory))
+    lossy = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+    states = probe.publisher(JointState, topics.JOINT_STATES, lossy)
+    graph.start("recorder", ros_args=["-p", f"output:={out}"])
+    probe.spin_until(lambda: states.get_subscription_count() >= 1 and planned.get_subscription_count() >= 1,
+                     timeout=30, what="the recorder to subscribe")
+    states.publish(joint_state(["joint1", "joint2"], 0, position=[0.0, 0.0], velocity=[0.0, 0.0]))
+    probe.spin_for(0.5)
+    assert graph.stop("recorder", sig=signal.SIGINT) == 0
+
+    with open(out, "rb") as f:
+        channels = {c.topic: c for c in make_reader(f).get_summary().channels.values()}
+    expected = {f"/{topics.PLANNED}": ("reliable", "transient_local"),
+                f"/{topics.JOINT_STATES}": ("best_effort", "volatile")}
+    for topic, (reliability, durability) in expected.items():
+        profiles = yaml.safe_load(channels[topic].metadata["offered_qos_profiles"])
+        assert isinstance(profiles, list) and len(profiles) == 1, profiles  # one publisher each
+        (p,) = profiles
+        assert list(p) == PROFILE_KEYS
+        assert (p["reliability"], p["durability"]) == (reliability, durability)
+        assert p["history"] in ("keep_last", "keep_all", "system_default", "unknown")
+        assert p["liveliness"] in ("automatic", "manual_by_topic", "system_default", "unknown")
+        for key in ("deadline", "lifespan", "liveliness_lease_duration"):
+            assert sorted(p[key]) == ["nsec", "sec"] and 0 <= p[key]["nsec"] < 1_000_000_000, p[key]
+        assert p["avoid_ros_namespace_conventions"] is False

@@ -4,7 +4,10 @@ Each channel's schema is the message definition in ``ros2msg`` encoding, built f
 ``.msg`` files the installed message packages ship in ``<prefix>/share/<pkg>/msg/``: the
 type's own definition, then each type it uses, once, after a line of ``=`` and
 ``MSG: pkg/Type`` (the layout rosbag2, Foxglove and PlotJuggler read). Messages are stored as
-received: CDR bytes, no re-serialisation.
+received: CDR bytes, no re-serialisation. Each channel carries the QoS profiles its
+publishers offered in its metadata, as rosbag2 writes them (``offered_qos_profiles``: the
+YAML text of a list of profiles, policies by name, durations as sec/nsec), so that
+`ros2 bag play` republishes a topic as it was offered (the trajectories transient local).
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import yaml
 from ament_index_python.packages import get_package_share_directory
 from mcap.writer import CompressionType, Writer
 
@@ -57,6 +61,28 @@ def message_definition(ros_type: str) -> str:
     return "\n".join(parts) + "\n"
 
 
+def _duration(d) -> dict:
+    ns = int(d.nanoseconds)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _policy(value) -> str:
+    """A QoS policy enum as rosbag2 names it ("keep_last", "transient_local", ...)."""
+    return getattr(value, "name", str(value)).lower()
+
+
+def offered_qos_profiles(profiles) -> str:
+    """The ``offered_qos_profiles`` metadata of a channel: rclpy QoSProfiles (those of the
+    topic's publishers, `TopicEndpointInfo.qos_profile`) as rosbag2's YAML list."""
+    out = [{"history": _policy(q.history), "depth": int(q.depth), "reliability": _policy(q.reliability),
+            "durability": _policy(q.durability), "deadline": _duration(q.deadline),
+            "lifespan": _duration(q.lifespan), "liveliness": _policy(q.liveliness),
+            "liveliness_lease_duration": _duration(q.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": bool(q.avoid_ros_namespace_conventions)}
+           for q in profiles]
+    return yaml.safe_dump(out, sort_keys=False, default_flow_style=False)
+
+
 class McapWriter:
     """Append serialized messages of any number of topics to one MCAP file."""
 
@@ -70,14 +96,17 @@ class McapWriter:
         self._channels: dict[str, int] = {}
         self.counts: dict[str, int] = {}
 
-    def add_topic(self, topic: str, ros_type: str) -> None:
-        """Register a topic of type "pkg/msg/Type" (idempotent)."""
+    def add_topic(self, topic: str, ros_type: str, offered_qos=()) -> None:
+        """Register a topic of type "pkg/msg/Type" whose publishers offer the QoS profiles
+        `offered_qos` (rclpy QoSProfiles; idempotent)."""
         if topic in self._channels:
             return
         if ros_type not in self._schemas:
             data = message_definition(ros_type).encode()
             self._schemas[ros_type] = self._writer.register_schema(ros_type, "ros2msg", data)
-        self._channels[topic] = self._writer.register_channel(topic, "cdr", self._schemas[ros_type])
+        metadata = {"offered_qos_profiles": offered_qos_profiles(offered_qos) if offered_qos else ""}
+        self._channels[topic] = self._writer.register_channel(topic, "cdr", self._schemas[ros_type],
+                                                              metadata)
         self.counts[topic] = 0
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None):

@@ -3,7 +3,9 @@
 Topics are discovered as they appear (every `discovery_period` s) and subscribed raw, with
 the durability and reliability of their publishers (so the transient-local plans are caught
 even when they were published first); messages are written as received, CDR bytes, stamped
-with the time the recorder took them. The file is finished when the node ends (SIGINT/SIGTERM),
+with the time the recorder took them; each channel's metadata holds the QoS profiles its
+publishers offered (`offered_qos_profiles`, as rosbag2 writes it), so that `ros2 bag play`
+republishes the trajectories transient local. The file is finished when the node ends (SIGINT/SIGTERM),
 and readable by `ros2 bag`, Foxglove and PlotJuggler.
 
 The subscriptions are read on the node's main thread through `runtime.DirectReader` (the
@@ -86,7 +88,7 @@ class RecorderNode(runtime.GraphNode):
             sub = self.create_subscription(message_class(ros_type), topic, lambda data: None, qos,
                                            raw=True, callback_group=self._bypass)
             self._subs[topic] = sub
-            self._found.put((topic, ros_type, sub))
+            self._found.put((topic, ros_type, sub, [p.qos_profile for p in pubs]))
 
     def run(self) -> None:
         self.start_background_executor()
@@ -101,8 +103,8 @@ class RecorderNode(runtime.GraphNode):
                             self.writer.write(topic, data, time.time_ns())
                 if not self._found.empty():
                     while not self._found.empty():
-                        topic, ros_type, sub = self._found.get()
-                        self.writer.add_topic(topic, ros_type)
+                        topic, ros_type, sub, offered = self._found.get()
+                        self.writer.add_topic(topic, ros_type, offered)
                         reading.append((topic, sub))
                     reader.destroy()
                     reader = runtime.DirectReader(self, [sub for _, sub in reading])
