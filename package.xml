@@ -9,17 +9,25 @@
   <maintainer email="dev@toc-ros.local">toc_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- every package toc_ros imports; versions pinned in requirements.txt -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- pip-only (no rosdep key; installed from requirements.txt by scripts/setup_venv.sh):
+       toppra (the planner's second method), mcap (the recorder's MCAP writer);
+       tests: mcap-ros2-support, hypothesis -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -66,9 +66,16 @@ quit_if_interrupted
 
 if command -v ros2 >/dev/null 2>&1; then
   runner="ros2 run toc_ros"
+  # where `ros2 run` finds the package: the first prefix of AMENT_PREFIX_PATH that has it
+  prefix=$(setsid -w python -c "from ament_index_python.packages import get_package_prefix as p; print(p('toc_ros'))" \
+           2>/dev/null || echo "? (toc_ros not in AMENT_PREFIX_PATH)")
+  echo "[launch] nodes from $prefix (ros2 run toc_ros <node>)" >&2
 else
   runner="toc-ros-"
+  exe=$(command -v toc-ros-plant || echo "?/bin/toc-ros-plant (not on PATH)")
+  echo "[launch] nodes from $(dirname "$(dirname "$exe")") (console scripts $(dirname "$exe")/toc-ros-<node>)" >&2
 fi
+quit_if_interrupted
 
 pids=()
 names=()
@@ -107,7 +114,12 @@ if [ $record = 1 ]; then
   start recorder -p "output:=$out/run.mcap"  # every topic of the run, to MCAP
   gate=(-p wait_for_subscribers:=2)  # plant and controller wait for the recorder as for the evaluator
 fi
-for node in evaluator plant controller preshaper planner; do start "$node" "${gate[@]}"; done
+# (-p names go to the node itself, which refuses one it does not declare: the gate only to these two)
+start evaluator
+start plant "${gate[@]}"
+start controller "${gate[@]}"
+start preshaper
+start planner
 
 code=0
 start_s=$SECONDS

@@ -17,10 +17,22 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   "$venv/bin/pip" install -q --disable-pip-version-check -r "$repo/requirements.txt"
   echo "$want" > "$stamp"
 fi
-echo "[setup] installing toc_ros into $venv" >&2
-(cd "$repo" && "$venv/bin/pip" install -q --disable-pip-version-check --no-deps \
-   --no-build-isolation --force-reinstall . >/dev/null)
-rm -rf "$repo/build" "$repo"/*.egg-info
+# the package is installed again only when its sources changed: the stamp is a hash of every
+# file that goes into the install (the package, its config, setup.py and package.xml)
+pkg_stamp="$venv/.toc_ros.sha"
+pkg_want=$(cd "$repo" && find toc_ros config setup.py setup.cfg package.xml -type f \
+             -not -path '*/__pycache__/*' -not -name '*.pyc' | LC_ALL=C sort \
+           | xargs -d '\n' sha256sum | sha256sum | cut -d' ' -f1)
+if [ "$(cat "$pkg_stamp" 2>/dev/null)" != "$pkg_want" ] || [ ! -x "$venv/bin/toc-ros-plant" ]; then
+  echo "[setup] installing toc_ros into $venv" >&2
+  rm -f "$pkg_stamp"
+  (cd "$repo" && "$venv/bin/pip" install -q --disable-pip-version-check --no-deps \
+     --no-build-isolation --force-reinstall . >/dev/null)
+  rm -rf "$repo/build" "$repo"/*.egg-info
+  echo "$pkg_want" > "$pkg_stamp"
+else
+  echo "[setup] toc_ros in $venv is current" >&2
+fi
 # The ROS wheels do not set this; ament_index_python and ros2 run need it.
 export AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 export PATH="$venv/bin:$PATH"
