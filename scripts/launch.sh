@@ -107,7 +107,7 @@ stop_all() {
 }
 
 trap stop_all EXIT  # whatever ends this script (an error included) ends the nodes too
-echo "[launch] mode $mode, plant ${plant:-config}, limits ${torque:-config} N m, $timing; logs in $out/logs" >&2
+echo "[launch] logs in $out/logs" >&2
 rm -f "$out/run.mcap"
 gate=()
 if [ $record = 1 ]; then

@@ -164,3 +164,12 @@ def test_plant_records_read_back():
     assert (since, ns) == (2_000_000, 9_000_000)
     assert y.tolist() == [1.0, 2.0] and cmd.tolist() == [5.0, 6.0] and sat.tolist() == [True, False]
     assert np.allclose(list(cs.points[2].positions), [0.1, -0.1])  # error = y - encoder
+
+
+def test_a_refusal_names_its_topic_once():
+    exc = InputError("planned_trajectory: points[5].positions[0]: non-finite value")
+    assert convert.rejected("planned_trajectory", exc, "keeping the last plan") == (
+        "rejected planned_trajectory: points[5].positions[0]: non-finite value; keeping the last plan")
+    other = InputError("preshaper: reference positions y at sample 5: non-finite value")
+    assert convert.rejected("planned_trajectory", other, "keeping it").startswith(
+        "rejected planned_trajectory: preshaper: reference positions")

@@ -110,6 +110,14 @@ class TrajectoryArrays:
         return len(self.t)
 
 
+def rejected(topic: str, exc: Exception, keeping: str) -> str:
+    """The log line of a refused `topic` message: the topic once, then the reason."""
+    reason = str(exc)
+    if reason.startswith(f"{topic}: "):
+        reason = reason[len(topic) + 2:]
+    return f"rejected {topic}: {reason}; {keeping}"
+
+
 def read_trajectory(msg: JointTrajectory, joint_names, where: str, limits=None) -> TrajectoryArrays:
     """Validate a JointTrajectory against the configured joints; every point must carry all
     four fields. With `limits` (a `Config` or `motion_check.MotionLimits`; what every node

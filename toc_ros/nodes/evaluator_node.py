@@ -43,7 +43,7 @@ from ..core.model.model import build_model
 from ..core.sim import metrics, report
 from ..core.sim.recorder import RunRecorder
 from . import convert, runtime, topics
-from .convert import msg_to_trajectory, read_record, read_trajectory, stamp
+from .convert import msg_to_trajectory, read_record, read_trajectory, rejected, stamp
 from .params import NodeParameters
 from .wire import trajectory_times
 
@@ -116,14 +116,14 @@ class EvaluatorNode(runtime.GraphNode):
             self.events.put(("plan", msg_to_trajectory(msg, self.names, "planned_trajectory",
                                                              self.params.config)))
         except TocError as exc:
-            self.get_logger().error(f"rejected planned_trajectory: {exc}; keeping the last plan")
+            self.get_logger().error(rejected("planned_trajectory", exc, "keeping the last plan"))
 
     def _on_reference(self, msg) -> None:
         try:
             self.events.put(("reference", read_trajectory(msg, self.names, "reference_trajectory",
                                                                 self.params.config)))
         except TocError as exc:
-            self.get_logger().error(f"rejected reference_trajectory: {exc}; keeping the last one")
+            self.get_logger().error(rejected("reference_trajectory", exc, "keeping the last one"))
 
     def _on_diagnostics(self, msg) -> None:
         for s in msg.status:

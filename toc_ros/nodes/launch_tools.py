@@ -99,6 +99,18 @@ def params_doc() -> str:
     return "\n".join(out)
 
 
+def start_line(mode: str, torque_limit: float | None, plant: str | None, timing: str) -> str:
+    """What a run uses, the config's values filled in: mode, plant level, torque limits, timing."""
+    cfg = load_config()
+    if torque_limit is not None:
+        limits = f"±{torque_limit:g}"
+    elif len({*cfg.limits.torque_max, *(-lo for lo in cfg.limits.torque_min)}) == 1:
+        limits = f"±{cfg.limits.torque_max[0]:g}"
+    else:
+        limits = f"{list(cfg.limits.torque_min)} .. {list(cfg.limits.torque_max)}"
+    return f"mode {mode}, {plant or cfg.plant.level} plant, torque limits {limits} N m, {timing}"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="launch_tools")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -122,6 +134,8 @@ def main(argv=None) -> int:
             return 2
         yaml.safe_dump(params(args.mode, args.torque_limit, args.plant, args.timing, args.out), sys.stdout,
                        sort_keys=False)
+        line = start_line(args.mode, args.torque_limit, args.plant, args.timing)
+        print(f"[launch] {line}", file=sys.stderr)
         return 0
     with open(args.file) as fh:
         print(summary_table(json.load(fh)))

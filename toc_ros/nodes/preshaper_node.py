@@ -25,7 +25,7 @@ from ..core.errors import TocError
 from ..core.model.friction import LinearFriction
 from ..core.model.motion_check import check_motion
 from . import runtime, topics
-from .convert import msg_to_trajectory, reference_to_msg
+from .convert import msg_to_trajectory, reference_to_msg, rejected
 from .params import NodeParameters
 
 SECTIONS = ("preshaper", "controller", "driver", "motor", "runner")
@@ -84,7 +84,7 @@ class PreshaperNode(runtime.GraphNode):
             traj = msg_to_trajectory(msg, self.names, "planned_trajectory", self.params.config)
             shaped = shape(self.params.config, traj)
         except TocError as exc:
-            self.get_logger().error(f"rejected planned_trajectory: {exc}; keeping the last reference")
+            self.get_logger().error(rejected("planned_trajectory", exc, "keeping the last reference"))
             return
         self._plan = traj
         self._publish(shaped)
