@@ -12,6 +12,7 @@ import statistics
 import sys
 import time
 
+from ..core.config import PlannerConfig, check_field
 from ..core.errors import InputError
 from ..core.model.model import load_model
 from ..core.planner import METHODS, plan
@@ -44,6 +45,8 @@ def register(sub):
 
 
 def run(args) -> int:
+    if args.repeats < 1:
+        raise InputError(f"--repeats: expected a positive integer, got {args.repeats}")
     module, func, _ = TARGETS[args.target]
     fn = getattr(importlib.import_module(module), func)
 
@@ -96,6 +99,7 @@ def bench_planner(args, progress) -> dict:
         grids = [int(g) for g in str(args.grids).split(",") if g.strip()]
     except ValueError:
         raise InputError(f"--grids: expected comma-separated integers, got {args.grids!r}") from None
+    grids = [check_field(PlannerConfig, "grid_points", n, f"--grids {n}") for n in grids]
     rows = []
     for n in grids:
         t0 = time.perf_counter()

@@ -7,7 +7,7 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from ..core.config import DRIVE_MODES, PLANT_LEVELS
+from ..core.config import DRIVE_MODES, PLANT_LEVELS, RunnerConfig, check_field
 from ..core.errors import ConfigError
 from ..core.model.friction import LinearFriction
 from ..core.model.model import load_model
@@ -84,9 +84,11 @@ def run(args) -> int:
     model = load_model(args.config)
     cfg = model.config
     level = args.plant or cfg.plant.level
+    settle = None if args.settle is None else check_field(RunnerConfig, "settle_time", args.settle,
+                                                          "--settle")
     friction = load_friction(args.friction) if args.friction else None
     plant_config = unquantised(cfg) if args.no_quantisation else None
-    sim = simulate(model, args.mode, level, args.torque_limit, args.motion_time, args.settle, friction,
+    sim = simulate(model, args.mode, level, args.torque_limit, args.motion_time, settle, friction,
                    args.drive, plant_config, plan_friction=args.plan_friction)
     if sim.torque_limit is None:
         sim = replace(sim, torque_limit=float(max(cfg.limits.torque_max)))

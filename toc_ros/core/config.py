@@ -34,6 +34,34 @@ def check_choice(where: str, value, choices):
         raise ConfigError(f"{where}: expected one of {', '.join(choices)}, got {value!r}")
     return value
 
+
+# --------------------------------------------------------------------------------------
+# memory budget: the most samples one array of a command may hold
+#
+# The pipeline keeps every array of a run at once (the plan, the preshaped reference, the
+# closed loop's time series, the metrics' intermediates). MEMORY_BUDGET_BYTES is what one
+# command may use for them: 1 GiB, a fraction of a workstation's memory, so that a wrong
+# period or duration is refused at once instead of swapping the machine or ending in a
+# MemoryError minutes later. SAMPLE_BYTES is what one sample of a run costs across the
+# pipeline: `toc-ros simulate` (ideal plant, summary included) peaks at 428 MB with 200 s of
+# settling against 114 MB with 1 s, 1.6 kB per added sample (tracemalloc); 2 KiB rounds that
+# up. MAX_SAMPLES (524,288: 8.7 minutes at 1 kHz) bounds every array that a config value or
+# an option sizes.
+MEMORY_BUDGET_BYTES = 1 << 30
+SAMPLE_BYTES = 2048
+MAX_SAMPLES = MEMORY_BUDGET_BYTES // SAMPLE_BYTES
+
+
+def check_samples(where: str, n) -> int:
+    """`n`, the number of samples an array is about to hold, as an int; ConfigError naming
+    `where` (the field or fields that give the size) when it exceeds `MAX_SAMPLES`."""
+    n = float(n)
+    if not n <= MAX_SAMPLES:  # also NaN
+        raise ConfigError(f"{where}: {n:.3g} samples, over the budget of {MAX_SAMPLES:,} per array "
+                          f"({MEMORY_BUDGET_BYTES >> 30} GiB at {SAMPLE_BYTES} B per sample)")
+    return int(n)
+
+
 # --------------------------------------------------------------------------------------
 # field specification and the generic builder
 
@@ -154,19 +182,38 @@ def to_dict(obj):
     return obj
 
 
+def check_field(cls, name: str, value, where: str):
+    """`value` checked and converted as field `name` of section `cls` is in a config file
+    (type, finiteness, bounds, choices), with errors naming `where` (e.g. the command-line
+    option that overrides the field)."""
+    (f,) = [f for f in dataclasses.fields(cls) if f.name == name]
+    return _convert(where, value, typing.get_type_hints(cls)[name], f.metadata)
+
+
 # --------------------------------------------------------------------------------------
 # sections
+
+# Upper bounds of the arm's physical fields: ten times beyond any arm this package models
+# (industrial arms reach about 3.5 m, with links and payloads well under a tonne), so that
+# they refuse only a slip of units (mm for m, g for kg) or a typo, and keep every product of
+# the dynamics (m l^2 w^2, M^-1) far from floating-point overflow. MAX_INERTIA covers a
+# rod of MAX_MASS and MAX_LENGTH about its centre (m l^2 / 12).
+MAX_LENGTH = 10.0        # m
+MAX_MASS = 1000.0        # kg
+MAX_INERTIA = 1.0e4      # kg m^2
+MAX_GRAVITY = 100.0      # m/s^2, ten times the Earth's
 
 
 @dataclass(frozen=True)
 class LinkConfig:
     """One rigid link of the five-bar, measured from its proximal joint."""
 
-    length: float = spec(doc="joint-to-joint length", unit="m", lo=0.0, lo_open=True)
-    mass: float = spec(doc="mass", unit="kg", lo=0.0, lo_open=True)
+    length: float = spec(doc="joint-to-joint length", unit="m", lo=0.0, lo_open=True, hi=MAX_LENGTH)
+    mass: float = spec(doc="mass", unit="kg", lo=0.0, lo_open=True, hi=MAX_MASS)
     com: float = spec(doc="distance of the centre of mass from the proximal joint, along the link",
                       unit="m")
-    inertia: float = spec(doc="moment of inertia about the centre of mass", unit="kg m^2", lo=0.0)
+    inertia: float = spec(doc="moment of inertia about the centre of mass", unit="kg m^2", lo=0.0,
+                          hi=MAX_INERTIA)
 
 
 @dataclass(frozen=True)
@@ -175,13 +222,13 @@ class ArmConfig:
     proximal 1, proximal 2, distal 1 (elbow 1 to tip), distal 2 (elbow 2 to tip)."""
 
     base_separation: float = spec(doc="distance between the two motor axes (0: coaxial)", unit="m",
-                                  lo=0.0)
+                                  lo=0.0, hi=MAX_LENGTH)
     links: tuple[LinkConfig, ...] = spec(doc="proximal 1, proximal 2, distal 1, distal 2", length=4)
     rotor_inertia: tuple[float, ...] = spec(doc="rotor inertia of motors 1 and 2", unit="kg m^2",
-                                            lo=0.0, length=2)
-    payload_mass: float = spec(0.0, doc="point mass at the tip", unit="kg", lo=0.0)
+                                            lo=0.0, hi=MAX_INERTIA, length=2)
+    payload_mass: float = spec(0.0, doc="point mass at the tip", unit="kg", lo=0.0, hi=MAX_MASS)
     gravity: tuple[float, ...] = spec((0.0, 0.0), doc="gravity in the arm plane (0: horizontal arm)",
-                                      unit="m/s^2", length=2)
+                                      unit="m/s^2", lo=-MAX_GRAVITY, hi=MAX_GRAVITY, length=2)
     assembly_mode: str = spec("elbow_out", doc="closed-chain assembly mode (side of the tip relative"
                               " to the line elbow 1 -> elbow 2)", choices=("elbow_out", "elbow_in"))
     working_mode: tuple[int, ...] = spec((1, -1), doc="IK branch of each chain: +1 elbow "
@@ -210,7 +257,7 @@ class PathConfig:
     min_singularity_margin: float = spec(0.15, doc="smallest allowed angle from a singular "
                                          "configuration along the path", unit="rad", lo=0.0)
     check_samples: int = spec(2001, doc="samples used to check the path against the workspace",
-                              lo=10)
+                              lo=10, hi=MAX_SAMPLES)
 
     def validate(self, where):
         if len(self.waypoints) < 2:
@@ -231,10 +278,9 @@ class LimitsConfig:
                                          unit="N m", length=2, source="paper")
 
     def validate(self, where):
-        for i, (lo, hi) in enumerate(zip(self.torque_min, self.torque_max)):
-            if not lo < hi:
-                raise ConfigError(f"{_join(where, 'torque_min')}[{i}]: expected < torque_max[{i}]"
-                                  f"={hi}, got {lo!r}")
+        if not all(lo < hi for lo, hi in zip(self.torque_min, self.torque_max)):
+            raise ConfigError(f"{where or 'limits'}: torque_max {list(self.torque_max)} must exceed "
+                              f"torque_min {list(self.torque_min)} per joint")
 
 
 @dataclass(frozen=True)
@@ -262,8 +308,8 @@ class FrictionConfig:
 class ControllerConfig:
     """Discrete PD position loop on the host (paper Fig 4), one gain per joint."""
 
-    mode: str = spec("velocity", doc="output: velocity command E_dc to the driver's velocity servo "
-                     "(the paper's) or torque command", choices=DRIVE_MODES, source="paper")
+    mode: str = spec("velocity", doc="output: velocity command E_dc to the driver's velocity servo, "
+                     "or torque command", choices=DRIVE_MODES, source="paper")
     period: float = spec(1e-3, doc="sample period of the position loop", unit="s", lo=0.0,
                          lo_open=True, source="paper")
     kp: tuple[float, ...] = spec((447.3, 442.0), doc="velocity mode: position gain K_p (rad/s of "
@@ -300,11 +346,16 @@ class PreshaperConfig:
                             choices=("interval", "sample"))
 
 
+MAX_SETTLE_TIME = 300.0  # s: five minutes, 300,000 samples at 1 kHz, within MAX_SAMPLES
+
+
 @dataclass(frozen=True)
 class RunnerConfig:
     """Offline closed-loop run."""
 
-    settle_time: float = spec(0.3, doc="time simulated after the end of the motion", unit="s", lo=0.0)
+    settle_time: float = spec(0.3, doc="time simulated after the end of the motion (at most five "
+                              "minutes: the arm is at rest long before)", unit="s", lo=0.0,
+                              hi=MAX_SETTLE_TIME)
 
 
 @dataclass(frozen=True)
@@ -334,6 +385,11 @@ class MotorConfig:
                                          unit="rad/s", lo=0.0, lo_open=True, length=2, source="paper")
 
 
+# Motor inverters switch at up to some tens of kHz; 1 MHz keeps the plant's PWM steps per
+# 1 ms control period at 1000 (the switch-by-switch model runs one Python step per PWM period)
+MAX_PWM_FREQUENCY = 1.0e6  # Hz
+
+
 @dataclass(frozen=True)
 class DriverConfig:
     """Dynaserv driver: velocity servo loop, current loop, PWM three-phase inverter."""
@@ -351,8 +407,9 @@ class DriverConfig:
                                             "K_t)", unit="A", lo=0.0, lo_open=True, length=2)
     bus_voltage: float = spec(200.0, doc="DC bus voltage of the inverter", unit="V", lo=0.0,
                               lo_open=True)
-    pwm_frequency: float = spec(10000.0, doc="PWM carrier and current-loop sampling frequency",
-                                unit="Hz", lo=0.0, lo_open=True)
+    pwm_frequency: float = spec(10000.0, doc="PWM carrier and current-loop sampling frequency (at "
+                                "most 1 MHz, beyond any motor inverter's)", unit="Hz", lo=0.0,
+                                lo_open=True, hi=MAX_PWM_FREQUENCY)
     pwm: str = spec("averaged", doc="inverter model: voltages averaged over each PWM period, or "
                     "simulated switch by switch", choices=("averaged", "switching"))
     current_loop_bandwidth: float = spec(1000.0, doc="bandwidth of the PI current loop (zero on the "
@@ -411,7 +468,7 @@ class PlantConfig:
     level: str = spec("full", doc="ideal: torque = command; friction: ideal + eq. 19-20 as the true "
                       "friction; full: motor electrics, PWM driver, ripple, stiction",
                       choices=PLANT_LEVELS)
-    mode: str = spec("velocity", doc="driver mode: velocity servo (the paper's) or torque",
+    mode: str = spec("velocity", doc="driver mode: velocity servo or torque",
                      choices=DRIVE_MODES, source="paper")
     substeps: int = spec(1, doc="full level: integration steps per PWM period", lo=1)
     friction_substeps: int = spec(10, doc="friction level: integration steps per control period",
@@ -424,7 +481,7 @@ class PlantConfig:
 class PlannerConfig:
     """Time-optimal planning along the path."""
 
-    method: str = spec("ni", doc="ni: phase-plane numerical integration (the paper's); toppra: "
+    method: str = spec("ni", doc="ni: phase-plane numerical integration, as in the paper; toppra: "
                        "reachability analysis (cross-check; no viscous friction)", choices=("ni", "toppra"))
     grid_points: int = spec(1000, doc="grid intervals along the path", lo=10, hi=1_000_000)
     sample_period: float = spec(1e-3, doc="clock of the planned trajectory", unit="s", lo=0.0,
@@ -447,6 +504,19 @@ class Config:
     driver: DriverConfig = spec(DriverConfig(), doc="Dynaserv drivers")
     encoder: EncoderConfig = spec(EncoderConfig(), doc="joint encoders")
     plant: PlantConfig = spec(PlantConfig(), doc="simulated plant")
+
+    def validate(self, where):
+        """The array sizes that two or more fields decide together, against MAX_SAMPLES."""
+        check_samples(f"{_join(where, 'runner.settle_time')} / {_join(where, 'controller.period')} "
+                      f"({self.runner.settle_time:g} s / {self.controller.period:g} s)",
+                      self.runner.settle_time / self.controller.period)
+        d, p = self.driver, self.plant
+        check_samples(f"{_join(where, 'driver.pwm_frequency')} x {_join(where, 'driver.loop_period')} x "
+                      f"{_join(where, 'plant.substeps')} (the full plant's steps per control period: "
+                      f"{d.pwm_frequency:g} Hz x {d.loop_period:g} s x {p.substeps})",
+                      d.pwm_frequency * d.loop_period * p.substeps)
+        check_samples(f"{_join(where, 'plant.friction_substeps')} (the friction plant's steps per "
+                      "control period)", p.friction_substeps)
 
 
 # --------------------------------------------------------------------------------------
@@ -471,14 +541,26 @@ def load_config(path: str | Path | None = None) -> Config:
     """Load and validate a YAML config file (default: the packaged `config/dda.yaml`)."""
     path = Path(path) if path is not None else default_config_path()
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"config file {str(path)!r}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config file {str(path)!r}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} "
+                          f"at offset {exc.start})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({exc})") from None
+        raise ConfigError(f"config file {str(path)!r}: {yaml_error(exc)}") from None
     return config_from_dict(data)
+
+
+def yaml_error(exc: yaml.YAMLError) -> str:
+    """A YAML parse error in one line: where (line and column, from 1) and what."""
+    mark = getattr(exc, "problem_mark", None)
+    what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    if mark is None:
+        return f"not valid YAML ({what})"
+    return f"line {mark.line + 1}, column {mark.column + 1}: not valid YAML ({what})"
 
 
 def config_from_dict(data) -> Config:

@@ -98,7 +98,7 @@ def describe(leaf: Leaf, read_only: bool) -> ParameterDescriptor:
     if m.get("length"):
         limits.append(f"{m['length']} values")
     if m.get("source") == "paper":
-        text += " (the paper's value)"
+        text += "; default from the paper"
     d = ParameterDescriptor(name=leaf.name, type=leaf.ros_type, description=text,
                             additional_constraints="; ".join(limits), read_only=read_only)
     lo, hi = m.get("lo"), m.get("hi")

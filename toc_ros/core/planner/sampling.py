@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..config import check_samples
 from ..errors import PlanningError
 from ..trajectory import Trajectory
 from .bounds import make_bounds
@@ -43,7 +44,10 @@ def sample_phase(cols, t_start, sample_period: float, length: float):
     """Sample (t, s, ṡ, s̈) on the uniform clock (arrays (m,))."""
     s0, ell, x0, x1, uL, uR = cols
     T = float(t_start[-1])
-    m = int(np.ceil(T / sample_period - 1e-9)) + 1
+    where = (f"planner: motion time {T:.4g} s / sample period {sample_period:g} s (the sample period "
+             "is planner.sample_period, or controller.period for a closed loop; lower torque limits "
+             "make the motion longer)")
+    m = check_samples(where, np.ceil(T / sample_period - 1e-9) + 1)
     t = np.arange(m) * sample_period
     p = np.clip(np.searchsorted(t_start, t, side="right") - 1, 0, len(s0) - 1)
     tau = t - t_start[p]

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..config import check_samples
 from ..errors import InputError
 from .bounds import limit_arrays, make_bounds
 from .grid import path_grid
@@ -71,6 +72,8 @@ def trapezoid(model, max_speed: float | None = None, motion_time: float | None =
     t1 = v / A                    # end of acceleration
     T = L / v + v / A
     t2 = T - t1                   # start of deceleration
+    check_samples(f"trapezoid: motion time {T:.4g} s (from motion_time, or max_speed and accel) / "
+                  f"sample period {dt:g} s", T / dt + 1)
     m = int(math.ceil(T / dt - 1e-9)) + 1
     t = np.arange(m) * dt
     tc = np.minimum(t, T)

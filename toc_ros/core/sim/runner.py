@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..config import PLANT_LEVELS
+from ..config import PLANT_LEVELS, check_samples
 from ..control.controller import PDController, PDGains
 from ..control.follower import ReferenceFollower
 from ..control.preshaper import DriverGains, Preshaper, Reference
@@ -63,6 +63,8 @@ def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, 
     if len(reference) > 1 and abs(reference.t[1] - reference.t[0] - period) > 1e-9 * period:
         raise ConfigError(f"runner: reference sampled every {reference.t[1] - reference.t[0]:.6g} s, "
                           f"the plant period is {period:.6g} s")
+    check_samples(f"runner: reference ({len(reference)} samples) + settle time {settle_time:g} s / "
+                  f"period {period:g} s", len(reference) + settle_time / period)
     n = len(reference) + int(round(settle_time / period))
     y = np.concatenate([reference.y, np.repeat(reference.y[-1:], n + 1 - len(reference), axis=0)])
     theta = np.empty((n + 1, 2))
@@ -243,6 +245,8 @@ def simulate(model, mode: str = "preshape-friction", plant_level: str = "full",
         trajectory, t_opt = nominal.trajectory, nominal.optimal_time
     else:
         t_opt = trajectory.duration
+    check_samples(f"simulate: (motion time {trajectory.duration:.4g} s + settle time {settle:g} s) / "
+                  f"controller.period {period:g} s", (trajectory.duration + settle) / period + 1)
     reference = make_preshaper(model, mode, drive, friction).shape(trajectory, settle)
     plant = Plant(model, plant_config or cfg, plant_level, drive)
     run = run_closed_loop(model, trajectory, reference, plant, make_controller(model, drive))
