@@ -1,10 +1,25 @@
 """Config loading and validation: every error names the field, the value and what was expected."""
 
+import dataclasses
+import typing
+
 import pytest
 
-from toc_ros.core.config import config_from_dict, load_config, to_dict
+from toc_ros.core.config import (
+    MAX_SAMPLES,
+    MEMORY_BUDGET_BYTES,
+    SAMPLE_BYTES,
+    Config,
+    RunnerConfig,
+    check_field,
+    check_samples,
+    config_from_dict,
+    load_config,
+    to_dict,
+)
 from toc_ros.core.errors import ConfigError, PathError
 from toc_ros.core.model.model import build_model
+from toc_ros.core.sim.runner import simulate
 
 
 def default_data():
@@ -33,7 +48,32 @@ def test_default_config_loads_and_round_trips():
      r"arm\.links\[1\]\.com: expected a number in \[0, length"),
     (lambda d: d["arm"].update(colour="red"), r"arm\.colour: unknown field"),
     (lambda d: d["limits"].update(torque_min=[-10.0, 12.0]),
-     r"limits\.torque_min\[1\]: expected < torque_max"),
+     r"^limits: torque_max \[10\.0, 10\.0\] must exceed torque_min \[-10\.0, 12\.0\] per joint$"),
+    (lambda d: d["limits"].update(torque_max=[10.0, -12.0]),
+     r"^limits: torque_max \[10\.0, -12\.0\] must exceed torque_min \[-10\.0, -10\.0\] per joint$"),
+    # physical upper bounds
+    (lambda d: d["arm"].update(rotor_inertia=[0.082, 1e300]),
+     r"arm\.rotor_inertia\[1\]: expected a number <= 10000\.0, got 1e\+300"),
+    (lambda d: d["arm"]["links"][3].update(mass=1e308),
+     r"arm\.links\[3\]\.mass: expected a number <= 1000\.0"),
+    (lambda d: d["arm"]["links"][0].update(length=400.0),
+     r"arm\.links\[0\]\.length: expected a number <= 10\.0"),
+    (lambda d: d["arm"]["links"][1].update(inertia=1e5), r"arm\.links\[1\]\.inertia: expected a number <= "),
+    (lambda d: d["arm"].update(payload_mass=1360.0), r"arm\.payload_mass: expected a number <= 1000\.0"),
+    (lambda d: d["arm"].update(gravity=[0.0, -981.0]), r"arm\.gravity\[1\]: expected a number >= -100\.0"),
+    (lambda d: d["arm"].update(base_separation=200.0), r"arm\.base_separation: expected a number <= 10\.0"),
+    # fields that size arrays, alone and together
+    (lambda d: d["runner"].update(settle_time=1e9), r"runner\.settle_time: expected a number <= 300\.0"),
+    (lambda d: d["driver"].update(pwm_frequency=1e12),
+     r"driver\.pwm_frequency: expected a number <= 1000000\.0"),
+    (lambda d: d["path"].update(check_samples=MAX_SAMPLES + 1),
+     r"path\.check_samples: expected a number <= "),
+    (lambda d: (d["runner"].update(settle_time=100.0), d["controller"].update(period=1e-4)),
+     r"^runner\.settle_time / controller\.period \(100 s / 0\.0001 s\): 1e\+06 samples, over the budget"),
+    (lambda d: d["plant"].update(substeps=10**6),  # 10 kHz x 1 ms x 10^6
+     r"^driver\.pwm_frequency x driver\.loop_period x plant\.substeps .*: 1e\+07 samples, over the budget"),
+    (lambda d: d["plant"].update(friction_substeps=MAX_SAMPLES + 1),
+     r"^plant\.friction_substeps .*: 5\.24e\+05 samples, over the budget"),
     (lambda d: d["limits"].update(torque_max=[10.0, float("nan")]),
      r"limits\.torque_max\[1\]: expected a finite number"),
     (lambda d: d["path"].update(waypoints=[[0.0, 0.5]]), r"path\.waypoints: expected at least 2 points"),
@@ -62,9 +102,61 @@ def test_unreadable_and_invalid_files(tmp_path):
         load_config(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("arm: [unclosed")
-    with pytest.raises(ConfigError, match="not valid YAML"):
+    with pytest.raises(ConfigError, match=r"bad\.yaml': line 1, column 15: not valid YAML \(expected ',' or "
+                       r"'\]', but got '<stream end>'\)$"):
         load_config(bad)
+    latin1 = tmp_path / "latin1.yaml"
+    latin1.write_bytes("# réglages\n".encode("latin-1"))
+    with pytest.raises(ConfigError, match=r"latin1\.yaml': not UTF-8 text \(byte 0xe9 at offset 3\)$"):
+        load_config(latin1)
     empty = tmp_path / "empty.yaml"
     empty.write_text("")
     with pytest.raises(ConfigError, match=r"^arm: missing field"):
         load_config(empty)
+
+
+def test_sample_budget_is_the_stated_bytes():
+    assert MAX_SAMPLES == MEMORY_BUDGET_BYTES // SAMPLE_BYTES == 2**30 // 2**11
+
+
+@pytest.mark.parametrize("n", [0, 1, MAX_SAMPLES, float(MAX_SAMPLES)])
+def test_check_samples_passes_sizes_within_the_budget(n):
+    assert check_samples("x", n) == int(n)
+
+
+@pytest.mark.parametrize("n", [MAX_SAMPLES + 1, 1e12, float("inf"), float("nan")])
+def test_check_samples_refuses_sizes_beyond_the_budget(n):
+    with pytest.raises(ConfigError, match=rf"^where it is: .* samples, over the budget of {MAX_SAMPLES:,} "
+                       r"per array \(1 GiB at 2048 B per sample\)$"):
+        check_samples("where it is", n)
+
+
+def test_check_field_applies_the_fields_spec_under_another_name():
+    assert check_field(RunnerConfig, "settle_time", 2, "--settle") == 2.0
+    for value, reason in [(float("nan"), "a finite number"), (-1.0, "a number >= 0.0"),
+                          (1e9, "a number <= 300.0"), ("1", "a number")]:
+        with pytest.raises(ConfigError, match=rf"^--settle: expected {reason}, got "):
+            check_field(RunnerConfig, "settle_time", value, "--settle")
+
+
+def test_settle_time_past_the_budget_is_refused_before_the_loop(model):
+    # 1e9 s at 1 kHz would be 1e12 samples; refused by the size check, not by allocating
+    with pytest.raises(ConfigError, match=r"^simulate: \(motion time 1\.17\d* s \+ settle time 1e\+09 s\) / "
+                       r"controller\.period 0\.001 s: 1e\+12 samples, over the budget"):
+        simulate(model, "pd", "ideal", settle_time=1e9)
+
+
+def test_descriptions_of_paper_defaults_leave_the_source_to_the_metadata():
+    """Fields whose default is the paper's say so in `source`, not in their text as well
+    (the ROS description adds the source once)."""
+    def walk(cls, prefix=""):
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            tp = hints[f.name]
+            inner = typing.get_args(tp)[0] if typing.get_origin(tp) is tuple else tp
+            if dataclasses.is_dataclass(inner):
+                yield from walk(inner, prefix + f.name + ".")
+            yield prefix + f.name, f.metadata
+    doubled = [name for name, meta in walk(Config)
+               if meta.get("source") == "paper" and "paper" in meta.get("doc", "")]
+    assert doubled == []
