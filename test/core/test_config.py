@@ -68,12 +68,12 @@ def test_default_config_loads_and_round_trips():
      r"driver\.pwm_frequency: expected a number <= 1000000\.0"),
     (lambda d: d["path"].update(check_samples=MAX_SAMPLES + 1),
      r"path\.check_samples: expected a number <= "),
-    (lambda d: (d["runner"].update(settle_time=100.0), d["controller"].update(period=1e-4)),
-     r"^runner\.settle_time / controller\.period \(100 s / 0\.0001 s\): 1e\+06 samples, over the budget"),
+    (lambda d: (d["runner"].update(settle_time=300.0), d["controller"].update(period=1e-4)),
+     r"^runner\.settle_time / controller\.period \(300 s / 0\.0001 s\): 3e\+06 samples, over the budget"),
     (lambda d: d["plant"].update(substeps=10**6),  # 10 kHz x 1 ms x 10^6
      r"^driver\.pwm_frequency x driver\.loop_period x plant\.substeps .*: 1e\+07 samples, over the budget"),
     (lambda d: d["plant"].update(friction_substeps=MAX_SAMPLES + 1),
-     r"^plant\.friction_substeps .*: 5\.24e\+05 samples, over the budget"),
+     r"^plant\.friction_substeps .*: 1\.05e\+06 samples, over the budget"),
     (lambda d: d["limits"].update(torque_max=[10.0, float("nan")]),
      r"limits\.torque_max\[1\]: expected a finite number"),
     (lambda d: d["path"].update(waypoints=[[0.0, 0.5]]), r"path\.waypoints: expected at least 2 points"),
@@ -115,8 +115,10 @@ def test_unreadable_and_invalid_files(tmp_path):
         load_config(empty)
 
 
-def test_sample_budget_is_the_stated_bytes():
-    assert MAX_SAMPLES == MEMORY_BUDGET_BYTES // SAMPLE_BYTES == 2**30 // 2**11
+def test_sample_budget_holds_the_longest_trajectory_message():
+    # 2 GiB at 2 KiB per sample, and at least the 10 minutes at 1 kHz a trajectory may carry
+    assert MAX_SAMPLES == MEMORY_BUDGET_BYTES // SAMPLE_BYTES == 2**31 // 2**11 == 1_048_576
+    assert MAX_SAMPLES >= load_config().trajectory.max_points >= 600_000
 
 
 @pytest.mark.parametrize("n", [0, 1, MAX_SAMPLES, float(MAX_SAMPLES)])
@@ -127,7 +129,7 @@ def test_check_samples_passes_sizes_within_the_budget(n):
 @pytest.mark.parametrize("n", [MAX_SAMPLES + 1, 1e12, float("inf"), float("nan")])
 def test_check_samples_refuses_sizes_beyond_the_budget(n):
     with pytest.raises(ConfigError, match=rf"^where it is: .* samples, over the budget of {MAX_SAMPLES:,} "
-                       r"per array \(1 GiB at 2048 B per sample\)$"):
+                       r"per array \(2 GiB at 2048 B per sample\)$"):
         check_samples("where it is", n)
 
 

@@ -40,14 +40,14 @@ def check_choice(where: str, value, choices):
 #
 # The pipeline keeps every array of a run at once (the plan, the preshaped reference, the
 # closed loop's time series, the metrics' intermediates). MEMORY_BUDGET_BYTES is what one
-# command may use for them: 1 GiB, a fraction of a workstation's memory, so that a wrong
+# command may use for them: 2 GiB, a fraction of a workstation's memory, so that a wrong
 # period or duration is refused at once instead of swapping the machine or ending in a
 # MemoryError minutes later. SAMPLE_BYTES is what one sample of a run costs across the
 # pipeline: `toc-ros simulate` (ideal plant, summary included) peaks at 428 MB with 200 s of
 # settling against 114 MB with 1 s, 1.6 kB per added sample (tracemalloc); 2 KiB rounds that
-# up. MAX_SAMPLES (524,288: 8.7 minutes at 1 kHz) bounds every array that a config value or
-# an option sizes.
-MEMORY_BUDGET_BYTES = 1 << 30
+# up. MAX_SAMPLES (1,048,576: 17.5 minutes at 1 kHz) bounds every array that a config value
+# or an option sizes, and the points of a trajectory message (`trajectory.max_points`).
+MEMORY_BUDGET_BYTES = 2 << 30
 SAMPLE_BYTES = 2048
 MAX_SAMPLES = MEMORY_BUDGET_BYTES // SAMPLE_BYTES
 
@@ -503,7 +503,7 @@ class TrajectoryConfig:
     """What a node accepts as a trajectory message (planned_trajectory, reference_trajectory)."""
 
     max_points: int = spec(600_000, doc="most points a trajectory message may carry (600,000: "
-                           "10 minutes at 1 kHz)", lo=2)
+                           "10 minutes at 1 kHz)", lo=2, hi=MAX_SAMPLES)
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,10 @@ def node_rss(graph: NodeGraph) -> dict:
     return {key: round(rss_mb(p.pid), 1) for key, p in graph.procs.items() if p.poll() is None}
 
 
-def log_lines(graph: NodeGraph, key: str, words=("ERROR", "WARN", "Traceback")) -> list[str]:
+LOG_WORDS = ("ERROR", "WARN", "Traceback", "terminate called")  # what a log line worth a look holds
+
+
+def log_lines(graph: NodeGraph, key: str, words=LOG_WORDS) -> list[str]:
     return [line for line in graph.log(key).splitlines() if any(w in line for w in words)]
 
 
@@ -82,8 +85,10 @@ def wait_for_motions(graph: NodeGraph, count: int, timeout: float) -> None:
         time.sleep(0.2)
 
 
-def soak(minutes: float, replans: int, plant: str, limits: tuple[float, float], progress) -> dict:
+def soak(minutes: float, replans: int, plant: str, limits: tuple[float, float], progress,
+         out_dir: str | None = None) -> dict:
     with DomainClaim() as claim, tempfile.TemporaryDirectory(prefix="toc_ros_soak_") as tmp:
+        tmp = out_dir or tmp
         with NodeGraph(tmp, claim.id) as g:
             params = launch_params("preshape-friction", None, plant, "lockstep", tmp)
             params = params["/**"]["ros__parameters"]
@@ -98,9 +103,14 @@ def soak(minutes: float, replans: int, plant: str, limits: tuple[float, float], 
                 due = t0 + 60.0 * minutes * (i + 1) / (replans + 1)
                 time.sleep(max(0.0, due - time.monotonic()))
                 plant_rss.append(node_rss(g).get("plant"))
+                restarts = g.log("evaluator").count("the plant started a new simulation")
                 g.stop("plant")
-                g.start("plant", p)
-                g.wait_for_log("plant", "arm at the path start", 60)
+                g.start("plant", p)  # (its log is appended to the first one's)
+                end = time.monotonic() + 60
+                while (g.log("evaluator").count("the plant started a new simulation") == restarts
+                       and time.monotonic() < end):
+                    time.sleep(0.1)
+                time.sleep(1.0)  # the controller has the new plant's first state before the new plan
                 set_torque_limit(claim.id, limits[(i + 1) % 2])
                 wait_for_motions(g, i + 2, 180)
                 progress(f"replan {i + 1} of {replans}: motion scored at ±{limits[(i + 1) % 2]:g} N m")
@@ -122,12 +132,13 @@ def main(argv=None) -> int:
     ap.add_argument("--replans", type=int, default=10)
     ap.add_argument("--plant", default="friction")
     ap.add_argument("--limits", type=float, nargs=2, default=(10.0, 11.0), metavar=("NM", "NM"))
+    ap.add_argument("--out", metavar="DIR", default=None, help="keep the nodes' logs in DIR")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if not (args.minutes > 0 and args.replans >= 0):
         ap.error("--minutes must be > 0 and --replans >= 0")
     out = soak(args.minutes, args.replans, args.plant, tuple(args.limits),
-               lambda m: print(f"soak: {m}", file=sys.stderr, flush=True))
+               lambda m: print(f"soak: {m}", file=sys.stderr, flush=True), args.out)
     if args.json:
         print(json.dumps(out, indent=2))
     else:
