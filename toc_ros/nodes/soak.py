@@ -73,16 +73,21 @@ def set_torque_limit(domain_id: int, limit: float, timeout: float = 30.0) -> Non
         rclpy.try_shutdown(context=context)
 
 
-def wait_for_motions(graph: NodeGraph, count: int, timeout: float) -> None:
+def scored(graph: NodeGraph) -> int:
+    return graph.log("evaluator").count("motion complete:")
+
+
+def wait_for_motions(graph: NodeGraph, count: int, timeout: float) -> bool:
+    """True once the evaluator has scored `count` motions, False after `timeout` s."""
     end = time.monotonic() + timeout
-    while graph.log("evaluator").count("motion complete:") < count:
+    while scored(graph) < count:
         for key, p in graph.procs.items():
             if p.poll() is not None:
                 raise RuntimeError(f"node {key} ended (code {p.returncode}):\n{graph.log(key)[-2000:]}")
         if time.monotonic() > end:
-            raise RuntimeError(f"{count} motions not scored after {timeout} s:\n"
-                               f"{graph.log('evaluator')[-2000:]}")
+            return False
         time.sleep(0.2)
+    return True
 
 
 def soak(minutes: float, replans: int, plant: str, limits: tuple[float, float], progress,
@@ -95,10 +100,11 @@ def soak(minutes: float, replans: int, plant: str, limits: tuple[float, float], 
             p = g.write_params(params)
             t0 = time.monotonic()
             g.start_all(p, nodes=[n for n in NODES if n != "planner"] + ["planner"])
-            wait_for_motions(g, 1, 180)
+            if not wait_for_motions(g, 1, 180):
+                raise RuntimeError(f"the first motion was not scored:\n{g.log('evaluator')[-2000:]}")
             start = node_rss(g)
             progress(f"first motion scored; RSS MB {start}")
-            plant_rss = []
+            plant_rss, missed = [], 0
             for i in range(replans):
                 due = t0 + 60.0 * minutes * (i + 1) / (replans + 1)
                 time.sleep(max(0.0, due - time.monotonic()))
@@ -111,15 +117,18 @@ def soak(minutes: float, replans: int, plant: str, limits: tuple[float, float], 
                        and time.monotonic() < end):
                     time.sleep(0.1)
                 time.sleep(1.0)  # the controller has the new plant's first state before the new plan
+                before = scored(g)
                 set_torque_limit(claim.id, limits[(i + 1) % 2])
-                wait_for_motions(g, i + 2, 180)
-                progress(f"replan {i + 1} of {replans}: motion scored at ±{limits[(i + 1) % 2]:g} N m")
+                ok = wait_for_motions(g, before + 1, 60)
+                missed += not ok
+                progress(f"replan {i + 1} of {replans}: motion at ±{limits[(i + 1) % 2]:g} N m "
+                         f"{'scored' if ok else 'NOT scored within 60 s'}")
             time.sleep(max(0.0, t0 + 60.0 * minutes - time.monotonic()))
             end = node_rss(g)
             logs = {k: log_lines(g, k) for k in g.procs}
             wall = time.monotonic() - t0
             return {"minutes": round(wall / 60.0, 2), "replans": replans, "plant": plant,
-                    "motions_scored": g.log("evaluator").count("motion complete:"),
+                    "motions_scored": scored(g), "replans_not_scored": missed,
                     "rss_start_mb": start, "rss_end_mb": end, "plant_rss_before_restarts_mb": plant_rss,
                     "warnings_and_errors": {k: len(v) for k, v in logs.items()},
                     "tracebacks": sum(g.log(k).count("Traceback") for k in g.procs),
