@@ -142,7 +142,9 @@ class ControllerNode(runtime.GraphNode):
             self.stats.tick(now, late)
             self._drain_events()
             self._act(self.sup.check(time.monotonic()))
-            self._act(self.sup.tick(time.monotonic(), self.get_clock().now().nanoseconds))
+            # (the ROS clock costs some µs a read: only a reference waiting to start needs it)
+            clock_ns = self.get_clock().now().nanoseconds if self.sup.waiting else None
+            self._act(self.sup.tick(time.monotonic(), clock_ns))
             deadline += period
             if late >= period:  # missed slots: skip to the next deadline in the future
                 deadline += period * int(late / period)

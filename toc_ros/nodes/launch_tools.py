@@ -29,7 +29,7 @@ REALTIME_PRIORITY = 50
 def params(mode: str, torque_limit: float | None, plant: str | None, timing: str, out_dir: str) -> dict:
     p = {f"preshaper.{k}": v for k, v in MODES[mode].items()}
     p.update({"profile": "trapezoid" if mode == "trapezoid" else "optimal", "timing": timing,
-              "mode_label": mode, "output_dir": out_dir, "wait_for_subscribers": 1})
+              "mode_label": mode, "output_dir": out_dir})
     if timing == "realtime":
         p["realtime_priority"] = REALTIME_PRIORITY  # plant and controller; refused without privilege
     if torque_limit is not None:

@@ -354,12 +354,11 @@ def _section_type(name: str):
 
 
 def _load_config(path):
-    """`load_config`, with a file that is not UTF-8 text refused naming it."""
+    """`load_config` for the `config_file` parameter: a refusal names the parameter."""
     try:
         return load_config(path)
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"config_file {str(path)!r}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} "
-                          f"at offset {exc.start})") from None
+    except ConfigError as exc:
+        raise ConfigError(f"config_file: {exc}") from None
 
 
 def given_names(argv, node_name: str, fqn: str) -> list[tuple[str, str]]:

@@ -230,7 +230,7 @@ class PlantNode(runtime.GraphNode):
                             f"{list(v)} (holding the last valid command)")
                 return msg.ns, NAN2
         try:
-            (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands")
+            (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands", finite=False)
         except InputError as exc:
             self._malformed(exc)
             return msg.ns, NAN2

@@ -203,6 +203,11 @@ class ControlSupervisor:
         return "idle"
 
     @property
+    def waiting(self) -> bool:
+        """A reference waits to start (real time: `tick` then needs the clock)."""
+        return self.pending is not None
+
+    @property
     def index(self) -> int:
         """The next sample of the running reference (0 when none runs)."""
         return self.follower.index if self.ref is not None else 0
@@ -250,13 +255,14 @@ class ControlSupervisor:
             self._answer(self.last, now)
         return self._flush()
 
-    def tick(self, now: float, clock_ns: int) -> Actions:
-        """Real time: one control period on the newest state; `clock_ns` is the clock of the
-        state stamps now (a reference starts only on a state younger than the timeout)."""
+    def tick(self, now: float, clock_ns: int | None) -> Actions:
+        """Real time: one control period on the newest state. `clock_ns` is the clock of the
+        state stamps now, needed only while a reference is `waiting` to start (it starts only
+        on a state younger than the timeout); None otherwise."""
         st = self.last
         if st is not None:
             limit_ns = self.settings.state_timeout_periods * self.period_ns
-            if self.pending is not None and clock_ns - st.ns < limit_ns:
+            if self.waiting and clock_ns - st.ns < limit_ns:
                 self._try_start(st, now)
             if self.ref is not None:
                 self._control(st)
@@ -306,23 +312,23 @@ class ControlSupervisor:
             self.ref, self.done = None, self.ref
             self.follower.stop()
 
-    def _try_start(self, st: _State, now: float) -> bool:
+    def _try_start(self, st: _State, now: float) -> None:
         ref = self.pending
         if not self.may_start():
-            return False
+            return
         rejoin = self.fresh and self.ref is None
         if (rejoin and self.plan is None and np.max(np.abs(st.velocity)) >= self.settings.rejoin_speed
                 and now - self.pending_since < PLAN_WAIT):
-            return False  # the plan is on its way: rejoin by it
+            return  # the plan is on its way: rejoin by it
         self.pending = None
         follower = self._make_follower()  # current gains and tolerances
         try:
             index = follower.start_index(ref.y, st.position, st.velocity, rejoin=rejoin,
-                                         nominal=self._nominal(ref))
+                                         nominal=self._nominal(ref) if rejoin else None)
         except InputError as exc:
             self.counts["rejected"] += 1
             self._log(ERROR, f"rejected reference_trajectory: {exc}; keeping the last valid one")
-            return False
+            return
         follower.start(ref.y, index)
         self.follower = follower
         self.start_ns = st.ns - index * self.period_ns
@@ -331,7 +337,6 @@ class ControlSupervisor:
         self._out.started = index
         where = "its first point" if index == 0 else f"sample {index} (rejoined a moving arm)"
         self._log(INFO, f"started reference_trajectory of {len(ref.y)} points at {where}")
-        return True
 
     def _control(self, st: _State) -> None:
         if self.lockstep:
