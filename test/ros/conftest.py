@@ -26,6 +26,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
 from toc_ros.nodes.graph import DomainClaim, NodeGraph  # noqa: E402
+from toc_ros.nodes.service_call import call_until_answered  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 _domains = itertools.count()
@@ -81,6 +82,15 @@ class Probe:
             if value:
                 return value
         raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+    def call(self, srv_type, service: str, request, timeout: float = 20.0):
+        """The answer of `service` to `request` (sent again while unanswered, see service_call)."""
+        client = self.node.create_client(srv_type, service)
+        try:
+            assert client.wait_for_service(timeout_sec=timeout), f"no {service}"
+            return call_until_answered(self.executor, lambda: client.call_async(request), timeout, service)
+        finally:
+            self.node.destroy_client(client)
 
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds

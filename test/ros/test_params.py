@@ -30,11 +30,7 @@ T = ParameterType
 
 
 def _call(probe, node_name: str, srv_type, service: str, request, timeout: float = 20.0):
-    client = probe.node.create_client(srv_type, f"/{node_name}/{service}")
-    assert client.wait_for_service(timeout_sec=timeout), f"no /{node_name}/{service}"
-    future = client.call_async(request)
-    probe.spin_until(future.done, timeout, f"{service} response")
-    return future.result()
+    return probe.call(srv_type, f"/{node_name}/{service}", request, timeout)
 
 
 def test_descriptors_carry_the_type_of_each_field(probe):

@@ -150,9 +150,6 @@ def test_malformed_plan_is_rejected_and_the_last_reference_kept(probe, planner, 
 def test_replan_service_republishes(probe, planner):
     plans = probe.listen(JointTrajectory, topics.PLANNED, topics.LATCHED)
     probe.spin_until(lambda: plans, 20, "first plan")
-    client = probe.node.create_client(Trigger, "/planner/replan")
-    assert client.wait_for_service(timeout_sec=10)
-    future = client.call_async(Trigger.Request())
-    probe.spin_until(future.done, 20, "replan response")
-    assert future.result().success and "time-optimal" in future.result().message
+    answer = probe.call(Trigger, "/planner/replan", Trigger.Request())
+    assert answer.success and "time-optimal" in answer.message
     probe.spin_until(lambda: len(plans) >= 2, 10, "republished plan")

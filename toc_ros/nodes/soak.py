@@ -25,6 +25,7 @@ from rclpy.parameter_client import AsyncParameterClient
 
 from .graph import NODES, DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
+from .service_call import call_until_answered
 
 
 def rss_mb(pid: int) -> float:
@@ -61,14 +62,13 @@ def set_torque_limit(domain_id: int, limit: float, timeout: float = 30.0) -> Non
             raise RuntimeError("planner: parameter services not available")
         values = [Parameter("limits.torque_max", Parameter.Type.DOUBLE_ARRAY, [limit, limit]),
                   Parameter("limits.torque_min", Parameter.Type.DOUBLE_ARRAY, [-limit, -limit])]
-        future = client.set_parameters_atomically(values)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        executor.spin_until_future_complete(future, timeout)
-        result = future.result()
-        if result is None or not result.result.successful:
+        result = call_until_answered(executor, lambda: client.set_parameters_atomically(values),
+                                     timeout, "planner set_parameters_atomically")
+        if not result.result.successful:
             raise RuntimeError(f"planner refused torque limit {limit}: "
-                               f"{getattr(getattr(result, 'result', None), 'reason', 'no answer')}")
+                               f"{result.result.reason}")
     finally:
         rclpy.try_shutdown(context=context)
 
