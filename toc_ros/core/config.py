@@ -26,6 +26,8 @@ from .errors import ConfigError
 # plant levels of detail (docs/plant.md) and drive modes of the driver (paper Fig 4)
 PLANT_LEVELS = ("ideal", "friction", "full")
 DRIVE_MODES = ("velocity", "torque")
+# the arm as built: the full level's effects, each a `plant` block with an `enabled` switch
+PLANT_EFFECTS = ("model_error", "drive_dynamics", "base", "friction_structure")
 
 
 def check_choice(where: str, value, choices):
@@ -469,9 +471,77 @@ _TRUE_FRICTION = (  # (breakaway, coulomb, viscous); calibrated, see config/dda.
 )
 
 
+# Relative errors of an identified arm model that the config accepts: identification of a
+# direct-drive arm gets masses and inertias within a few per cent; beyond 30 % it is no longer
+# the same arm (the refusal catches a percentage written for a fraction).
+MAX_MODEL_ERROR = 0.3
+
+
+@dataclass(frozen=True)
+class ModelErrorConfig:
+    """The arm as built against the identified model the planner and the preshaper use:
+    each true value is the nominal one times (1 + error)."""
+
+    enabled: bool = spec(True, doc="the plant's arm differs from the nominal model")
+    link_mass: tuple[float, ...] = spec((0.03, -0.02, 0.04, -0.03), doc="relative error of each "
+                                        "link's mass (links as in arm.links)", unit="-",
+                                        lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR, length=4)
+    link_com: tuple[float, ...] = spec((0.02, -0.03, 0.03, 0.02), doc="relative error of each "
+                                       "link's centre-of-mass distance", unit="-",
+                                       lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR, length=4)
+    link_inertia: tuple[float, ...] = spec((0.05, -0.04, 0.06, -0.05), doc="relative error of "
+                                           "each link's inertia about its centre of mass", unit="-",
+                                           lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR, length=4)
+    rotor_inertia: tuple[float, ...] = spec((0.02, -0.02), doc="relative error of each rotor's "
+                                            "inertia", unit="-", lo=-MAX_MODEL_ERROR,
+                                            hi=MAX_MODEL_ERROR, length=2)
+    payload_mass: float = spec(0.05, doc="relative error of the payload mass", unit="-",
+                               lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR)
+
+
+@dataclass(frozen=True)
+class DriveDynamicsConfig:
+    """What the driver does that the preshaper's constant-gain driver (eq. 15) leaves out."""
+
+    enabled: bool = spec(True, doc="the driver's computation delay acts")
+    computation_delay: int = spec(1, doc="driver loop periods from the encoder sample to the "
+                                  "current command it computes taking effect", lo=0, hi=10)
+
+
+@dataclass(frozen=True)
+class BaseFrameConfig:
+    """The base frame's lowest structural mode: a torsional mode about the vertical, driven by
+    the reaction torques of both motors; the encoders measure the rotors against it."""
+
+    enabled: bool = spec(True, doc="the base frame flexes")
+    inertia: float = spec(2.0, doc="modal inertia of the base's torsional mode", unit="kg m^2",
+                          lo=0.0, lo_open=True, hi=MAX_INERTIA)
+    frequency: float = spec(40.0, doc="natural frequency of the mode (below the 500 Hz Nyquist "
+                            "frequency of the 1 kHz loop)", unit="Hz", lo=0.0, lo_open=True, hi=500.0)
+    damping_ratio: float = spec(0.02, doc="damping ratio of the mode (welded steel frames: "
+                                "0.01-0.05)", unit="-", lo=0.0, lo_open=True, hi=1.0)
+
+
+@dataclass(frozen=True)
+class FrictionStructureConfig:
+    """The structure of the true friction that the straight lines of eq. 19-20 approximate."""
+
+    enabled: bool = spec(True, doc="Stribeck dip, position ripple and trial drift act; off: the "
+                         "true friction is Coulomb + viscous with break-away = Coulomb")
+    ripple: tuple[float, ...] = spec((0.15, 0.12), doc="amplitude of the position-dependent "
+                                     "friction (bearing and seal ripple) of each joint", unit="N m",
+                                     lo=0.0, length=2)
+    ripple_cycles: tuple[int, ...] = spec((8, 11), doc="ripple periods per revolution of each "
+                                          "joint", lo=1, length=2)
+    drift: float = spec(0.02, doc="trial-to-trial spread (one standard deviation) of each joint's "
+                        "friction, as a fraction (temperature, lubrication); drawn from plant.seed",
+                        unit="-", lo=0.0, hi=0.2)
+
+
 @dataclass(frozen=True)
 class PlantConfig:
-    """Simulated plant: level of detail, integration, the true joint friction."""
+    """Simulated plant: level of detail, integration, the true joint friction, and what the
+    arm as built has that the nominal model lacks (full level)."""
 
     level: str = spec("full", doc="ideal: torque = command; friction: ideal + eq. 19-20 as the true "
                       "friction; full: motor electrics, PWM driver, ripple, stiction",
@@ -483,6 +553,25 @@ class PlantConfig:
                                   lo=1)
     friction: tuple[JointFrictionConfig, ...] = spec(_TRUE_FRICTION, doc="true friction of joints 1 "
                                                      "and 2 (full level)", length=2)
+    seed: int = spec(0, doc="seed of the trial-to-trial draws (friction drift); same seed, same run",
+                     lo=0)
+    model_error: ModelErrorConfig = spec(ModelErrorConfig(), doc="the arm as built against the "
+                                         "nominal model (full level)")
+    drive_dynamics: DriveDynamicsConfig = spec(DriveDynamicsConfig(), doc="driver dynamics the "
+                                               "preshaper does not model (full level)")
+    base: BaseFrameConfig = spec(BaseFrameConfig(), doc="structural mode of the base frame (full level)")
+    friction_structure: FrictionStructureConfig = spec(FrictionStructureConfig(), doc="friction "
+                                                       "beyond the lines of eq. 19-20 (full level)")
+
+
+def with_effects(config: Config, enabled: dict) -> Config:
+    """`config` with the named plant effects (PLANT_EFFECTS) switched on or off."""
+    for name in enabled:
+        check_choice("plant effect", name, PLANT_EFFECTS)
+    plant = config.plant
+    blocks = {name: dataclasses.replace(getattr(plant, name), enabled=bool(on))
+              for name, on in enabled.items()}
+    return dataclasses.replace(config, plant=dataclasses.replace(plant, **blocks))
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,9 @@ Levels (`plant.level`):
   lies between the two line offsets (break-away = offsets), so v = 0 never chatters.
 - ``full``: motor electrics (eq. 17-18, flux harmonic), PI current loop, PWM inverter with
   bus limit and dead time, direction asymmetry, and the true friction with stiction
-  (config `plant.friction`).
+  (config `plant.friction`); and the arm as built (`as_built`, each switched in its config
+  block): model error, the driver's computation delay, the base frame's structural mode,
+  and friction beyond the lines (Stribeck dip, position ripple, trial drift).
 
 All levels share the driver (limits, velocity servo loop) and the encoders. Every step
 holds the command for one control period (1 ms).
@@ -34,7 +36,9 @@ import numpy as np
 
 from ..config import DRIVE_MODES, PLANT_LEVELS, Config, check_choice
 from ..errors import InputError
+from ..model.arm import FiveBarArm
 from ..model.friction import LinearFriction
+from .as_built import BaseMode, CommandDelay, FrictionRipple, true_arm, true_friction
 from .driver import CurrentDrive, Driver, check_timing
 from .encoder import Encoder
 from .joint_friction import JointFriction
@@ -46,9 +50,10 @@ from .motor import Motor
 class Measurement:
     """What the plant reports after a step (arrays of shape (2,), SI units).
 
-    t: time (s); position: encoder position the host reads (quantised, rad); velocity: the
-    driver's velocity estimate (rad/s); torque: actual motor torque averaged over the period
-    (N m); theta, theta_dot: true state (for metrics only); saturated: a driver or bus limit
+    t: time (s); position: encoder position the host reads (quantised, rad; against the base
+    frame); velocity: the driver's velocity estimate (rad/s); torque: actual motor torque
+    averaged over the period (N m); theta, theta_dot: true state (for metrics only); base:
+    rotation of the base frame (rad, 0 without its mode); saturated: a driver or bus limit
     acted on the joint this period; refused: non-finite commands refused so far; limited: per
     joint, the periods so far in which the driver's current limiter held the motor torque at
     the rated peak (`full` level).
@@ -63,6 +68,7 @@ class Measurement:
     saturated: np.ndarray
     refused: int
     limited: np.ndarray = field(default_factory=lambda: np.zeros(2, int))
+    base: float = 0.0
 
 
 class Plant:
@@ -74,7 +80,8 @@ class Plant:
         Arm (and path) from `load_model`.
     config : Config, optional
         Full configuration (default: `model.config`); its motor, driver, encoder, plant and
-        friction sections are used.
+        friction sections are used (the arm of the `full` level is `model.arm` with the
+        config's `plant.model_error`).
     level : "ideal", "friction" or "full", optional
         Default: `config.plant.level`.
     mode : "velocity" or "torque", optional
@@ -96,13 +103,22 @@ class Plant:
         self.encoder = Encoder(cfg.encoder)
         self.driver = Driver(cfg.driver, cfg.motor, self.encoder, mode)
         self.kt = cfg.motor.torque_constant
+        pc = cfg.plant
+        full = level == "full"
+        self.arm = FiveBarArm(true_arm(model.arm.config, pc.model_error)) \
+            if full and pc.model_error.enabled else model.arm
+        delay = pc.drive_dynamics.computation_delay if full and pc.drive_dynamics.enabled else 0
+        self.delay = CommandDelay(delay)
+        self.base = BaseMode(pc.base.inertia, pc.base.frequency, pc.base.damping_ratio, self.period) \
+            if full and pc.base.enabled else None
+        self.ripple = FrictionRipple(pc.friction_structure) if full else None
         if level == "ideal":
             friction, n = None, 1
         elif level == "friction":
             lines = LinearFriction.from_config(cfg.friction) if cfg.friction else LinearFriction.paper()
             friction, n = JointFriction.from_linear(lines), cfg.plant.friction_substeps
         else:
-            friction = JointFriction.from_config(cfg.plant.friction)
+            friction = JointFriction.from_config(true_friction(pc.friction, pc.friction_structure, pc.seed))
             self.n_pwm = check_timing(cfg.driver, self.period)
             self.substeps = cfg.plant.substeps
             n = self.n_pwm * self.substeps
@@ -115,7 +131,7 @@ class Plant:
                            for j in range(2)]
         self.friction = friction
         self.internal_steps = n
-        self.mech = ArmIntegrator(model.arm, friction)
+        self.mech = ArmIntegrator(self.arm, friction)
         self._started = False
 
     # ------------------------------------------------------------------ public
@@ -126,6 +142,10 @@ class Plant:
         theta_dot = self._vector(theta_dot, "theta_dot")
         self.mech.reset(theta, theta_dot)
         self.driver.reset(theta, theta_dot)
+        self.delay.reset()
+        if self.base is not None:
+            self.base.reset()
+        self.ripple_work = 0.0
         self.t = 0.0
         self.refused = 0
         self.limited = [0, 0]
@@ -155,16 +175,29 @@ class Plant:
             self._last = [c0, c1]
         else:
             self.refused += 1
-        i_cmd, sat = self.driver.current_command(self._last)
+        i_cmd, sat = self.delay(*self.driver.current_command(self._last))
         if self.level == "full":
             torques = self._electrical(i_cmd, sat)
         else:
             tau = (self.kt[0] * i_cmd[0], self.kt[1] * i_cmd[1])
             torques = [tau] * self.internal_steps
             self._torque = list(tau)
-        self.mech.advance(torques, self.period)
+        mech = self.mech
+        if self.ripple is not None and self.ripple.active:
+            # held over the period from its start; its work r Δθ is friction work
+            r0, r1 = self.ripple.torque(mech.theta, mech.direction)
+            start = tuple(mech.theta)
+            torques = [(a - r0, b - r1) for a, b in torques]
+            mech.advance(torques, self.period)
+            work = r0 * (mech.theta[0] - start[0]) + r1 * (mech.theta[1] - start[1])
+            self.ripple_work += work
+            mech.motor_work += work
+        else:
+            mech.advance(torques, self.period)
+        if self.base is not None:
+            self.base.step(self._torque[0] + self._torque[1])
         self.t += self.period
-        self.driver.sample(self.mech.theta)
+        self.driver.sample(self._measured_angles())
         return self._measure(sat)
 
     def energy(self) -> dict:
@@ -174,7 +207,8 @@ class Plant:
         mag = sum(m.magnetic_energy(*i) for m, i in zip(self.motors, self.currents)) \
             if self.level == "full" else 0.0
         return {"electrical_in": self.energy_in, "copper": self.copper, "magnetic": mag,
-                "motor_work": self.mech.motor_work, "friction_work": self.mech.friction_work}
+                "motor_work": self.mech.motor_work,
+                "friction_work": self.mech.friction_work + self.ripple_work}
 
     # ------------------------------------------------------------------ internals
 
@@ -185,14 +219,23 @@ class Plant:
             raise InputError(f"plant.reset: {name}: expected two finite numbers, got {v!r}")
         return float(a[0]), float(a[1])
 
+    def _measured_angles(self) -> list[float]:
+        """The rotors' angles against the base frame, which the encoders measure (rad)."""
+        th = self.mech.theta
+        if self.base is None:
+            return th
+        phi = self.base.angle
+        return [th[0] - phi, th[1] - phi]
+
     def _measure(self, sat) -> Measurement:
         th, w = self.mech.theta, self.mech.theta_dot
+        enc = self._measured_angles()
         pos = self.encoder.host_position
         v = self.driver.velocity
-        a = np.array((pos(th[0]), pos(th[1]), v[0], v[1], self._torque[0], self._torque[1],
+        a = np.array((pos(enc[0]), pos(enc[1]), v[0], v[1], self._torque[0], self._torque[1],
                       th[0], th[1], w[0], w[1]))
         return Measurement(self.t, a[0:2], a[2:4], a[4:6], a[6:8], a[8:10], np.array(sat), self.refused,
-                           np.array(self.limited))
+                           np.array(self.limited), self.base.angle if self.base is not None else 0.0)
 
     def _electrical(self, i_cmd, sat) -> list:
         """Currents and torques of both motors over one control period (full level).

@@ -1,0 +1,135 @@
+"""What the arm as built has that the nominal model lacks (the `full` level's effects).
+
+The planner and the preshaper use the identified model; the real arm differs from it in
+the ways the paper names (§5-6): the identified parameters are off by a few per cent, the
+driver has dynamics of its own (the overshoots after each switch of Fig 20), the base frame
+has structural modes (they bounded the paper's PD gains), and the friction is not the
+straight lines of eq. 19-20. Each effect is a config block under `plant` with an `enabled`
+switch (docs/plant.md):
+
+- `model_error`: the plant integrates an arm whose masses, centres of mass, inertias and
+  payload are the nominal ones times (1 + error) (`true_arm`);
+- `drive_dynamics`: the current command the driver computes from an encoder sample takes
+  effect `computation_delay` loop periods later (`CommandDelay`);
+- `base`: a torsional mode of the base frame, driven by both motors' reaction torques; the
+  encoders measure each rotor against the base (`BaseMode`);
+- `friction_structure`: the Stribeck dip from break-away to Coulomb, a position-dependent
+  ripple (`FrictionRipple`) and a trial-to-trial drift of the whole friction drawn from
+  `plant.seed` (`true_friction`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import replace
+
+import numpy as np
+from scipy.linalg import expm
+
+from ..config import ArmConfig, FrictionStructureConfig, JointFrictionConfig, ModelErrorConfig
+
+
+def true_arm(arm: ArmConfig, error: ModelErrorConfig) -> ArmConfig:
+    """The arm as built: each parameter the nominal one times (1 + its error)."""
+    if not error.enabled:
+        return arm
+    links = tuple(replace(link, mass=link.mass * (1.0 + em), com=link.com * (1.0 + ec),
+                          inertia=link.inertia * (1.0 + ei))
+                  for link, em, ec, ei in zip(arm.links, error.link_mass, error.link_com,
+                                              error.link_inertia))
+    rotor = tuple(j * (1.0 + e) for j, e in zip(arm.rotor_inertia, error.rotor_inertia))
+    return replace(arm, links=links, rotor_inertia=rotor,
+                   payload_mass=arm.payload_mass * (1.0 + error.payload_mass))
+
+
+def friction_drift(structure: FrictionStructureConfig, seed: int) -> tuple[float, float]:
+    """Per joint, the factor (1 + drift z) of this trial's friction, z standard normal from
+    `seed` (the same seed gives the same factors)."""
+    if not structure.enabled or structure.drift == 0.0:
+        return (1.0, 1.0)
+    z = np.random.default_rng(seed).standard_normal(2)
+    return tuple(float(max(1.0 + structure.drift * x, 0.0)) for x in z)
+
+
+def true_friction(joints: tuple[JointFrictionConfig, ...], structure: FrictionStructureConfig,
+                  seed: int) -> tuple[JointFrictionConfig, ...]:
+    """The true joint friction of this trial: the config's scaled by the drift; without the
+    structure, Coulomb + viscous with the break-away at Coulomb (no Stribeck dip)."""
+    out = []
+    for joint, f in zip(joints, friction_drift(structure, seed)):
+        sides = []
+        for d in (joint.positive, joint.negative):
+            breakaway = d.breakaway if structure.enabled else d.coulomb
+            sides.append(replace(d, breakaway=breakaway * f, coulomb=d.coulomb * f, viscous=d.viscous * f))
+        out.append(replace(joint, positive=sides[0], negative=sides[1]))
+    return tuple(out)
+
+
+class FrictionRipple:
+    """Position-dependent friction: a · sin(n θ) against the motion of each moving joint (N m).
+
+    It averages to zero over each ripple period, so the lines identified from long square
+    waves are not biased by it; compensating with the lines leaves it as a residual."""
+
+    def __init__(self, structure: FrictionStructureConfig):
+        on = structure.enabled
+        self.amplitude = tuple(a if on else 0.0 for a in structure.ripple)
+        self.cycles = structure.ripple_cycles
+        self.active = any(self.amplitude)
+
+    def torque(self, theta, direction) -> tuple[float, float]:
+        """Friction torque on each joint at angles θ (rad), moving in `direction` (+1, −1, 0)."""
+        return tuple(d * a * math.sin(n * th) for th, d, a, n in
+                     zip(theta, direction, self.amplitude, self.cycles))
+
+
+class CommandDelay:
+    """The driver's computation delay: the current command computed at one loop instant takes
+    effect `periods` loop periods later (before the first, the arm's start commands zero)."""
+
+    def __init__(self, periods: int):
+        self.periods = periods
+        self.reset()
+
+    def reset(self) -> None:
+        self._queue = deque([([0.0, 0.0], [False, False])] * self.periods)
+
+    def __call__(self, current, saturated):
+        """(current, saturated) that act this period, given this period's new command."""
+        if self.periods == 0:
+            return current, saturated
+        self._queue.append((current, saturated))
+        return self._queue.popleft()
+
+
+class BaseMode:
+    """Torsional mode of the base frame: J φ̈ + 2ζωJ φ̇ + Jω² φ = −(τ1 + τ2).
+
+    Integrated exactly over each control period with the period's mean motor torques held
+    (zero-order hold: a matrix exponential computed once). The encoders see θ − φ; the base's
+    rotation is small (micro-radians): its effect on the arm's own dynamics and on the
+    motors' commutation is neglected.
+    """
+
+    def __init__(self, inertia: float, frequency: float, damping_ratio: float, period: float):
+        w = 2.0 * math.pi * frequency
+        a = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * damping_ratio * w, -1.0 / inertia],
+                      [0.0, 0.0, 0.0]])
+        ad = expm(a * period)  # the third state is the held reaction torque τ1 + τ2
+        self._a = ad[:2, :2].tolist()
+        self._b = ad[:2, 2].tolist()
+        self.stiffness = inertia * w * w
+        self.reset()
+
+    def reset(self) -> None:
+        self.angle = 0.0  # φ (rad)
+        self.rate = 0.0  # φ̇ (rad/s)
+
+    def step(self, torque_sum: float) -> None:
+        """Advance one period under the motors' torques τ1 + τ2 (N m; the base gets −τ1 − τ2)."""
+        (a00, a01), (a10, a11) = self._a
+        b0, b1 = self._b
+        phi, rate = self.angle, self.rate
+        self.angle = a00 * phi + a01 * rate + b0 * torque_sum
+        self.rate = a10 * phi + a11 * rate + b1 * torque_sum
