@@ -117,6 +117,35 @@ plant:                           # simulated plant (docs/plant.md)
     - positive: {breakaway: 1.75, coulomb: 1.36, viscous: 2.89}
       negative: {breakaway: 2.5, coulomb: 2.09, viscous: 2.64}
       stribeck_velocity: 0.05    # rad/s [ours]
+  seed: 0                        # [ours] draws the trial-to-trial part (friction drift); --seed
+  # The arm as built (full level): what the nominal model, which the planner and the preshaper
+  # use, leaves out. Each block switches off with `enabled: false` (docs/plant.md).
+  model_error:                   # [paper] "identified" model: the real arm differs from it
+    enabled: true
+    # [ours] relative errors of a careful identification (a few per cent each); lengths are
+    # measured, not identified, and carry none
+    link_mass: [0.03, -0.02, 0.04, -0.03]
+    link_com: [0.02, -0.03, 0.03, 0.02]
+    link_inertia: [0.05, -0.04, 0.06, -0.05]
+    rotor_inertia: [0.02, -0.02]
+    payload_mass: 0.05
+  drive_dynamics:                # [paper] "the remaining unmodeled motor dynamics" (Fig 20)
+    enabled: true
+    # [ours] the driver applies the current it computes from a 1 kHz encoder sample one
+    # sample later (a sampled loop that computes, then writes its output at the next tick)
+    computation_delay: 1         # driver loop periods
+  base:                          # [paper] the base frame's structural modes bound the PD gains
+    enabled: true
+    # [ours] lowest torsional mode of a welded steel frame carrying the motors: modal inertia
+    # and frequency chosen so that the mode, not the encoder, bounds `toc-ros tune-gains`
+    inertia: 15.0                # kg m^2
+    frequency: 30.0              # Hz
+    damping_ratio: 0.02          # [ours] welded steel: 0.01-0.05
+  friction_structure:            # [paper] eq. 19-20 only approximate the friction
+    enabled: true                # off: Coulomb + viscous, break-away = Coulomb (no Stribeck dip)
+    ripple: [0.15, 0.12]         # N m [ours] position-dependent friction (bearings, seals)
+    ripple_cycles: [8, 11]       # [ours] ripple periods per revolution
+    drift: 0.02                  # [ours] trial-to-trial spread of the friction (1 sigma), temperature
 
 trajectory:                      # trajectory messages the nodes accept
   max_points: 600000             # [ours] 10 minutes at 1 kHz; longer messages are refused unread

@@ -195,6 +195,8 @@ def test_bang_bang_never_exceeds_the_rated_peak_torque(model, cfg, pwm, mode, am
     mean, within the config's peak torque, and counts the periods it acted in."""
     d = to_dict(cfg)
     d["driver"]["pwm"] = pwm
+    # the steps the mechanics receive carry the friction ripple too: the motor torque alone here
+    d["plant"]["friction_structure"]["ripple"] = [0.0, 0.0]
     c = config_from_dict(d)
     peak = np.array(c.motor.peak_torque)
     p = Plant(model, c, level="full", mode=mode)

@@ -10,8 +10,6 @@ from scipy.integrate import solve_ivp
 from toc_ros.core.config import config_from_dict, to_dict
 from toc_ros.core.errors import ConfigError, InputError
 from toc_ros.core.model.arm_scalar import ScalarArm
-from toc_ros.core.model.friction import LinearFriction
-from toc_ros.core.plant.joint_friction import JointFriction
 from toc_ros.core.plant.plant import Measurement, Plant
 from toc_ros.core.sim.runner import simulate
 
@@ -85,10 +83,10 @@ def test_torque_free_coast_decays_as_the_friction_law_says(model, theta0, level)
     """Joint 1 coasts from 1 rad/s with zero torque command; joint 2 stays stuck (the
     coupling reaction is below its break-away). Reference: joint 1's reduced equation with
     the level's friction law, integrated to the stop."""
-    cfg = model.config
-    law = JointFriction.from_linear(LinearFriction.from_config(cfg.friction)) if level == "friction" \
-        else JointFriction.from_config(cfg.plant.friction)
-    p = Plant(model, level=level, mode="torque")
+    cfg = to_dict(model.config)
+    cfg["plant"]["friction_structure"]["ripple"] = [0.0, 0.0]  # a law of the speed alone
+    p = Plant(model, config_from_dict(cfg), level=level, mode="torque")
+    law = p.friction  # the full level's: the config's with this trial's drift
     p.reset(theta0, (1.0, 0.0))
     vel, pos2 = [], []
     for _ in range(600):
@@ -96,7 +94,7 @@ def test_torque_free_coast_decays_as_the_friction_law_says(model, theta0, level)
         vel.append(m.theta_dot[0])
         pos2.append(m.theta[1])
     vel = np.array(vel)
-    fast = ScalarArm(model.arm)
+    fast = ScalarArm(p.arm)  # the full level's arm as built
     rhs = scalar_rhs(fast, lambda t: (0.0, 0.0), lambda w: (law.kinetic(0, w[0], 1), 0.0), held=1)
     stop = lambda t, y: y[2]  # noqa: E731
     stop.terminal = True

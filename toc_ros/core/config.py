@@ -514,9 +514,9 @@ class BaseFrameConfig:
     the reaction torques of both motors; the encoders measure the rotors against it."""
 
     enabled: bool = spec(True, doc="the base frame flexes")
-    inertia: float = spec(2.0, doc="modal inertia of the base's torsional mode", unit="kg m^2",
+    inertia: float = spec(15.0, doc="modal inertia of the base's torsional mode", unit="kg m^2",
                           lo=0.0, lo_open=True, hi=MAX_INERTIA)
-    frequency: float = spec(40.0, doc="natural frequency of the mode (below the 500 Hz Nyquist "
+    frequency: float = spec(30.0, doc="natural frequency of the mode (below the 500 Hz Nyquist "
                             "frequency of the 1 kHz loop)", unit="Hz", lo=0.0, lo_open=True, hi=500.0)
     damping_ratio: float = spec(0.02, doc="damping ratio of the mode (welded steel frames: "
                                 "0.01-0.05)", unit="-", lo=0.0, lo_open=True, hi=1.0)

@@ -93,13 +93,13 @@ class CommandDelay:
         self.reset()
 
     def reset(self) -> None:
-        self._queue = deque([([0.0, 0.0], [False, False])] * self.periods)
+        self._queue = deque([[0.0, 0.0]] * self.periods)
 
-    def __call__(self, current, saturated):
-        """(current, saturated) that act this period, given this period's new command."""
+    def __call__(self, current):
+        """The current command (A, per joint) that acts this period, given this period's new one."""
         if self.periods == 0:
-            return current, saturated
-        self._queue.append((current, saturated))
+            return current
+        self._queue.append(current)
         return self._queue.popleft()
 
 

@@ -175,7 +175,8 @@ class Plant:
             self._last = [c0, c1]
         else:
             self.refused += 1
-        i_cmd, sat = self.delay(*self.driver.current_command(self._last))
+        i_cmd, sat = self.driver.current_command(self._last)
+        i_cmd = self.delay(i_cmd)
         if self.level == "full":
             torques = self._electrical(i_cmd, sat)
         else:
