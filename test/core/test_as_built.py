@@ -39,6 +39,20 @@ def test_the_arm_as_built_is_the_nominal_one_times_one_plus_each_error(model):
     assert Plant(model, level="friction").arm is model.arm  # the other levels: the nominal arm
 
 
+def test_the_driver_and_motors_as_built_carry_their_gain_errors(model):
+    """The plant's driver multiplies by K_va (1 + e) and K_fv (1 + e); its motors' K_t is
+    K_t (1 + e); the driver still converts torque commands with the nominal K_t it is set to."""
+    errors = {"velocity_loop_gain": [0.05, -0.04], "velocity_feedback_gain": [0.1, -0.08],
+              "torque_constant": [0.03, -0.02]}
+    p = Plant(model, _config(model, model_error=errors), level="full", mode="velocity")
+    drv, mot = model.config.driver, model.config.motor
+    for got, nominal, key in ((p.driver.kva, drv.velocity_loop_gain, "velocity_loop_gain"),
+                              (p.driver.kfv, drv.velocity_feedback_gain, "velocity_feedback_gain"),
+                              ([m.K for m in p.motors], mot.torque_constant, "torque_constant")):
+        assert list(got) == pytest.approx([v * (1 + e) for v, e in zip(nominal, errors[key])], rel=1e-15)
+    assert tuple(p.driver.kt) == mot.torque_constant
+
+
 def test_a_model_error_beyond_thirty_percent_is_refused_naming_the_field(model):
     d = to_dict(model.config)
     d["plant"]["model_error"]["link_mass"] = [3.0, 0.0, 0.0, 0.0]  # 300 %: a percentage

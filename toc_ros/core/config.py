@@ -479,8 +479,9 @@ MAX_MODEL_ERROR = 0.3
 
 @dataclass(frozen=True)
 class ModelErrorConfig:
-    """The arm as built against the identified model the planner and the preshaper use:
-    each true value is the nominal one times (1 + error)."""
+    """The arm, motors and drivers as built against the identified model and the driver
+    settings the planner and the preshaper use: each true value is the nominal one times
+    (1 + error)."""
 
     enabled: bool = spec(True, doc="the plant's arm differs from the nominal model")
     link_mass: tuple[float, ...] = spec((0.03, -0.02, 0.04, -0.03), doc="relative error of each "
@@ -497,6 +498,15 @@ class ModelErrorConfig:
                                             hi=MAX_MODEL_ERROR, length=2)
     payload_mass: float = spec(0.05, doc="relative error of the payload mass", unit="-",
                                lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR)
+    torque_constant: tuple[float, ...] = spec((0.0, 0.0), doc="relative error of each motor's "
+                                              "torque constant K_t", unit="-", lo=-MAX_MODEL_ERROR,
+                                              hi=MAX_MODEL_ERROR, length=2)
+    velocity_loop_gain: tuple[float, ...] = spec((0.0, 0.0), doc="relative error of each driver's "
+                                                 "velocity loop gain K_va", unit="-",
+                                                 lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR, length=2)
+    velocity_feedback_gain: tuple[float, ...] = spec((0.0, 0.0), doc="relative error of each "
+                                                     "driver's velocity feedback gain K_fv", unit="-",
+                                                     lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR, length=2)
 
 
 @dataclass(frozen=True)

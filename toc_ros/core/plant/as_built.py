@@ -8,7 +8,9 @@ straight lines of eq. 19-20. Each effect is a config block under `plant` with an
 switch (docs/plant.md):
 
 - `model_error`: the plant integrates an arm whose masses, centres of mass, inertias and
-  payload are the nominal ones times (1 + error) (`true_arm`);
+  payload are the nominal ones times (1 + error) (`true_arm`), and its driver's velocity-loop
+  gains and motors' torque constants differ from the settings the preshaper inverts
+  (`true_driver`, `true_motor`);
 - `drive_dynamics`: the current command the driver computes from an encoder sample takes
   effect `computation_delay` loop periods later (`CommandDelay`);
 - `base`: a torsional mode of the base frame, driven by both motors' reaction torques; the
@@ -27,7 +29,14 @@ from dataclasses import replace
 import numpy as np
 from scipy.linalg import expm
 
-from ..config import ArmConfig, FrictionStructureConfig, JointFrictionConfig, ModelErrorConfig
+from ..config import (
+    ArmConfig,
+    DriverConfig,
+    FrictionStructureConfig,
+    JointFrictionConfig,
+    ModelErrorConfig,
+    MotorConfig,
+)
 
 
 def true_arm(arm: ArmConfig, error: ModelErrorConfig) -> ArmConfig:
@@ -38,9 +47,24 @@ def true_arm(arm: ArmConfig, error: ModelErrorConfig) -> ArmConfig:
                           inertia=link.inertia * (1.0 + ei))
                   for link, em, ec, ei in zip(arm.links, error.link_mass, error.link_com,
                                               error.link_inertia))
-    rotor = tuple(j * (1.0 + e) for j, e in zip(arm.rotor_inertia, error.rotor_inertia))
-    return replace(arm, links=links, rotor_inertia=rotor,
+    return replace(arm, links=links, rotor_inertia=_scaled(arm.rotor_inertia, error.rotor_inertia),
                    payload_mass=arm.payload_mass * (1.0 + error.payload_mass))
+
+
+def _scaled(values, errors) -> tuple[float, ...]:
+    return tuple(v * (1.0 + e) for v, e in zip(values, errors))
+
+
+def true_driver(driver: DriverConfig, error: ModelErrorConfig) -> DriverConfig:
+    """The driver as built: its velocity-loop gains K_va, K_fv times (1 + error)."""
+    return replace(driver, velocity_loop_gain=_scaled(driver.velocity_loop_gain, error.velocity_loop_gain),
+                   velocity_feedback_gain=_scaled(driver.velocity_feedback_gain,
+                                                  error.velocity_feedback_gain))
+
+
+def true_motor(motor: MotorConfig, error: ModelErrorConfig) -> MotorConfig:
+    """The motors as built: torque (= back-EMF) constant K_t times (1 + error)."""
+    return replace(motor, torque_constant=_scaled(motor.torque_constant, error.torque_constant))
 
 
 def friction_drift(structure: FrictionStructureConfig, seed: int) -> tuple[float, float]:

@@ -38,7 +38,7 @@ from ..config import DRIVE_MODES, PLANT_LEVELS, Config, check_choice
 from ..errors import InputError
 from ..model.arm import FiveBarArm
 from ..model.friction import LinearFriction
-from .as_built import BaseMode, CommandDelay, FrictionRipple, true_arm, true_friction
+from .as_built import BaseMode, CommandDelay, FrictionRipple, true_arm, true_driver, true_friction, true_motor
 from .driver import CurrentDrive, Driver, check_timing
 from .encoder import Encoder
 from .joint_friction import JointFriction
@@ -101,12 +101,14 @@ class Plant:
         self.mode = mode
         self.period = cfg.driver.loop_period
         self.encoder = Encoder(cfg.encoder)
-        self.driver = Driver(cfg.driver, cfg.motor, self.encoder, mode)
-        self.kt = cfg.motor.torque_constant
         pc = cfg.plant
         full = level == "full"
-        self.arm = FiveBarArm(true_arm(model.arm.config, pc.model_error)) \
-            if full and pc.model_error.enabled else model.arm
+        errors = full and pc.model_error.enabled
+        # the driver as built: its velocity-loop gains differ from the settings the preshaper uses
+        self.driver = Driver(true_driver(cfg.driver, pc.model_error) if errors else cfg.driver,
+                             cfg.motor, self.encoder, mode)
+        self.kt = cfg.motor.torque_constant
+        self.arm = FiveBarArm(true_arm(model.arm.config, pc.model_error)) if errors else model.arm
         delay = pc.drive_dynamics.computation_delay if full and pc.drive_dynamics.enabled else 0
         self.delay = CommandDelay(delay)
         self.base = BaseMode(pc.base.inertia, pc.base.frequency, pc.base.damping_ratio, self.period) \
@@ -122,7 +124,7 @@ class Plant:
             self.n_pwm = check_timing(cfg.driver, self.period)
             self.substeps = cfg.plant.substeps
             n = self.n_pwm * self.substeps
-            mc = cfg.motor
+            mc = true_motor(cfg.motor, pc.model_error) if errors else cfg.motor
             self.motors = [Motor(mc.torque_constant[j], mc.resistance[j], mc.inductance[j],
                                  mc.rotor_teeth[j], mc.flux_harmonic[j]) for j in range(2)]
             # the limiter's torque: the rated peak, or less where the current limit is lower
