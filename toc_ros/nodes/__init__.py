@@ -12,7 +12,10 @@ import sys as _sys
 
 
 def _quiet_exit(signum, frame):
-    raise SystemExit(0)
+    # at once, not by raising: an exception raised inside a C extension's initialisation
+    # (scipy, numpy) comes out as an ImportError with a traceback. Nothing is open yet: no
+    # context, no output written.
+    _os._exit(0)
 
 
 # A node process (`toc-ros-<node>`, `python -m toc_ros.nodes.<node>_node`) interrupted while its
