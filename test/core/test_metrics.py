@@ -7,7 +7,16 @@ import numpy as np
 import pytest
 
 from toc_ros.core.model.model import load_model
-from toc_ros.core.sim.metrics import applied_torque, evaluate, nominal_at, tip_errors, torque_lag
+from toc_ros.core.sim.metrics import (
+    applied_torque,
+    evaluate,
+    nominal_at,
+    switch_metrics,
+    switch_overshoots,
+    tip_errors,
+    torque_lag,
+    torque_switches,
+)
 from toc_ros.core.sim.result import RunResult
 from toc_ros.core.trajectory import Trajectory
 
@@ -97,6 +106,7 @@ def test_evaluate_uses_the_motion_window_and_counts_saturation(model):
     assert out["max_abs_motor_torque_nm"] == pytest.approx([0.0, 15.0])
     assert out["rms_torque_difference_nm"] == pytest.approx([0.0, 15.0])
     assert out["final_tracking_error_mm"] > 10.0
+    assert out["switch_count"] == [0, 0] and out["mean_switch_overshoot_nm"] == 0.0  # nominal torque 0
     json.dumps(out, allow_nan=False)  # plain, finite data
 
 
@@ -120,3 +130,51 @@ def test_applied_torque_is_the_inverse_dynamics_of_the_motion(model):
     np.testing.assert_allclose(applied[~near_knot], mean[~near_knot], rtol=0, atol=1e-3)
     np.testing.assert_allclose(applied[near_knot], mean[near_knot], rtol=0, atol=0.05)
     assert np.abs(sd - tau_sd)[1:-1].max() < 1e-4  # (the profile is what it claims)
+
+
+def step_nominal():
+    """Joint 1: +10 N m, −10 from sample 100, +10 from sample 120; joint 2: constant 3 N m."""
+    u = np.full((200, 2), 3.0)
+    u[:, 0] = 10.0
+    u[100:120, 0] = -10.0
+    return u
+
+
+def test_switch_overshoot_of_a_known_excursion():
+    nominal = step_nominal()
+    actual = nominal.copy()
+    actual[105, 0] = -15.0  # 5 N m beyond the new level −10
+    actual[125, 0] = 14.0  # 4 N m beyond +10, after the second switch (the first's window ends at 120)
+    actual[160, 0] = 18.0  # 40 ms after the second switch: outside its 30 ms window
+    actual[110, 1] = 9.0  # joint 2 never switches
+    (first, second), none = switch_overshoots(actual, nominal, T)
+    assert none == []
+    assert first == {"time_s": 0.1, "jump_nm": -20.0, "overshoot_nm": 5.0, "fraction": 0.25,
+                     "peak_time_s": 0.105, "peak_nm": -15.0}
+    assert second == {"time_s": 0.12, "jump_nm": 20.0, "overshoot_nm": 4.0, "fraction": 0.2,
+                      "peak_time_s": 0.125, "peak_nm": 14.0}
+    assert switch_metrics([[first, second], none]) == {
+        "switch_count": [2, 0], "mean_switch_overshoot_nm": 4.5, "max_switch_overshoot_nm": 5.0,
+        "mean_switch_overshoot_fraction": 0.225}
+
+
+def test_no_overshoot_when_the_actual_lags_without_passing_the_nominal():
+    nominal = step_nominal()
+    actual = nominal.copy()
+    for k in range(1, len(actual)):  # first-order lag, 4 ms: approaches each level from behind
+        actual[k] = actual[k - 1] + (nominal[k] - actual[k - 1]) * (1 - np.exp(-T / 4e-3))
+    rows, _ = switch_overshoots(actual, nominal, T)
+    assert [r["overshoot_nm"] for r in rows] == [0.0, 0.0] and [r["fraction"] for r in rows] == [0.0, 0.0]
+    # a smooth nominal (±10 N m at 1 Hz) has no switches
+    smooth_u = 10.0 * np.sin(2 * np.pi * np.arange(1000)[:, None] * T + np.array([0.0, 1.0]))
+    assert torque_switches(smooth_u) == [[], []]
+    assert switch_metrics(switch_overshoots(smooth_u, smooth_u, T))["mean_switch_overshoot_nm"] == 0.0
+
+
+def test_a_ramped_switch_is_one_switch_at_its_steepest_sample():
+    u = np.zeros((100, 2))
+    u[:, 0] = 10.0
+    u[50:, 0] = -10.0
+    u[48, 0], u[49, 0] = 8.0, 0.0  # 2 → 8 → 10 N m drops over three samples, the largest 0 → −10
+    (((k, jump),), ()) = torque_switches(u)
+    assert k == 50 and jump == -20.0

@@ -5,13 +5,30 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.sim.metrics import error_series, nominal_at, torque_series
+from ..core.sim.metrics import error_series, nominal_at, switch_overshoots, torque_series
 from .figure import plt, save
+
+
+def draw_switches(ax, sim, tq: dict, j: int) -> None:
+    """The switches of joint j's nominal torque over the motion (dotted lines) and the peak of
+    the applied torque after each (marker, labelled with the overshoot beyond the nominal)."""
+    run = sim.run
+    period = float(run.t[1] - run.t[0])
+    k = run.t[:len(tq["nominal"])] < run.motion_time - 1e-9 * max(1.0, run.motion_time)
+    rows = switch_overshoots(tq["applied"][k], tq["nominal"][k], period)[j]
+    for i, r in enumerate(rows):
+        ax.axvline(run.t[0] + r["time_s"], color="C2", ls=":", lw=0.9,
+                   label="switch of the nominal" if i == 0 else None)
+        ax.plot([run.t[0] + r["peak_time_s"]], [r["peak_nm"]], "v" if r["jump_nm"] < 0 else "^",
+                color="C2", ms=7, label="peak after the switch" if i == 0 else None)
+        ax.annotate(f"{r['overshoot_nm']:+.1f} N m", (run.t[0] + r["peak_time_s"], r["peak_nm"]),
+                    textcoords="offset points", xytext=(4, 4), fontsize=7, color="C2")
 
 
 def draw_torques(ax, sim, tq: dict, j: int) -> None:
     """Torques of joint j against time on `ax`: motor, applied, T_d (when friction-compensated),
-    nominal u_d and the saturated periods; `tq` is `metrics.torque_series(...)` of `sim`."""
+    nominal u_d, the saturated periods and the switches of the nominal with the applied
+    torque's peak after each; `tq` is `metrics.torque_series(...)` of `sim`."""
     run, ref = sim.run, sim.reference
     t = run.t[:len(run.command)]
     ax.plot(t, tq["motor"][:, j], "-", color="C3", lw=0.5, alpha=0.35, label="motor torque")
@@ -23,6 +40,7 @@ def draw_torques(ax, sim, tq: dict, j: int) -> None:
     sat = run.saturated[:, j]
     if sat.any():
         ax.plot(t[sat], tq["motor"][sat, j], "C1.", ms=2, label="saturated")
+    draw_switches(ax, sim, tq, j)
     ax.set_ylabel(f"torque {j + 1} [N m]")
     ax.legend(fontsize=7, loc="best")
 

@@ -15,7 +15,11 @@
     the delay that best aligns the two (the paper's "trailing"). The applied torque is taken
     as a centred 5 ms mean (`SMOOTH_SAMPLES`): the host encoder's counts put a torque noise of
     a few N m at the sample rate on the motor torque, which would otherwise set the peaks;
-- saturation: the fraction of control periods, and the time, with a limit active.
+- saturation: the fraction of control periods, and the time, with a limit active;
+- overshoot after each switch of the nominal torque (paper Figs 14, 20: the PD's actual torque
+  overshoots to about ±15 N m after each switch of the ±10 N m bang-bang plan; preshaping
+  leaves small ones): `torque_switches` finds the switches, `switch_overshoots` the largest
+  excursion of the applied torque beyond the new nominal after each.
 
 Everything is computed from arrays (`tip_errors`, `applied_torque`, `torque_metrics`), so a
 streaming evaluator can use the same functions; `evaluate` applies them to a `RunResult`.
@@ -29,6 +33,9 @@ from ..trajectory import Trajectory
 
 MAX_LAG_S = 0.05  # delays searched when aligning actual and target torques
 SMOOTH_SAMPLES = 5  # centred moving mean of the applied torque (samples)
+SWITCH_RAMP_SAMPLES = 5  # a switch: the nominal jumps by more than SWITCH_JUMP_SHARE of its range
+SWITCH_JUMP_SHARE = 0.25  # within this many samples
+SWITCH_WINDOW_S = 0.03  # overshoot searched this long after a switch (or up to the next switch)
 
 
 def nominal_at(trajectory: Trajectory, t) -> np.ndarray:
@@ -100,6 +107,79 @@ def torque_metrics(motor, target, applied, nominal, saturated, period: float) ->
     }
 
 
+def torque_switches(nominal, ramp: int = SWITCH_RAMP_SAMPLES,
+                    share: float = SWITCH_JUMP_SHARE) -> list[list[tuple[int, float]]]:
+    """Switches of the nominal torque (n, 2), per joint: (index, jump in N m) of each.
+
+    Rule: the nominal u of a joint changes by more than `share` of its range over the samples
+    (max u − min u) between samples k and k + ramp. A time-optimal plan holds one joint at a
+    limit at a time: at a switch a joint jumps between a limit and the torque the other
+    joint's limit leaves it (about half the limit range), or between the two limits; with
+    the default share a plan at ±10 N m that reaches both limits switches at jumps of more
+    than 5 N m in 5 ms, and the smooth parts (under 2 N m in 5 ms) do not count. Each run of
+    such k is one switch; its index is the sample after the largest one-sample change of the
+    run (where the new level starts), its jump u(end of the run + ramp) − u(start of the
+    run), i.e. new level − old level.
+    """
+    nominal = np.asarray(nominal, float)
+    n = len(nominal)
+    out = []
+    for j in range(nominal.shape[1]):
+        u = nominal[:, j]
+        switches = []
+        width = min(ramp, n - 1)
+        if width >= 1:
+            big = np.abs(u[width:] - u[:-width]) > share * (u.max() - u.min())
+            edges = np.flatnonzero(np.diff(np.concatenate(([0], big.astype(np.int8), [0]))))
+            for a, b in zip(edges[::2], edges[1::2] - 1):  # run of k: a..b
+                end = b + width
+                step = a + int(np.argmax(np.abs(np.diff(u[a:end + 1]))))
+                switches.append((step + 1, float(u[end] - u[a])))
+        out.append(switches)
+    return out
+
+
+def switch_overshoots(actual, nominal, period: float, window: float = SWITCH_WINDOW_S,
+                      ramp: int = SWITCH_RAMP_SAMPLES, share: float = SWITCH_JUMP_SHARE) -> list[list[dict]]:
+    """Per joint, per switch of `nominal` (`torque_switches`), the overshoot of `actual`.
+
+    actual, nominal : (n, 2) N m on the same samples, `period` s apart. After a switch at
+    index k with jump J (new − old level), the overshoot is the largest excursion of the
+    actual beyond the nominal in the direction of the jump, max sign(J) (actual − nominal),
+    over the samples k .. k + window / period (stopping before the joint's next switch), and
+    0 when the actual stays short of the nominal. Each switch gives time_s (of index k),
+    jump_nm, overshoot_nm, fraction (overshoot / |J|), peak_time_s and peak_nm (the actual
+    torque at the peak).
+    """
+    actual, nominal = np.asarray(actual, float), np.asarray(nominal, float)
+    span = max(1, int(round(window / period)))
+    out = []
+    for j, switches in enumerate(torque_switches(nominal, ramp, share)):
+        rows = []
+        for i, (k, jump) in enumerate(switches):
+            following = switches[i + 1][0] if i + 1 < len(switches) else len(actual)
+            stop = min(k + span + 1, following, len(actual))
+            excess = np.sign(jump) * (actual[k:stop, j] - nominal[k:stop, j])
+            p = k + int(np.argmax(excess))
+            over = max(float(excess.max()), 0.0)
+            rows.append({"time_s": k * period, "jump_nm": jump, "overshoot_nm": over,
+                         "fraction": over / abs(jump), "peak_time_s": p * period,
+                         "peak_nm": float(actual[p, j])})
+        out.append(rows)
+    return out
+
+
+def switch_metrics(overshoots: list[list[dict]]) -> dict:
+    """Summary of `switch_overshoots`: switches per joint, mean and largest overshoot (N m)
+    and mean fraction of the jump over the switches of both joints (0 without switches)."""
+    flat = [r for joint in overshoots for r in joint]
+    over = [r["overshoot_nm"] for r in flat]
+    return {"switch_count": [len(joint) for joint in overshoots],
+            "mean_switch_overshoot_nm": float(np.mean(over)) if flat else 0.0,
+            "max_switch_overshoot_nm": float(max(over)) if flat else 0.0,
+            "mean_switch_overshoot_fraction": float(np.mean([r["fraction"] for r in flat])) if flat else 0.0}
+
+
 def _per_interval(samples, n: int) -> np.ndarray:
     """Sample array padded with zeros (rest, zero torque) or cut to n rows."""
     out = np.zeros((n,) + samples.shape[1:])
@@ -125,6 +205,8 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
     Errors are taken over the motion, 0 <= t <= t_f (the paper's "along the path"); the final
     error is the one at the end of the run (after settling). The torque target is the
     reference's T_d when given (what the preshaper asked the motors for), else the nominal.
+    The overshoot after each switch compares the applied torque (the paper's "actual") with
+    the nominal u_d over the motion.
 
     Returns a dict of plain floats and lists (JSON-ready), lengths in mm, torques in N m.
     """
@@ -150,6 +232,7 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
     }
     out.update(torque_metrics(tq["motor"][ki], tq["target"][ki], tq["applied"][ki], tq["nominal"][ki],
                               run.saturated[ki], period))
+    out.update(switch_metrics(switch_overshoots(tq["applied"][ki], tq["nominal"][ki], period)))
     return out
 
 
