@@ -15,11 +15,13 @@ from toc_ros.cli.main import main
 from toc_ros.core.planner import equivalent_trapezoid, plan
 from toc_ros.core.sim.metrics import evaluate
 from toc_ros.core.sim.runner import simulate
+from toc_ros.core.studies.budget import METRICS, budget_cases
 from toc_ros.core.studies.identification import identify_friction
 from toc_ros.experiments import select
+from toc_ros.experiments.budget_table import budget_markdown
 from toc_ros.experiments.tolerance import ABOVE, BELOW, NONE, abs_, factor, rel
 
-ONLY = "plan10,plan30,pd10,trap10,friction"
+ONLY = "plan10,plan30,pd10,trap10,friction,budget"
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -58,11 +60,12 @@ def test_files_rows_and_figures(report):
     rep, out = report["json"], report["out"]
     assert rep == report["file"]  # --json prints what results.json holds
     cases, want_rows, want_figs = select(ONLY.split(","))
-    assert {c.key for c in cases} == {"plan10", "plan30", "pd10", "trap10", "friction"}
+    assert {c.key for c in cases} == {"plan10", "plan30", "pd10", "trap10", "friction", "budget"}
     assert [r["key"] for r in rep["rows"]] == [r.key for r in want_rows]
     assert len(rep["rows"]) >= 20
     assert [f["file"] for f in rep["figures"]] == [f.file for f in want_figs]
-    assert {"phase_plane.png", "torques_pd10.png", "friction.png"} <= {f["file"] for f in rep["figures"]}
+    assert {"phase_plane.png", "torques_pd10.png", "friction.png", "budget.png"} <= \
+        {f["file"] for f in rep["figures"]}
     md = report["md"]
     for f in rep["figures"]:
         assert (out / f["file"]).read_bytes()[:8] == PNG
@@ -84,7 +87,8 @@ def test_files_rows_and_figures(report):
 def test_progress_lines(report):
     lines = [ln for ln in report["stderr"].splitlines() if ln.startswith("experiments [")]
     n = int(re.search(r"/(\d+)\]", lines[0]).group(1))
-    assert len(lines) == n and n == 5 + 3  # 5 cases of one step each, 3 figures
+    # 5 cases of one step each, the budget's 2 modes x 10 runs, 4 figures
+    assert len(lines) == n and n == 5 + 2 * len(budget_cases()) + 4
     assert all(re.search(r"\(elapsed \d+\.\d s, about \d+ s left\)$", ln) for ln in lines)
     assert [int(re.search(r"\[ *(\d+)/", ln).group(1)) for ln in lines] == list(range(1, n + 1))
 
@@ -111,9 +115,29 @@ def test_closed_loop_rows_are_the_runners_numbers(report, model):
     assert r["pd10_track"]["ours"] == pytest.approx(m["mean_tracking_error_mm"], rel=1e-12)
     assert r["pd10_geom"]["ours"] == pytest.approx(m["mean_geometric_error_mm"], rel=1e-12)
     assert r["pd10_peak_torque"]["ours"] == pytest.approx(max(m["max_abs_applied_torque_nm"]), rel=1e-12)
+    assert r["pd10_switch_overshoot"]["ours"] == pytest.approx(m["mean_switch_overshoot_nm"], rel=1e-12)
+    assert r["pd10_switch_overshoot"]["paper"] == 5.0 and sum(m["switch_count"]) > 0
+    # the budget's all-on pd run is this run: the config has every effect on, the plan is plan10's
+    on = report["json"]["budget"]["pd"]["runs"]["all on"]
+    assert on == {k: pytest.approx(m[k], rel=1e-12) for k in METRICS}
     run = report["json"]["runs"]["pd10"]
     assert run["mean_tracking_error_mm"] == pytest.approx(m["mean_tracking_error_mm"], rel=1e-12)
     assert run["mode"] == "pd" and run["plant"] == "full" and run["torque_limit_nm"] == 10.0
+
+
+def test_budget_is_in_the_json_the_tables_and_the_figure(report):
+    b = report["json"]["budget"]
+    assert list(b) == ["pd", "preshape-friction"]
+    for mode in b.values():
+        assert set(mode["runs"]) == {name for name, _ in budget_cases()}
+        for k in METRICS:
+            total = mode["runs"]["all on"][k] - mode["runs"]["all off"][k]
+            adds = sum(e[k]["adds"] for e in mode["effects"].values())
+            assert adds + mode["interaction"][k] == pytest.approx(total, rel=1e-12, abs=1e-15)
+    assert budget_markdown(b, 10.0).rstrip("\n") in report["md"]
+    assert "## Error budget of the arm as built" in report["md"]
+    steps = [s["label"] for s in report["json"]["steps"] if s["label"].startswith("budget ")]
+    assert steps[0] == "budget pd: all on" and len(steps) == 2 * len(budget_cases())
 
 
 def test_trapezoid_rows_are_the_trapezoids_numbers(report, model, limits10):

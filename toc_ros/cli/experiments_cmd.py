@@ -6,7 +6,7 @@ import shlex
 
 from ..core.errors import InputError
 from ..core.model.model import load_model
-from .main import add_common, print_json
+from .main import add_common, add_seed, print_json, seeded
 
 
 def register(sub):
@@ -19,6 +19,7 @@ def register(sub):
                        "results.md (our numbers beside the paper's) and the figures into DIR. "
                        "Progress goes to stderr.")
     add_common(p)
+    add_seed(p)
     p.add_argument("--out", metavar="DIR", default="out/experiments",
                    help="output directory (default: %(default)s)")
     p.add_argument("--ros", action="store_true",
@@ -37,8 +38,8 @@ def run(args) -> int:
     only = [k.strip() for k in args.only.split(",") if k.strip()] if args.only else None
     if only == []:
         raise InputError("--only: expected a comma-separated list of cases")
+    model = seeded(load_model(args.config), args.seed)
     settings = Settings() if args.sweep_points is None else Settings(sweep_points=args.sweep_points)
-    model = load_model(args.config)
     loop, backend = None, "offline"
     if args.ros:
         from ..experiments.ros_loop import RosLoop
@@ -48,7 +49,8 @@ def run(args) -> int:
     command = " ".join(["toc-ros experiments", "--out", shlex.quote(str(args.out))]
                        + (["--config", shlex.quote(args.config)] if args.config else [])
                        + (["--ros"] if args.ros else []) + (["--only", args.only] if args.only else [])
-                       + (["--sweep-points", str(args.sweep_points)] if args.sweep_points else []))
+                       + (["--sweep-points", str(args.sweep_points)] if args.sweep_points else [])
+                       + (["--seed", str(args.seed)] if args.seed is not None else []))
     rep = write_report(outcome, command, args.config)
     if args.json:
         print_json(rep)

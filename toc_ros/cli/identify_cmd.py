@@ -8,7 +8,7 @@ from ..core.config import PLANT_LEVELS
 from ..core.model.friction import LinearFriction
 from ..core.model.model import load_model
 from ..core.studies.identification import identify_friction
-from .main import add_common, print_json
+from .main import add_common, add_seed, print_json, seeded
 
 
 def register(sub):
@@ -18,6 +18,7 @@ def register(sub):
                        "line (offset + slope * speed) per direction per motor to nominal - actual. "
                        "--json prints the lines in the form `simulate --friction FILE` loads.")
     add_common(p)
+    add_seed(p)
     p.add_argument("--plant", choices=PLANT_LEVELS, default="full", help="plant level (default: %(default)s)")
     p.add_argument("--plot", metavar="OUT.png", help="points and fitted lines per motor (like Fig 10)")
     p.set_defaults(func=run)
@@ -59,7 +60,7 @@ def table(ident) -> list[str]:
 
 
 def run(args) -> int:
-    model = load_model(args.config)
+    model = seeded(load_model(args.config), args.seed)
     show, done = progress_printer("identify-friction")
     ident = identify_friction(model, level=args.plant, progress=show)
     done()

@@ -32,6 +32,27 @@ def add_common(parser: argparse.ArgumentParser, json_flag: bool = True) -> None:
         parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def add_seed(parser: argparse.ArgumentParser) -> None:
+    """The --seed option: plant.seed of the run (the trial-to-trial friction drift)."""
+    parser.add_argument("--seed", type=int, metavar="N", default=None,
+                        help="plant.seed for this run: the draw of the trial-to-trial friction drift "
+                        "(same seed, same numbers; default: the config's)")
+
+
+def seeded(model, seed: int | None):
+    """`model` with plant.seed set to `seed` (checked as the config checks it, errors naming
+    --seed); `model` itself when `seed` is None."""
+    if seed is None:
+        return model
+    from dataclasses import replace
+
+    from ..core.config import PlantConfig, check_field
+
+    seed = check_field(PlantConfig, "seed", seed, "--seed")
+    cfg = model.config
+    return replace(model, config=replace(cfg, plant=replace(cfg.plant, seed=seed)))
+
+
 def print_json(obj) -> None:
     json.dump(obj, sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")

@@ -13,7 +13,9 @@ from ..core.model.friction import LinearFriction
 from ..core.model.model import load_model
 from ..core.sim.report import summary, write_run_csv
 from ..core.sim.runner import MODES, loop_benchmark, simulate
-from .main import add_common, print_json
+from .main import add_common, add_seed, print_json, seeded
+
+MODE_DEFAULT = "preshape-friction"
 
 
 def register(sub):
@@ -21,7 +23,8 @@ def register(sub):
                        description="Plan the time-optimal motion (or the equivalent trapezoid), "
                        "preshape it according to --mode, and run the 1 kHz PD loop on the plant.")
     add_common(p)
-    p.add_argument("--mode", choices=list(MODES), default="preshape-friction",
+    add_seed(p)
+    p.add_argument("--mode", choices=list(MODES), default=MODE_DEFAULT,
                    help="pd: plan straight into the PD; preshape: eq. 15-16; preshape-friction: "
                    "plus friction compensation eq. 21; trapezoid: equivalent trapezoid through the PD "
                    "(default: %(default)s)")
@@ -43,6 +46,10 @@ def register(sub):
                    help="encoders without quantisation (ideal-sensor experiments)")
     p.add_argument("--plot", metavar="OUT.png", help="torques, errors, tip speed and commands against time")
     p.add_argument("--csv", metavar="OUT", help="write the time series as CSV")
+    p.add_argument("--budget", action="store_true",
+                   help="instead of one run: the error budget of the arm as built (pd and "
+                   "preshape-friction on the full plant with each effect switched) at --torque-limit; "
+                   "progress on stderr")
     p.set_defaults(func=run)
 
 
@@ -80,8 +87,36 @@ def result_dict(model, sim, quantised: bool) -> dict:
                    samples_beyond_command_limit=sim.reference.meta["samples_beyond_limit"])
 
 
+BUDGET_REFUSES = ("mode", "plant", "motion_time", "drive", "friction", "plan_friction", "settle",
+                  "no_quantisation", "plot", "csv")
+
+
+def run_budget(model, args) -> int:
+    """`--budget`: `error_budget` at --torque-limit (default: the config's limits), printed as
+    the tables of results.md or with --json as the dict (results.json's `budget`)."""
+    import sys
+
+    from ..core.studies.budget import error_budget
+    from ..experiments.budget_table import budget_markdown
+
+    given = [f"--{k.replace('_', '-')}" for k in BUDGET_REFUSES
+             if getattr(args, k) not in (None, False) and not (k == "mode" and args.mode == MODE_DEFAULT)]
+    if given:
+        raise ConfigError(f"--budget: runs its own modes and plant; drop {', '.join(given)}")
+    limit = args.torque_limit if args.torque_limit is not None else float(max(model.config.limits.torque_max))
+    budget = error_budget(model, torque_limit=limit,
+                          progress=lambda text: print(text, file=sys.stderr, flush=True))
+    if args.json:
+        print_json(budget)
+    else:
+        print(budget_markdown(budget, limit), end="")
+    return 0
+
+
 def run(args) -> int:
-    model = load_model(args.config)
+    model = seeded(load_model(args.config), args.seed)
+    if args.budget:
+        return run_budget(model, args)
     cfg = model.config
     level = args.plant or cfg.plant.level
     settle = None if args.settle is None else check_field(RunnerConfig, "settle_time", args.settle,

@@ -11,7 +11,7 @@ from ..core.errors import ConfigError
 from ..core.model.model import load_model
 from ..core.sim.runner import nominal_plan
 from ..core.studies import tuning
-from .main import add_common, print_json
+from .main import add_common, add_seed, print_json, seeded
 
 
 def register(sub):
@@ -21,6 +21,7 @@ def register(sub):
                        "(overshoot, settling, limit cycle at rest) and a PD run of the optimal "
                        "plan (tracking error, torque noise from the encoder quantisation).")
     add_common(p)
+    add_seed(p)
     p.add_argument("--omegas", default="100,125,150,175,200,225,250", metavar="LIST",
                    help="natural frequencies to try, rad/s, comma-separated (default: %(default)s)")
     p.add_argument("--zeta", type=float, default=0.8, help="design damping ratio (default: %(default)s)")
@@ -45,7 +46,7 @@ def run(args) -> int:
     omegas = parse_omegas(args.omegas)
     if not (np.isfinite(args.zeta) and args.zeta > 0):
         raise ConfigError(f"--zeta: expected a positive damping ratio, got {args.zeta!r}")
-    model = load_model(args.config)
+    model = seeded(load_model(args.config), args.seed)
 
     traj = nominal_plan(model).trajectory
 

@@ -17,6 +17,7 @@ import numpy as np
 from ..core.errors import InputError
 from ..core.sim.metrics import evaluate
 from ..core.sim.runner import nominal_plan, simulate
+from ..core.studies.budget import BUDGET_MODES, budget_cases, budget_run, budget_shares
 from ..core.studies.identification import identify_friction
 from ..core.studies.openloop import open_loop
 
@@ -75,6 +76,7 @@ class Results:
     sweep: list = field(default_factory=list)  # one dict per motion time
     identification: object = None  # identification.Identification
     openloop: object = None  # openloop.OpenLoopResult
+    budget: dict = field(default_factory=dict)  # mode -> {"runs", "effects", "interaction"} (error_budget)
     path_length: float = 0.0  # m
 
 
@@ -233,6 +235,35 @@ def openloop_case() -> Case:
                 lambda s: [Step("open-loop square waves", 5.0, run)])
 
 
+# ------------------------------------------------------------------------------ error budget
+
+
+def budget_case() -> Case:
+    """`error_budget` of the ±torque_limit plan (plan10's trajectory), one step per run; a mode's
+    shares are computed after its last run."""
+    cases = budget_cases()
+
+    def point(mode: str, name: str, enabled: dict):
+        def run(ctx: Context) -> str:
+            traj = ctx.results.plans["plan10"].trajectory
+            entry = ctx.results.budget.setdefault(mode, {"runs": {}})
+            entry["runs"][name] = m = budget_run(ctx.model, traj, mode, enabled)
+            if len(entry["runs"]) == len(cases):
+                entry.update(budget_shares(entry["runs"]))
+            return (f"tracking {m['mean_tracking_error_mm']:.3f} mm, geometric "
+                    f"{m['mean_geometric_error_mm']:.3f} mm")
+
+        return run
+
+    def steps(s: Settings) -> list[Step]:
+        return [Step(f"budget {mode}: {name}", 1.2, point(mode, name, enabled))
+                for mode in BUDGET_MODES for name, enabled in cases]
+
+    return Case("budget", "error budget of the arm as built: the optimal plan at ±{torque_limit} N m, pd "
+                "and preshape-friction on the full plant (offline runner) with all effects on, all off, "
+                "each alone off and each alone on", ("plan10",), steps)
+
+
 # ------------------------------------------------------------------------------ the set
 
 CASES: tuple[Case, ...] = (
@@ -251,6 +282,7 @@ CASES: tuple[Case, ...] = (
     sweep_case(),
     friction_case(),
     openloop_case(),
+    budget_case(),
 )
 
 

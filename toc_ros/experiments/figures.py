@@ -69,3 +69,9 @@ def sweep(ctx: Context, out: str) -> None:
 
     plot_sweep(ctx.results.sweep, out, torque_limit=ctx.settings.torque_limit,
                motor_rating=float(max(ctx.model.config.motor.peak_torque)))
+
+
+def budget(ctx: Context, out: str) -> None:
+    from ..plots.budget_plot import plot_budget
+
+    plot_budget(ctx.results.budget, out, torque_limit=ctx.settings.torque_limit)

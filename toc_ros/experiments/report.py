@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from .budget_table import budget_markdown
 from .cases import describe
 from .runner import Outcome
 from .table import facts
@@ -90,6 +91,7 @@ def report_dict(outcome: Outcome, config_file: str | None = None) -> dict:
         "backend": outcome.backend,
         "plant": ctx.plant,
         "config": config_file or "default (config/dda.yaml)",
+        "seed": ctx.model.config.plant.seed,
         "settings": vars(ctx.settings),
         "cases": [{"key": c.key, "what": describe(c, ctx.settings)} for c in outcome.cases],
         "rows": evaluate_rows(outcome),
@@ -100,6 +102,7 @@ def report_dict(outcome: Outcome, config_file: str | None = None) -> dict:
         "friction_identification": (res.identification.friction.to_dict()
                                     if res.identification is not None else None),
         "open_loop": res.openloop.summary if res.openloop is not None else None,
+        "budget": res.budget or None,
         "backend_vs_offline": compare(res.comparisons),
         "wall_time_s": outcome.wall_time_s,
         "steps": [{"label": label, "wall_time_s": dt} for label, dt in outcome.step_times],
@@ -126,7 +129,8 @@ def markdown(rep: dict, command: str) -> str:
         "# Experiments: Shiller, Chang & Wong (1996) §5-6, reproduced",
         "",
         f"Command: `{command}`; backend: **{rep['backend']}** ({BACKEND_TEXT[rep['backend']]}); "
-        f"plant level `{rep['plant']}`; config {rep['config']}; toc_ros {rep['version']}.",
+        f"plant level `{rep['plant']}`; config {rep['config']}; plant.seed {rep['seed']}; "
+        f"toc_ros {rep['version']}.",
         f"Wall time {rep['wall_time_s']:.1f} s on {rep['machine']['cpus']} CPUs "
         f"({rep['machine']['processor']}, {rep['machine']['platform']}); load average before "
         f"{', '.join(f'{x:.2f}' for x in rep['load_average_before'])}, after "
@@ -173,6 +177,9 @@ def markdown(rep: dict, command: str) -> str:
                          f"{p['max_tip_speed_m_s']:.3f} | {p['max_required_torque_nm']:.1f} | "
                          f"{p['max_cruise_torque_nm']:.1f} | "
                          f"{p['mean_tracking_error_mm']:.3f} | {p['vlc_crossings']} |")
+    if rep["budget"]:
+        lines += ["", "## Error budget of the arm as built", "",
+                  budget_markdown(rep["budget"], rep["settings"]["torque_limit"]).rstrip("\n")]
     lines += ["", "## Figures", ""]
     for f in rep["figures"]:
         lines += [f"![{f['paper']}]({f['file']})", "", f"*{f['file']}* ({f['paper']}): {f['caption']}", ""]

@@ -98,6 +98,10 @@ def _sweep_ratio(name: str) -> Callable[[Results], float]:
 PAPER_FRICTION = {  # eq. 19-20
     (0, "pos"): (1.6, 2.208), (0, "neg"): (-1.3, 1.94), (1, "pos"): (1.4, 3.0), (1, "neg"): (-2.0, 2.718)}
 
+_FRICTION_WHY = (
+    "the full plant's true friction has what the lines lack (plant.friction_structure: the Stribeck dip, "
+    "a position ripple and the trial's drift drawn from plant.seed {seed}); the calibration to eq. 19-20 "
+    "holds for the friction without that structure")
 _FRICTION_NOTE = (CALIBRATED + "the plant's true friction was chosen so that this identification "
                   "returns eq. 19-20; these rows check the identification, not the physics")
 _CLOSED_LOOP_WHY = (
@@ -140,7 +144,13 @@ ROWS: tuple[Row, ...] = (
         "flexibility)"),
     Row("pd10_peak_torque", "pd: peak actual torque (applied, 5 ms mean), ±10 N m", "N m", ("pd10",),
         _m("pd10", "max_abs_applied_torque_nm"), 15.0, "≈ 15 (overshoot after each switch)", abs_(3.0),
-        "rigid-body torque of the actual motion; the nominal never exceeds 10"),
+        "rigid-body torque of the actual motion; the nominal never exceeds 10", "{switch_why}"),
+    Row("pd10_switch_overshoot", "pd: overshoot of the applied torque after a switch of the nominal "
+        "(mean over switches), ±10 N m", "N m", ("pd10",), _m("pd10", "mean_switch_overshoot_nm"), 5.0,
+        "≈ 5 (peaks ≈ ±15 after each switch)", abs_(3.0),
+        "largest excursion beyond the new nominal within 30 ms of each switch ({pd10_switches} switches; "
+        "metrics.torque_switches)",
+        "{switch_why}"),
     Row("pd10_lag", "pd: delay of the actual torque behind the nominal", "ms", ("pd10",),
         _m("pd10", "torque_lag_ms"), None, "trails the nominal", NONE,
         "the delay that best aligns the two (larger joint)"),
@@ -154,6 +164,9 @@ ROWS: tuple[Row, ...] = (
     Row("pf10_geom", "preshape-friction: mean geometric error, ±10 N m", "mm", ("pf10",),
         _m("pf10", "mean_geometric_error_mm"), 0.13, "0.13", factor(2), "",
         "as for the tracking error above"),
+    Row("pf10_switch_overshoot", "preshape-friction: overshoot of the applied torque after a switch "
+        "(mean over switches), ±10 N m", "N m", ("pf10",), _m("pf10", "mean_switch_overshoot_nm"), 2.5,
+        "small", BELOW, "we read 'small' as under half the PD's ≈ 5 N m", "{switch_why}"),
     Row("reduction", "error reduction of preshaping (pd / preshape-friction tracking)", "×", ("pd10", "pf10"),
         lambda r: r.metrics["pd10"]["mean_tracking_error_mm"] / r.metrics["pf10"]["mean_tracking_error_mm"],
         2.16 / 0.30, "7.2", factor(2), "", "the preshaped error is far below the paper's (see above)"),
@@ -222,7 +235,7 @@ ROWS: tuple[Row, ...] = (
           "N m" if part == "offset" else "N m s/rad", ("friction",), _friction(j, d, part),
           PAPER_FRICTION[(j, d)][0 if part == "offset" else 1],
           f"{PAPER_FRICTION[(j, d)][0 if part == 'offset' else 1]:g} (eq. {19 + j})", rel(0.05),
-          _FRICTION_NOTE if (j, d, part) == (0, "pos", "offset") else "")
+          _FRICTION_NOTE if (j, d, part) == (0, "pos", "offset") else "", _FRICTION_WHY)
       for j in range(2) for d in ("pos", "neg") for part in ("offset", "slope")),
 )
 
@@ -257,7 +270,27 @@ FIGURES: tuple[Figure, ...] = (
            "required torque (N m, also the largest while cruising) against motion time (s); the "
            "time-optimal point marked.", ("sweep",),
            "sweep"),
+    Figure("budget.png", "§6 (sources of error)", "Error budget of the arm as built at ±10 N m, pd and "
+           "preshape-friction: per effect of the full plant, the mean tracking and geometric error (mm) "
+           "it alone causes (blue, rising from the all-off level) and adds to the others (red, hanging "
+           "from the all-on level); dashed: the all-on and all-off errors.", ("budget",), "budget"),
 )
+
+
+def _switch_why(results: Results) -> str:
+    """Why the overshoots after the switches may differ: the motor torques of the run that
+    reach the rating show the loop ringing, not a driver overshoot."""
+    peaks = {k: max(results.metrics[k]["max_abs_motor_torque_nm"]) for k in ("pd10", "pf10")
+             if k in results.metrics}
+    text = ("the overshoot measures the applied torque (inverse dynamics of the actual motion, 5 ms mean) "
+            "against u_d; it holds every effect of the full plant")
+    if peaks:
+        text += (" (largest motor torque " + ", ".join(f"{k} {v:.1f} N m" for k, v in peaks.items())
+                 + "); a motor torque at the motors' rating means the loop rings after the switches "
+                 "rather than overshooting once (on the default config the driver's computation delay "
+                 "and the base frame's mode together; `toc-ros simulate --mode pd` with either "
+                 "switched off in a config shows the single overshoot)")
+    return text
 
 
 def facts(results: Results, model) -> dict:
@@ -267,6 +300,10 @@ def facts(results: Results, model) -> dict:
     if "pd10" in results.metrics:
         m = results.metrics["pd10"]
         out["pd10_geom_share"] = m["mean_geometric_error_mm"] / m["mean_tracking_error_mm"]
+    out["switch_why"] = _switch_why(results)
+    out["seed"] = model.config.plant.seed
+    if "pd10" in results.metrics:
+        out["pd10_switches"] = sum(results.metrics["pd10"]["switch_count"])
     if "pd30" in results.metrics:
         sim, sat = results.sims["pd30"], results.metrics["pd30"]["saturated_time_s"]
         out["pd30_sat1"], out["pd30_sat2"] = (x / sim.trajectory.duration for x in sat)

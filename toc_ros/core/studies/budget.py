@@ -27,28 +27,44 @@ def budget_cases() -> list[tuple[str, dict]]:
     return cases
 
 
-def error_budget(model, modes=BUDGET_MODES, torque_limit: float | None = None, progress=None) -> dict:
-    """The budget of each mode: {mode: {"runs": {case: metrics}, "effects": {effect: share}}}.
+def budget_run(model, trajectory, mode: str, enabled: dict) -> dict:
+    """METRICS (mm) of `mode` running `trajectory` on the full plant with the effects `enabled`
+    ({effect: bool}, the others as the config has them)."""
+    sim = simulate(model, mode, "full", trajectory=trajectory,
+                   plant_config=with_effects(model.config, enabled))
+    met = evaluate(model, sim.trajectory, sim.run, sim.reference)
+    return {k: float(met[k]) for k in METRICS}
 
-    runs[case] holds METRICS (mm); effects[e] holds, per metric, the error e alone adds
-    (`all on` − `without e`) and alone causes (`only e` − `all off`); "interaction" per metric is
-    the all-on minus all-off error not explained by the sum of the first.
+
+def budget_shares(runs: dict) -> dict:
+    """The shares of one mode from its runs ({case: METRICS}, every case of `budget_cases`).
+
+    effects[e][metric] holds "adds" (`all on` − `without e`: what switching e off alone
+    removes) and "alone" (`only e` − `all off`: what e causes on an arm without the others);
+    interaction[metric] is `all on` − `all off` minus the sum of the adds.
+    """
+    on, off = runs["all on"], runs["all off"]
+    effects = {e: {k: {"adds": on[k] - runs[f"without {e}"][k], "alone": runs[f"only {e}"][k] - off[k]}
+                   for k in METRICS} for e in PLANT_EFFECTS}
+    interaction = {k: (on[k] - off[k]) - sum(effects[e][k]["adds"] for e in PLANT_EFFECTS)
+                   for k in METRICS}
+    return {"effects": effects, "interaction": interaction}
+
+
+def error_budget(model, modes=BUDGET_MODES, torque_limit: float | None = None, progress=None) -> dict:
+    """The budget of each mode: {mode: {"runs": {case: metrics}, "effects": ..., "interaction": ...}}.
+
+    runs[case] holds METRICS (mm) of each case of `budget_cases`; effects and interaction are
+    `budget_shares` of the runs. The plan is at ±torque_limit N m (default: the config's
+    limits); `progress(text)` is called after each run.
     """
     plan = nominal_plan(model, torque_limit=torque_limit, period=model.config.controller.period)
     out = {}
     for mode in modes:
         runs = {}
         for name, enabled in budget_cases():
-            sim = simulate(model, mode, "full", trajectory=plan.trajectory,
-                           plant_config=with_effects(model.config, enabled))
-            met = evaluate(model, sim.trajectory, sim.run, sim.reference)
-            runs[name] = {k: float(met[k]) for k in METRICS}
+            runs[name] = budget_run(model, plan.trajectory, mode, enabled)
             if progress is not None:
                 progress(f"budget {mode}: {name}")
-        on, off = runs["all on"], runs["all off"]
-        effects = {e: {k: {"adds": on[k] - runs[f"without {e}"][k], "alone": runs[f"only {e}"][k] - off[k]}
-                       for k in METRICS} for e in PLANT_EFFECTS}
-        interaction = {k: (on[k] - off[k]) - sum(effects[e][k]["adds"] for e in PLANT_EFFECTS)
-                       for k in METRICS}
-        out[mode] = {"runs": runs, "effects": effects, "interaction": interaction}
+        out[mode] = {"runs": runs, **budget_shares(runs)}
     return out
