@@ -26,6 +26,7 @@ def draw_budget(ax, mode_budget: dict, metric: str) -> None:
            label="adds (all on − without it)")
     ax.axhline(on, color="C3", ls="--", lw=1.0, label=f"all on {on:.3f} mm")
     ax.axhline(off, color="C0", ls="--", lw=1.0, label=f"all off {off:.3f} mm")
+    ax.margins(y=0.08)
     ax.set_xticks(x)
     ax.set_xticklabels([e.replace("_", "\n") for e in PLANT_EFFECTS], fontsize=8)
     ax.set_ylabel(METRIC_LABEL[metric])
