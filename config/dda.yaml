@@ -5,13 +5,13 @@
 arm:
   base_separation: 0.20          # m [ours] distance between the two motor axes
   links:                         # proximal 1, proximal 2, distal 1, distal 2 [ours]
-    - {length: 0.40, mass: 5.4, com: 0.16, inertia: 0.082}
-    - {length: 0.40, mass: 5.4, com: 0.16, inertia: 0.082}
-    - {length: 0.50, mass: 3.3, com: 0.22, inertia: 0.068}
-    - {length: 0.50, mass: 3.3, com: 0.22, inertia: 0.068}
-  rotor_inertia: [0.082, 0.082]  # kg m^2 [ours] direct-drive rotor + hub
-  payload_mass: 1.36             # kg [ours] tool at the tip
-  # Masses and inertias calibrated [ours]: scaled together (x2.72 from a first guess) so that
+    - {length: 0.40, mass: 3.36, com: 0.16, inertia: 0.0510}
+    - {length: 0.40, mass: 3.36, com: 0.16, inertia: 0.0510}
+    - {length: 0.50, mass: 2.05, com: 0.22, inertia: 0.0423}
+    - {length: 0.50, mass: 2.05, com: 0.22, inertia: 0.0423}
+  rotor_inertia: [0.0510, 0.0510]  # kg m^2 [ours] direct-drive rotor + hub
+  payload_mass: 0.846            # kg [ours] tool at the tip
+  # Masses and inertias calibrated [ours]: scaled together (x1.69 from a first guess) so that
   # the time-optimal motion along the default path at +-10 N m takes 1.17 s as in the paper.
   gravity: [0.0, 0.0]            # m/s^2 [paper] the arm moves in the horizontal plane
   assembly_mode: elbow_out       # [ours]
@@ -19,20 +19,25 @@ arm:
   joint_names: [joint1, joint2]
   # Range of each motor angle a trajectory may ask for [ours]: 6.2 rad, just under one turn, so
   # that no angle is reachable twice, centred on the middle of the default path (theta1
-  # 1.19..3.25, theta2 -0.04..1.94 rad), which lies more than 2 rad inside each end. The
+  # 1.38..3.52, theta2 -0.28..1.44 rad), which lies more than 2 rad inside each end. The
   # nodes refuse a trajectory with a point outside it.
-  joint_min: [-0.9, -2.2]        # rad [ours]
-  joint_max: [5.3, 4.1]          # rad [ours]
+  joint_min: [-0.65, -2.5]       # rad [ours]
+  joint_max: [5.55, 3.7]         # rad [ours]
 
 path:
   # Tip trace in the horizontal plane (paper Fig 12: 1.1 m long; the exact curve is not given).
-  # [ours] a gentle S across the workspace, joined by a C2 spline; total length 1.100 m.
+  # [ours] a U-shaped seam dipping towards the motors (tightest bend, radius 4.3 cm, near its
+  # bottom; 0.28 rad from the nearest singularity), joined by a C2 spline; total length
+  # 1.100 m. Chosen, with the mass scale above, to reproduce the paper's figures at +-10 N m:
+  # optimal time 1.170 s (paper 1.17), peak tip speed 1.82 m/s (1.8), mean 0.94 m/s (~1),
+  # largest tip acceleration 8.4 m/s^2 (8.0), and an equivalent trapezoid (1.17 s, 8 m/s^2)
+  # that crosses the velocity limit curve twice and needs 100 N m on joint 1 (> 90).
   waypoints:
-    - [-0.5359, 0.4568]
-    - [-0.2160, 0.5635]
-    - [0.1040, 0.5421]
-    - [0.3173, 0.4781]
-    - [0.5306, 0.4995]
+    - [-0.3208, 0.5632]
+    - [-0.1014, 0.1891]
+    - [-0.0765, 0.1621]
+    - [0.0655, 0.2144]
+    - [0.4725, 0.4448]
   min_singularity_margin: 0.15   # rad [ours]
   check_samples: 2001
 

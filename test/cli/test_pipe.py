@@ -9,7 +9,7 @@ from toc_ros.cli.main import EXIT_PIPE_CLOSED
 def test_closed_stdout_pipe_ends_quietly_with_the_sigpipe_status():
     # the read end is closed before the command has written anything (the interpreter takes
     # far longer to start), so its first write or flush meets EPIPE, as under `| head -0`
-    p = subprocess.Popen([sys.executable, "-m", "toc_ros.cli.main", "plan", "--grid", "200"],
+    p = subprocess.Popen([sys.executable, "-m", "toc_ros.cli.main", "plan", "--grid", "300"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     p.stdout.close()
     _, err = p.communicate(timeout=120)

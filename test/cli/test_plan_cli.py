@@ -77,13 +77,13 @@ def test_trapezoid_json(capsys):
 
 
 def test_bench_planner_json(capsys):
-    out = run_json(capsys, ["bench", "planner", "--json", "--grids", "100,200", "--repeats", "1"])
+    out = run_json(capsys, ["bench", "planner", "--json", "--grids", "250,300", "--repeats", "1"])
     assert len(out["rows"]) == 4
     for row in out["rows"]:
         assert {"method", "grid_points", "solve_time_s", "motion_time_s"} <= set(row)
         assert row["solve_time_s"] > 0
     by = {(r["method"], r["grid_points"]): r["motion_time_s"] for r in out["rows"]}
-    assert by[("ni", 200)] == pytest.approx(by[("toppra", 200)], rel=5e-3)
+    assert by[("ni", 300)] == pytest.approx(by[("toppra", 300)], rel=5e-3)
 
 
 @pytest.mark.parametrize("args, message", [

@@ -204,4 +204,5 @@ def test_powered_motion_energy_balance(arm):
     y0, y1 = sol.y[:, 0], sol.y[:, -1]
     dE = arm.kinetic_energy(y1[:2], y1[2:4]) - arm.kinetic_energy(y0[:2], y0[2:4])
     assert abs(y1[4] - dE) < 1e-8 * max(1.0, abs(dE))
-    assert abs(dE) > 0.1  # the test moved the arm for real
+    # the test moved the arm for real: the balance above, good to 1e-8 J, then holds to 1e-6 of dE
+    assert abs(dE) > 0.01

@@ -111,11 +111,11 @@ def test_friction_aware_plan_keeps_the_motor_torque_within_limits(model, base):
 def test_toppra_refuses_viscous_friction(model):
     friction = LinearFriction.from_config(model.config.friction)
     with pytest.raises(InputError, match="toppra' cannot plan with viscous friction"):
-        plan(model, method="toppra", grid_points=200, friction=friction)
+        plan(model, method="toppra", grid_points=300, friction=friction)  # >= 239: 8 steps on a 3.7 cm piece
 
 
 def test_grid_too_coarse_for_the_path(model):
-    with pytest.raises(InputError, match=r"grid_points: 20 is too coarse .* waypoints 3 and 4"):
+    with pytest.raises(InputError, match=r"grid_points: 20 is too coarse .* waypoints 1 and 2"):
         plan(model, grid_points=20)
 
 

@@ -235,9 +235,9 @@ class ArmConfig:
                                          "counter-clockwise of base->tip, -1 clockwise", length=2)
     joint_names: tuple[str, ...] = spec(("joint1", "joint2"), doc="names of the two motor joints",
                                         length=2)
-    joint_min: tuple[float, ...] = spec((-0.9, -2.2), doc="lowest motor angle a trajectory may ask "
+    joint_min: tuple[float, ...] = spec((-0.65, -2.5), doc="lowest motor angle a trajectory may ask "
                                         "for, per joint", unit="rad", length=2)
-    joint_max: tuple[float, ...] = spec((5.3, 4.1), doc="highest motor angle a trajectory may ask "
+    joint_max: tuple[float, ...] = spec((5.55, 3.7), doc="highest motor angle a trajectory may ask "
                                         "for, per joint", unit="rad", length=2)
 
     def validate(self, where):
