@@ -61,15 +61,17 @@ friction:                        # [paper] eq. 19-20, T_f = offset + slope * dth
 controller:                      # host PC position loop (paper Fig 4)
   mode: velocity                 # [paper] velocity servo mode; torque mode avoided for safety
   period: 0.001                  # s [paper] 1 ms sampling
-  # K_p, K_v [ours]: omega = 150 rad/s, zeta = 0.8 on the driver's velocity loop, the highest
-  # well-damped bandwidth of `toc-ros tune-gains` on the full plant (docs/control.md)
-  kp: [447.3, 442.0]             # 1/s [ours] position gain K_p
-  kv: [3.77, 3.71]               # - [ours] derivative gain K_v
+  # K_p, K_v [ours]: omega = 130 rad/s, zeta = 0.8 on the driver's velocity loop, the highest
+  # well-damped bandwidth of `toc-ros tune-gains` on the full plant: at 140 rad/s the base
+  # frame's mode makes the step overshoot 7 %, at 160 rad/s the loop rings in a limit cycle
+  # (the paper: "the highest bandwidth that does not excite the structural resonance modes")
+  kp: [201.0, 202.9]             # 1/s [ours] position gain K_p
+  kv: [1.97, 2.00]               # - [ours] derivative gain K_v
   command_limit: [15.08, 15.08]  # rad/s [paper] driver velocity rating 2.4 rev/s
-  torque_kp: [26836.0, 26521.0]  # N m/rad [ours] torque mode: J omega^2, same omega and zeta
-  torque_kv: [286.2, 282.9]      # N m s/rad [ours] torque mode: 2 zeta omega J
+  torque_kp: [12063.0, 12175.0]  # N m/rad [ours] torque mode: J omega^2, same omega and zeta
+  torque_kv: [148.5, 149.8]      # N m s/rad [ours] torque mode: 2 zeta omega J
   torque_limit: [30.0, 30.0]     # N m [paper] motor peak torque rating
-  derivative_filter: 0.002       # s [ours] first-order filter on the sampled derivative
+  derivative_filter: 0.0005      # s [ours] first-order filter on the sampled derivative
 
 preshaper:                       # trajectory preshaping stages (paper §3); [ours] switches
   friction_compensation: true    # eq. 21, with the friction section above
@@ -92,7 +94,7 @@ motor:                           # Yokogawa DYNASERV direct-drive motors (paper 
 
 driver:                          # Dynaserv driver (paper Fig 4)
   velocity_loop_gain: [12.0, 12.0]     # A s/rad [ours] K_va: i = K_va (E_dc - K_fv dtheta_est)
-  velocity_feedback_gain: [1.0, 1.0]   # [ours] K_fv
+  velocity_feedback_gain: [0.5, 0.5]   # [ours] K_fv
   velocity_filter: 0.0           # s [ours] 0: plain count difference over the loop period
   loop_period: 0.001             # s [paper] driver's internal sampling 1 kHz
   current_limit: [6.0, 6.0]      # A [ours] = peak torque / K_t
@@ -114,13 +116,13 @@ plant:                           # simulated plant (docs/plant.md)
   friction_substeps: 10          # [ours] friction level: integration steps per control period
   friction:                      # [ours] true joint friction of the full level, magnitudes
     # (N m, N m s/rad; the sign follows the motion). Coulomb and viscous calibrated so that
-    # `toc-ros identify-friction` returns eq. 19-20 within ~1% (the fitted lines also absorb
-    # the driver's direction asymmetry); break-away = Coulomb + ~0.4 N m [ours].
-    - positive: {breakaway: 2.1, coulomb: 1.71, viscous: 2.14}
-      negative: {breakaway: 1.6, coulomb: 1.22, viscous: 1.87}
+      # `toc-ros identify-friction` on the arm as built returns eq. 19-20 within 2 % (the lines absorb
+    # the driver's direction asymmetry and the model error); break-away = Coulomb + ~0.4 N m [ours].
+    - positive: {breakaway: 2.029, coulomb: 1.652, viscous: 2.167}
+      negative: {breakaway: 1.687, coulomb: 1.287, viscous: 1.75}
       stribeck_velocity: 0.05    # rad/s [ours]
-    - positive: {breakaway: 1.75, coulomb: 1.36, viscous: 2.89}
-      negative: {breakaway: 2.5, coulomb: 2.09, viscous: 2.64}
+    - positive: {breakaway: 1.574, coulomb: 1.224, viscous: 3.094}
+      negative: {breakaway: 2.605, coulomb: 2.179, viscous: 2.536}
       stribeck_velocity: 0.05    # rad/s [ours]
   seed: 0                        # [ours] draws the trial-to-trial part (friction drift); --seed
   # The arm as built (full level): what the nominal model, which the planner and the preshaper
@@ -134,6 +136,12 @@ plant:                           # simulated plant (docs/plant.md)
     link_inertia: [0.05, -0.04, 0.06, -0.05]
     rotor_inertia: [0.02, -0.02]
     payload_mass: 0.05
+    torque_constant: [0.0, 0.0]
+    velocity_loop_gain: [0.0, 0.0]
+    # [ours] the drivers' velocity feedback gains as set on their trimmers differ from the
+    # settings the preshaper uses (eq. 15) by +-8 % (such settings are known to about +-10 %);
+    # set with the preshaping rows (pf10_track, pf10_geom, reduction) in view
+    velocity_feedback_gain: [0.08, -0.08]
   drive_dynamics:                # [paper] "the remaining unmodeled motor dynamics" (Fig 20)
     enabled: true
     # [ours] the driver applies the current it computes from a 1 kHz encoder sample one
@@ -143,8 +151,8 @@ plant:                           # simulated plant (docs/plant.md)
     enabled: true
     # [ours] lowest torsional mode of a welded steel frame carrying the motors: modal inertia
     # and frequency chosen so that the mode, not the encoder, bounds `toc-ros tune-gains`
-    inertia: 15.0                # kg m^2
-    frequency: 30.0              # Hz
+    inertia: 3.0                 # kg m^2
+    frequency: 40.0              # Hz
     damping_ratio: 0.02          # [ours] welded steel: 0.01-0.05
   friction_structure:            # [paper] eq. 19-20 only approximate the friction
     enabled: true                # off: Coulomb + viscous, break-away = Coulomb (no Stribeck dip)

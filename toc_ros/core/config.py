@@ -322,21 +322,21 @@ class ControllerConfig:
                      "or torque command", choices=DRIVE_MODES, source="paper")
     period: float = spec(1e-3, doc="sample period of the position loop", unit="s", lo=0.0,
                          lo_open=True, source="paper")
-    kp: tuple[float, ...] = spec((447.3, 442.0), doc="velocity mode: position gain K_p (rad/s of "
+    kp: tuple[float, ...] = spec((201.0, 202.9), doc="velocity mode: position gain K_p (rad/s of "
                                  "command per rad of error)", unit="1/s", lo=0.0, lo_open=True, length=2)
-    kv: tuple[float, ...] = spec((3.77, 3.71), doc="velocity mode: derivative gain K_v (rad/s of command "
+    kv: tuple[float, ...] = spec((1.97, 2.00), doc="velocity mode: derivative gain K_v (rad/s of command "
                                  "per rad/s of error rate)", unit="-", lo=0.0, length=2)
     command_limit: tuple[float, ...] = spec((15.08, 15.08), doc="velocity command limit (driver "
                                             "rating 2.4 rev/s)", unit="rad/s", lo=0.0, lo_open=True,
                                             length=2, source="paper")
-    torque_kp: tuple[float, ...] = spec((26836.0, 26521.0), doc="torque mode: position gain",
+    torque_kp: tuple[float, ...] = spec((12063.0, 12175.0), doc="torque mode: position gain",
                                         unit="N m/rad", lo=0.0, lo_open=True, length=2)
-    torque_kv: tuple[float, ...] = spec((286.2, 282.9), doc="torque mode: derivative gain",
+    torque_kv: tuple[float, ...] = spec((148.5, 149.8), doc="torque mode: derivative gain",
                                         unit="N m s/rad", lo=0.0, length=2)
     torque_limit: tuple[float, ...] = spec((30.0, 30.0), doc="torque mode: command limit (motor "
                                            "rating)", unit="N m", lo=0.0, lo_open=True, length=2,
                                            source="paper")
-    derivative_filter: float = spec(0.002, doc="time constant of the first-order filter on the sampled "
+    derivative_filter: float = spec(0.0005, doc="time constant of the first-order filter on the sampled "
                                     "derivative (0: plain backward difference)", unit="s", lo=0.0)
 
 
@@ -407,7 +407,7 @@ class DriverConfig:
     velocity_loop_gain: tuple[float, ...] = spec((12.0, 12.0), doc="velocity loop gain K_va: "
                                                  "i = K_va (E_dc - K_fv dtheta_est)", unit="A s/rad",
                                                  lo=0.0, lo_open=True, length=2)
-    velocity_feedback_gain: tuple[float, ...] = spec((1.0, 1.0), doc="velocity feedback gain K_fv",
+    velocity_feedback_gain: tuple[float, ...] = spec((0.5, 0.5), doc="velocity feedback gain K_fv",
                                                      unit="-", lo=0.0, length=2)
     velocity_filter: float = spec(0.0, doc="time constant of the first-order filter on the count-"
                                   "difference velocity estimate (0: none)", unit="s", lo=0.0)
@@ -466,8 +466,8 @@ class JointFrictionConfig:
 
 
 _TRUE_FRICTION = (  # (breakaway, coulomb, viscous); calibrated, see config/dda.yaml
-    JointFrictionConfig(StictionDirection(2.1, 1.71, 2.14), StictionDirection(1.6, 1.22, 1.87)),
-    JointFrictionConfig(StictionDirection(1.75, 1.36, 2.89), StictionDirection(2.5, 2.09, 2.64)),
+    JointFrictionConfig(StictionDirection(2.029, 1.652, 2.167), StictionDirection(1.687, 1.287, 1.75)),
+    JointFrictionConfig(StictionDirection(1.574, 1.224, 3.094), StictionDirection(2.605, 2.179, 2.536)),
 )
 
 
@@ -504,7 +504,7 @@ class ModelErrorConfig:
     velocity_loop_gain: tuple[float, ...] = spec((0.0, 0.0), doc="relative error of each driver's "
                                                  "velocity loop gain K_va", unit="-",
                                                  lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR, length=2)
-    velocity_feedback_gain: tuple[float, ...] = spec((0.0, 0.0), doc="relative error of each "
+    velocity_feedback_gain: tuple[float, ...] = spec((0.08, -0.08), doc="relative error of each "
                                                      "driver's velocity feedback gain K_fv", unit="-",
                                                      lo=-MAX_MODEL_ERROR, hi=MAX_MODEL_ERROR, length=2)
 
@@ -524,9 +524,9 @@ class BaseFrameConfig:
     the reaction torques of both motors; the encoders measure the rotors against it."""
 
     enabled: bool = spec(True, doc="the base frame flexes")
-    inertia: float = spec(15.0, doc="modal inertia of the base's torsional mode", unit="kg m^2",
+    inertia: float = spec(3.0, doc="modal inertia of the base's torsional mode", unit="kg m^2",
                           lo=0.0, lo_open=True, hi=MAX_INERTIA)
-    frequency: float = spec(30.0, doc="natural frequency of the mode (below the 500 Hz Nyquist "
+    frequency: float = spec(40.0, doc="natural frequency of the mode (below the 500 Hz Nyquist "
                             "frequency of the 1 kHz loop)", unit="Hz", lo=0.0, lo_open=True, hi=500.0)
     damping_ratio: float = spec(0.02, doc="damping ratio of the mode (welded steel frames: "
                                 "0.01-0.05)", unit="-", lo=0.0, lo_open=True, hi=1.0)
