@@ -116,8 +116,8 @@ plant:                           # simulated plant (docs/plant.md)
   friction_substeps: 10          # [ours] friction level: integration steps per control period
   friction:                      # [ours] true joint friction of the full level, magnitudes
     # (N m, N m s/rad; the sign follows the motion). Coulomb and viscous calibrated so that
-      # `toc-ros identify-friction` on the arm as built returns eq. 19-20 within 2 % (the lines absorb
-    # the driver's direction asymmetry and the model error); break-away = Coulomb + ~0.4 N m [ours].
+    # `toc-ros identify-friction` on the arm as built returns eq. 19-20 within 2 % (the lines
+    # absorb the driver's direction asymmetry and the model error); break-away = Coulomb + ~0.4 N m.
     - positive: {breakaway: 2.029, coulomb: 1.652, viscous: 2.167}
       negative: {breakaway: 1.687, coulomb: 1.287, viscous: 1.75}
       stribeck_velocity: 0.05    # rad/s [ours]
