@@ -61,41 +61,52 @@ def test_interface_and_measurement(model, theta0):
 
 def test_ideal_level_matches_an_independent_integration(model, theta0):
     """Zero-order-hold torques through the rigid arm: the plant's midpoint steps with
-    interpolated arm terms against an adaptive DOP853 solution, over 0.3 s."""
-    p = Plant(model, level="ideal", mode="torque")
-    p.reset(theta0)
+    interpolated arm terms against an adaptive DOP853 solution, over 0.3 s. The steps are
+    second order: halving the period (each command held over two steps) cuts the error by
+    about four, and at 1 ms it is below a micro-radian."""
     n = 300
     k = np.arange(n)
     cmds = np.stack([6.0 * np.sign(np.sin(2 * np.pi * k / 120 + 0.3)), 4.0 * np.cos(2 * np.pi * k / 90)], 1)
-    for c in cmds:
-        m = p.step(c)
     fast = ScalarArm(model.arm)
     y = np.r_[theta0, 0.0, 0.0]
     for i in range(n):
         rhs = scalar_rhs(fast, lambda t, i=i: cmds[i])
         y = solve_ivp(rhs, (i * T, (i + 1) * T), y, method="DOP853", rtol=1e-11, atol=1e-12).y[:, -1]
-    assert np.abs(m.theta - y[:2]).max() < 1e-7  # rad (the motion spans ~0.1 rad)
-    assert np.abs(m.theta_dot - y[2:]).max() < 1e-6  # rad/s
+    errors = []
+    for split in (1, 2):
+        p = Plant(model, with_changes(model, driver__loop_period=T / split), level="ideal", mode="torque")
+        p.reset(theta0)
+        for c in np.repeat(cmds, split, axis=0):
+            m = p.step(c)
+        errors.append((np.abs(m.theta - y[:2]).max(), np.abs(m.theta_dot - y[2:]).max()))
+    (pos1, vel1), (pos2, vel2) = errors
+    assert pos1 < 1e-6 and vel1 < 1e-5  # rad, rad/s (the motion spans ~0.1 rad and ~1 rad/s)
+    assert 3.0 < pos1 / pos2 < 5.0 and 3.0 < vel1 / vel2 < 5.0
 
 
 @pytest.mark.parametrize("level", ["friction", "full"])
-def test_torque_free_coast_decays_as_the_friction_law_says(model, theta0, level):
-    """Joint 1 coasts from 1 rad/s with zero torque command; joint 2 stays stuck (the
-    coupling reaction is below its break-away). Reference: joint 1's reduced equation with
-    the level's friction law, integrated to the stop."""
+def test_torque_free_coast_decays_as_the_friction_law_says(model, level):
+    """Joint 1 coasts from 1 rad/s with zero torque command; joint 2 stays stuck (at 30 % of
+    the path the coupling reaction is below its break-away; in the path's bend it is not).
+    Reference: joint 1's reduced equation with the level's friction law and the plant's
+    reported motor torque (zero on the friction level; the full level's electrical drag, held
+    over each period), integrated to the stop."""
+    theta0 = model.path.joint([0.3 * model.path.length])[0]
     cfg = to_dict(model.config)
     cfg["plant"]["friction_structure"]["ripple"] = [0.0, 0.0]  # a law of the speed alone
     p = Plant(model, config_from_dict(cfg), level=level, mode="torque")
     law = p.friction  # the full level's: the config's with this trial's drift
     p.reset(theta0, (1.0, 0.0))
-    vel, pos2 = [], []
+    vel, pos2, motor = [], [], []
     for _ in range(600):
         m = p.step((0.0, 0.0))
         vel.append(m.theta_dot[0])
         pos2.append(m.theta[1])
+        motor.append(m.torque[0])
     vel = np.array(vel)
     fast = ScalarArm(p.arm)  # the full level's arm as built
-    rhs = scalar_rhs(fast, lambda t: (0.0, 0.0), lambda w: (law.kinetic(0, w[0], 1), 0.0), held=1)
+    rhs = scalar_rhs(fast, lambda t: (motor[min(int(t / T), 599)], 0.0),
+                     lambda w: (law.kinetic(0, w[0], 1), 0.0), held=1)
     stop = lambda t, y: y[2]  # noqa: E731
     stop.terminal = True
     ref = solve_ivp(rhs, (0.0, 1.0), [theta0[0], theta0[1], 1.0, 0.0], rtol=1e-10, atol=1e-12,
@@ -104,9 +115,11 @@ def test_torque_free_coast_decays_as_the_friction_law_says(model, theta0, level)
     t = (np.arange(600) + 1) * T
     moving = t < t_stop - 2 * T
     v_ref = ref.sol(t[moving])[2]
-    # friction level: the exact law; full level: the motor adds a small electrical drag
-    tol = 1e-5 if level == "friction" else 2e-3
+    # the drag's variation within a period is left out of the reference (full level)
+    tol = 1e-5 if level == "friction" else 2e-4
     assert np.abs(vel[moving] - v_ref).max() < tol
+    if level == "full":
+        assert max(np.abs(motor)) > 0.05  # N m: the drag is there
     k_stop = int(np.argmax(vel == 0.0))
     assert abs(t[k_stop] - t_stop) < (1.5e-3 if level == "friction" else 5e-3)
     assert np.all(vel[k_stop:] == 0.0)  # at rest for good: no chattering about zero

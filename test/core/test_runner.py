@@ -87,8 +87,10 @@ def test_two_runs_on_the_full_plant_are_identical(model):
 
 def test_preshaping_is_exact_on_the_ideal_plant_without_quantisation(fine_model):
     # the arm's own rigid-body model, torque = K_t i held over each period: what remains is the
-    # sub-sample position defect at the switch (Δa T²/8 at most, about a micrometre at the tip)
-    traj = along_path(fine_model, accel=4.0)
+    # sub-sample position defect at the switch (Δa T²/8 at most, about a micrometre at the tip).
+    # The first 30 % of the path, before its tight bend: a constant tip acceleration through
+    # the bend would need several times the rated torque, and a saturated driver is not inverted
+    traj = along_path(fine_model, accel=4.0, fraction=0.3)
     sim = simulate(fine_model, "preshape", "ideal", trajectory=traj, settle_time=0.05)
     met = evaluate(fine_model, traj, sim.run, sim.reference)
     assert met["max_tracking_error_mm"] < 2e-3
@@ -97,7 +99,7 @@ def test_preshaping_is_exact_on_the_ideal_plant_without_quantisation(fine_model)
 
 
 def test_friction_compensation_reduces_the_error_on_the_friction_plant(model):
-    traj = along_path(model, accel=3.0)
+    traj = along_path(model, accel=3.0, fraction=0.3)  # within the ratings (see above)
     err = {}
     for mode in ("preshape", "preshape-friction"):
         sim = simulate(model, mode, "friction", trajectory=traj, settle_time=0.05)
