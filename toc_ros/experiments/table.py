@@ -132,16 +132,16 @@ ROWS: tuple[Row, ...] = (
         "(max curvature {max_curvature:.1f} 1/m) and arm are reconstructions"),
     # ---------------------------------------------------------------- PD at ±10
     Row("pd10_track", "pd: mean tracking error, ±10 N m", "mm", ("pd10",),
-        _m("pd10", "mean_tracking_error_mm"), 2.16, "2.16", factor(2),
+        _m("pd10", "mean_tracking_error_mm"), 2.16, "2.16", factor(1.5),
         "actual vs nominal tip at the same time", _CLOSED_LOOP_WHY),
     Row("pd10_geom", "pd: mean geometric error, ±10 N m", "mm", ("pd10",),
-        _m("pd10", "mean_geometric_error_mm"), 0.88, "0.88", factor(2),
+        _m("pd10", "mean_geometric_error_mm"), 0.88, "0.88", factor(1.5),
         "distance of the actual tip to the path",
-        "our PD's error is almost all lag along the path (geometric/tracking = {pd10_geom_share:.2f}, "
-        "paper 0.41); a lag along the path leaves the path only where it bends, and our path is gentle "
-        "(max curvature {max_curvature:.1f} 1/m). The real arm adds errors across the path that our plant "
-        "has no source for (the base frame's structural modes, which limited the paper's gains; link "
-        "flexibility)"),
+        "our PD's error is mostly lag along the path (geometric/tracking = {pd10_geom_share:.2f}, "
+        "paper 0.41): in velocity mode each joint lags by about K_fv/K_p in time, the gains are designed "
+        "for one bandwidth on both joints, and a lag common to both joints leaves the path only where it "
+        "bends. The drivers' K_fv errors (plant.model_error) make the lags differ by 16 %; the paper's "
+        "share needs joints that lag far more differently (its per-joint gains are not given)"),
     Row("pd10_peak_torque", "pd: peak actual torque (applied, 5 ms mean), ±10 N m", "N m", ("pd10",),
         _m("pd10", "max_abs_applied_torque_nm"), 15.0, "≈ 15 (overshoot after each switch)", abs_(3.0),
         "rigid-body torque of the actual motion; the nominal never exceeds 10", "{switch_why}"),
@@ -156,38 +156,45 @@ ROWS: tuple[Row, ...] = (
         "the delay that best aligns the two (larger joint)"),
     # ---------------------------------------------------------------- preshaping + friction comp.
     Row("pf10_track", "preshape-friction: mean tracking error, ±10 N m", "mm", ("pf10",),
-        _m("pf10", "mean_tracking_error_mm"), 0.30, "0.30", factor(2), "",
-        "preshaping inverts the loop exactly when the plant is the model the preshaper inverts; our "
-        "simulated plant differs from it only by the motor's electrical dynamics, ripple, stiction and "
-        "the encoder, so almost nothing is left. The paper's 0.30 mm comes from what its model missed "
-        "(motor and driver dynamics the friction lines only approximate, structural modes)"),
+        _m("pf10", "mean_tracking_error_mm"), 0.30, "0.30", factor(1.5),
+        "what the arm as built leaves (the error budget below says which effect costs how much)",
+        "preshaping inverts the loop exactly when the plant is the model the preshaper inverts; the "
+        "residual is what the arm as built differs by (plant.model_error, drive_dynamics, base, "
+        "friction_structure; see the error budget)"),
     Row("pf10_geom", "preshape-friction: mean geometric error, ±10 N m", "mm", ("pf10",),
-        _m("pf10", "mean_geometric_error_mm"), 0.13, "0.13", factor(2), "",
+        _m("pf10", "mean_geometric_error_mm"), 0.13, "0.13", factor(1.5), "",
         "as for the tracking error above"),
     Row("pf10_switch_overshoot", "preshape-friction: overshoot of the applied torque after a switch "
-        "(mean over switches), ±10 N m", "N m", ("pf10",), _m("pf10", "mean_switch_overshoot_nm"), 2.5,
-        "small", BELOW, "we read 'small' as under half the PD's ≈ 5 N m", "{switch_why}"),
+        "(mean over switches), ±10 N m", "N m", ("pf10",), _m("pf10", "mean_switch_overshoot_nm"), None,
+        "small (Fig 20)", NONE, "every switch's overshoot is in results.json (metrics.pf10) and marked on "
+        "torques_pf10.png; the measure's own floor, from the encoder's counts in the differentiated "
+        "motion, is about 2 N m (the friction plant, tracked to micrometres, reads 1.9 N m)"),
     Row("reduction", "error reduction of preshaping (pd / preshape-friction tracking)", "×", ("pd10", "pf10"),
         lambda r: r.metrics["pd10"]["mean_tracking_error_mm"] / r.metrics["pf10"]["mean_tracking_error_mm"],
-        2.16 / 0.30, "7.2", factor(2), "", "the preshaped error is far below the paper's (see above)"),
+        2.16 / 0.30, "7.2", factor(1.5), "", "as for the preshaped error above"),
     # ---------------------------------------------------------------- the equivalent trapezoid
     Row("trap_track", "trapezoid: mean tracking error (PD), same time", "mm", ("trap10",),
-        _m("trap10", "mean_tracking_error_mm"), 1.86, "1.86", factor(2), "", _CLOSED_LOOP_WHY),
+        _m("trap10", "mean_tracking_error_mm"), 1.86, "1.86", factor(1.5), "",
+        "our trapezoid needs more than the motors' {rating:.0f} N m rating for {trap_above_rating_ms:.0f} ms "
+        "where it cruises through the path's bend: the drivers saturate there and the arm runs wide of "
+        "the bend; that the paper's arm followed its trapezoid to 1.86 mm means its torque peak was brief "
+        "enough for the arm to ride it out"),
     Row("trap_geom", "trapezoid: mean geometric error (PD), same time", "mm", ("trap10",),
         _m("trap10", "mean_geometric_error_mm"), None, "–", NONE),
     Row("trap_peak_torque", "trapezoid: peak nominal torque", "N m", ("trap10",),
         _trap("peak_abs_torque_nm"), 90.0, "> 90 (joint 1)", ABOVE,
         "inverse dynamics of the trapezoid's motion",
         "the trapezoid's torque comes from its acceleration and from cruising at constant speed through "
-        "the bends (centripetal and Coriolis terms); on our path, a gentle S (max curvature "
-        "{max_curvature:.1f} 1/m), the cruise needs {trap_cruise_nm:.1f} N m. Far more, as in the paper, "
-        "needs a path that turns more sharply at speed; Fig 12's exact path is not given"),
+        "the bends (centripetal and Coriolis terms); on our path (max curvature {max_curvature:.1f} 1/m) "
+        "the cruise needs {trap_cruise_nm:.1f} N m; Fig 12's exact path is not given"),
     Row("trap_vlc", "trapezoid: crossings of the velocity limit curve", "", ("trap10",),
         _trap("vlc_crossings"), 2, "2", abs_(0)),
     # ---------------------------------------------------------------- PD at ±30
     Row("pd30_track", "pd: mean tracking error, ±30 N m", "mm", ("pd30",),
         _m("pd30", "mean_tracking_error_mm"), None, "rises markedly", NONE,
-        "the plan uses the motors' whole rating, leaving nothing for feedback or friction"),
+        "the plan uses the motors' whole rating, leaving nothing for feedback or friction: both joints "
+        "saturate for most of the motion, the arm falls behind and leaves the path (mean geometric error "
+        "{pd30_geom:.0f} mm); the paper reports the rise, not whether its arm kept the path"),
     Row("pd30_joint1", "pd: joint-1 mean error, ±30 / ±10 N m", "×", ("pd10", "pd30"),
         _joint_ratio(0), 1.0, "> 1 (rises markedly)", ABOVE),
     Row("pd30_joint2", "pd: joint-2 mean error, ±30 / ±10 N m", "×", ("pd10", "pd30"),
@@ -206,7 +213,7 @@ ROWS: tuple[Row, ...] = (
         "with the acceleration fixed at 8 m/s², our trapezoid's largest torque is the one that "
         "accelerates the arm from rest ({trap_peak_min:.1f} to {trap_peak_max:.1f} N m over the sweep); the "
         "speed-dependent torque while cruising does grow ({cruise_ratio:.1f}× from the longest to the "
-        "optimal time, next row) but stays below it on our gentle path. That the paper's required "
+        "optimal time, next row) but stays below it on our path. That the paper's required "
         "torque grows steeply means that there the speed-dependent part dominates"),
     Row("sweep_cruise_torque", "trapezoid sweep: max torque while cruising, optimal time / longest",
         "×", ("sweep",), _sweep_ratio("max_cruise_torque_nm"), None, "–", NONE,
@@ -278,18 +285,17 @@ FIGURES: tuple[Figure, ...] = (
 
 
 def _switch_why(results: Results) -> str:
-    """Why the overshoots after the switches may differ: the motor torques of the run that
-    reach the rating show the loop ringing, not a driver overshoot."""
-    peaks = {k: max(results.metrics[k]["max_abs_motor_torque_nm"]) for k in ("pd10", "pf10")
-             if k in results.metrics}
-    text = ("the overshoot measures the applied torque (inverse dynamics of the actual motion, 5 ms mean) "
-            "against u_d; it holds every effect of the full plant")
-    if peaks:
-        text += (" (largest motor torque " + ", ".join(f"{k} {v:.1f} N m" for k, v in peaks.items())
-                 + "); a motor torque at the motors' rating means the loop rings after the switches "
-                 "rather than overshooting once (on the default config the driver's computation delay "
-                 "and the base frame's mode together; `toc-ros simulate --mode pd` with either "
-                 "switched off in a config shows the single overshoot)")
+    """What the overshoot after the switches is measured on, and what else the torques hold."""
+    text = ("the overshoot is measured on the applied torque (inverse dynamics of the actual motion, 5 ms "
+            "mean) against u_d, so it holds every effect of the full plant")
+    runs = [k for k in ("pd10", "pf10") if k in results.metrics]
+    if runs:
+        m = results.metrics
+        text += ("; the largest after one switch: " + ", ".join(
+            f"{k} {m[k]['max_switch_overshoot_nm']:.1f} N m" for k in runs)
+            + "; the motor torque itself also carries the encoder's counts through the PD's derivative "
+            "(largest: " + ", ".join(f"{k} {max(m[k]['max_abs_motor_torque_nm']):.1f} N m" for k in runs)
+            + ")")
     return text
 
 
@@ -307,12 +313,17 @@ def facts(results: Results, model) -> dict:
     if "pd30" in results.metrics:
         sim, sat = results.sims["pd30"], results.metrics["pd30"]["saturated_time_s"]
         out["pd30_sat1"], out["pd30_sat2"] = (x / sim.trajectory.duration for x in sat)
+        out["pd30_geom"] = results.metrics["pd30"]["mean_geometric_error_mm"]
     if results.sweep:
         peaks = [p["max_required_torque_nm"] for p in results.sweep]
         out["trap_peak_min"], out["trap_peak_max"] = min(peaks), max(peaks)
         out["cruise_ratio"] = _sweep_ratio("max_cruise_torque_nm")(results)
+    out["rating"] = min(model.config.motor.peak_torque)
     if "trap10" in results.sims:
-        out["trap_cruise_nm"] = cruise_torque(results.sims["trap10"].trajectory)
+        traj = results.sims["trap10"].trajectory
+        out["trap_cruise_nm"] = cruise_torque(traj)
+        above = (np.abs(traj.torque) > out["rating"]).any(axis=1)
+        out["trap_above_rating_ms"] = 1e3 * float(above.sum()) * float(traj.t[1] - traj.t[0])
     if results.openloop is not None:
         d = results.openloop.summary["models_vs_full"]
         for name in ("motor", "rigid"):
