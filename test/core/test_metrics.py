@@ -110,26 +110,48 @@ def test_evaluate_uses_the_motion_window_and_counts_saturation(model):
     json.dumps(out, allow_nan=False)  # plain, finite data
 
 
-def test_applied_torque_is_the_inverse_dynamics_of_the_motion(model):
-    # on a smooth motion the interval's momentum-change torque is the mean of the end samples'
-    # inverse dynamics, to O(T²) of the torque's second derivative; at the spline's knots the
-    # torque has a kink (the path's curvature derivative jumps) and the agreement is O(T)
-    t = np.arange(1001) * T
+def applied_vs_inverse_dynamics(model, period):
+    """The smooth profile sampled at `period`: (applied torque, mean of the end samples' exact
+    inverse dynamics, per interval; mask of intervals within 0.01 m of a knot; ṡ at the samples)."""
+    t = np.arange(int(round(1.0 / period)) + 1) * period
     s = smooth_s(model, t)
-    sd = np.gradient(s, T)
     ps = model.path.sample(s)
     tau_sd = 6 * model.path.length * (t - t**2)  # exact ṡ of the smooth profile
     theta_dot = ps.dtheta * tau_sd[:, None]
-    applied = applied_torque(model, ps.theta, theta_dot, T)
+    applied = applied_torque(model, ps.theta, theta_dot, period)
     sdd = 6 * model.path.length * (1 - 2 * t)
     exact = model.arm.inverse_dynamics(ps.theta, theta_dot,
                                        ps.dtheta * sdd[:, None] + ps.ddtheta * tau_sd[:, None] ** 2)
     mean = 0.5 * (exact[1:] + exact[:-1])
-    assert np.abs(exact).max() > 5.0
     near_knot = np.any(np.abs(s[:-1, None] - model.path.knots_s[None, :]) < 0.01, axis=1)
-    np.testing.assert_allclose(applied[~near_knot], mean[~near_knot], rtol=0, atol=1e-3)
-    np.testing.assert_allclose(applied[near_knot], mean[near_knot], rtol=0, atol=0.05)
-    assert np.abs(sd - tau_sd)[1:-1].max() < 1e-4  # (the profile is what it claims)
+    return applied, mean, near_knot, s, tau_sd
+
+
+def test_applied_torque_is_the_inverse_dynamics_of_the_motion(model):
+    # On a smooth motion the interval's momentum-change torque is the mean of the end samples'
+    # inverse dynamics to O(T²) of the motion's derivatives: the mismatch away from the knots
+    # must fall by 4 when T halves.
+    applied, mean, near_knot, s, sd = applied_vs_inverse_dynamics(model, T)
+    applied2, mean2, near_knot2, _, _ = applied_vs_inverse_dynamics(model, T / 2)
+    assert np.abs(mean).max() > 5.0
+    smooth_err = np.abs(applied - mean)[~near_knot].max()
+    smooth_err2 = np.abs(applied2 - mean2)[~near_knot2].max()
+    assert 3.6 < smooth_err / smooth_err2 < 4.4
+    # At a knot f‴ jumps by J (the path is C2), so θ̈ has a kink of slope jump J ṡ³ and τ̇ jumps
+    # by Δ = M(θ) J ṡ³. The applied torque uses the interval mean of θ̈, the end mean the
+    # average of its end values: for a kink at b - x in [a, b] they differ by
+    # Δ x (T - x) / (2T) <= Δ T / 8, on top of the smooth O(T²) part.
+    path, inner = model.path, model.path.knots_s[1:-1]
+    d = 1e-6
+    ddf = [path.sample(inner + k * d).ddtheta for k in (-2, -1, 1, 2)]
+    jump = (ddf[3] - ddf[2]) / d - (ddf[1] - ddf[0]) / d
+    theta, zero = path.sample(inner).theta, np.zeros((len(inner), 2))
+    sd_knot = np.interp(inner, s, sd)[:, None]
+    delta = (model.arm.inverse_dynamics(theta, zero, jump * sd_knot**3)
+             - model.arm.inverse_dynamics(theta, zero, zero))
+    knot_err = np.abs(applied - mean)[near_knot].max()
+    assert knot_err <= T / 8 * np.abs(delta).max() + smooth_err
+    assert np.abs(np.gradient(s, T) - sd)[1:-1].max() < 1e-4  # (the profile is what it claims)
 
 
 def step_nominal():

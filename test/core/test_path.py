@@ -22,27 +22,66 @@ def test_arc_length_matches_dense_polyline(model):
     assert abs(poly - path.length) < 1e-8
 
 
+EPS = np.finfo(float).eps
+
+
+def away_from_knots(path, s, gap):
+    """The s farther than `gap` from every inner spline knot: the path is C2, so P‴ and f‴ jump
+    at the knots and a difference quotient straddling one loses its smooth error expansion."""
+    return s[np.min(np.abs(s[:, None] - path.knots_s[None, 1:-1]), axis=1) > gap]
+
+
+def higher_derivatives(second, s, d=1e-4):
+    """Third and fourth derivatives (sup norms) from central differences of an analytic second
+    derivative `second(s)`, on points s away from the knots by more than d."""
+    lo, mid, hi = second(s - d), second(s), second(s + d)
+    return np.abs((hi - lo) / (2 * d)).max(), np.abs((hi - 2 * mid + lo) / d**2).max()
+
+
+def fd_errors(value, first, second, s, h):
+    """Max errors of the central first and second differences of value(s) at step h."""
+    v0, vp, vm = value(s), value(s + h), value(s - h)
+    return (np.abs(first - (vp - vm) / (2 * h)).max(),
+            np.abs(second - (vp - 2 * v0 + vm) / h**2).max())
+
+
 def test_unit_speed_and_tip_derivatives(model):
     path = model.path
     s = np.linspace(0.001, path.length - 0.001, 300)
-    p, d1, d2 = path.tip_derivatives(s)
+    _, d1, _ = path.tip_derivatives(s)
     assert np.allclose(np.linalg.norm(d1, axis=-1), 1.0, atol=1e-9)
-    h = 1e-5
-    fd1 = (path.tip(s + h) - path.tip(s - h)) / (2 * h)
-    fd2 = (path.tip(s + h) - 2 * p + path.tip(s - h)) / h**2
-    assert np.max(np.abs(d1 - fd1)) < 1e-7
-    assert np.max(np.abs(d2 - fd2)) < 1e-3  # second difference: roundoff ~ eps/h² ≈ 1e-6 m/m² scale
+    # Away from the knots P is smooth, and the central differences of tip(s) err by
+    # h²/6 |P‴| and h²/12 |P⁗| (+ roundoff 2 eps |P|/h and 4 eps |P|/h²), with P‴, P⁗ taken
+    # from the analytic d²P/ds² on a dense grid; the errors must also fall as h² (ratio 4 per
+    # halving), which they do not if tip() and tip_derivatives() disagree by a slope error.
+    h = 1e-4
+    s = away_from_knots(path, s, 10 * h)
+    dense = away_from_knots(path, np.linspace(0.001, path.length - 0.001, 20001), 2e-4)
+    p3, p4 = higher_derivatives(lambda x: path.tip_derivatives(x)[2], dense)
+    p, d1, d2 = path.tip_derivatives(s)
+    scale = np.abs(p).max()
+    e1, e2 = fd_errors(path.tip, d1, d2, s, h)
+    e1_half, e2_half = fd_errors(path.tip, d1, d2, s, h / 2)
+    assert e1 <= 1.01 * h**2 / 6 * p3 + 2 * EPS * scale / h
+    assert e2 <= 1.01 * h**2 / 12 * p4 + 4 * EPS * scale / h**2
+    assert 3.8 < e1 / e1_half < 4.2 and 3.8 < e2 / e2_half < 4.2
 
 
 def test_joint_derivatives_match_finite_differences(model):
     path = model.path
-    s = np.linspace(0.01, path.length - 0.01, 200)
+    # f = IK∘P is smooth between the knots; the same bounds as for the tip, with f‴, f⁗ from
+    # the analytic f″ on a dense grid, and second order under halving h
     h = 1e-4
-    smp, plus, minus = path.sample(s), path.sample(s + h), path.sample(s - h)
-    fd1 = (plus.theta - minus.theta) / (2 * h)
-    fd2 = (plus.theta - 2 * smp.theta + minus.theta) / h**2
-    assert np.max(np.abs(smp.dtheta - fd1)) < 1e-6 * np.max(np.abs(smp.dtheta))
-    assert np.max(np.abs(smp.ddtheta - fd2)) < 1e-4 * np.max(np.abs(smp.ddtheta))
+    s = away_from_knots(path, np.linspace(0.01, path.length - 0.01, 200), 10 * h)
+    dense = away_from_knots(path, np.linspace(0.01, path.length - 0.01, 20001), 2e-4)
+    f3, f4 = higher_derivatives(lambda x: path.sample(x).ddtheta, dense)
+    smp = path.sample(s)
+    scale = np.abs(smp.theta).max()
+    e1, e2 = fd_errors(path.joint, smp.dtheta, smp.ddtheta, s, h)
+    e1_half, e2_half = fd_errors(path.joint, smp.dtheta, smp.ddtheta, s, h / 2)
+    assert e1 <= 1.01 * h**2 / 6 * f3 + 2 * EPS * scale / h
+    assert e2 <= 1.01 * h**2 / 12 * f4 + 4 * EPS * scale / h**2
+    assert 3.8 < e1 / e1_half < 4.2 and 3.8 < e2 / e2_half < 4.2
     # the joint path really is the inverse kinematics of the tip path
     assert np.max(np.abs(model.arm.forward_kinematics(smp.theta) - smp.tip)) < 1e-12
 
@@ -50,10 +89,20 @@ def test_joint_derivatives_match_finite_differences(model):
 def test_curvature_is_continuous_at_knots_and_not_straight(model):
     path = model.path
     inner = path.knots_s[1:-1]
-    jump = np.abs(path.curvature(inner + 1e-7) - path.curvature(inner - 1e-7))
-    assert np.max(jump) < 1e-4
+    # a continuous κ differs across a knot by at most 2δ |κ′|max at offsets ±δ, so the jump
+    # shrinks tenfold with δ; a discontinuity would keep its size. |κ′| is bounded by one-sided
+    # differences of κ next to each knot (one side's κ′ may jump there: the path is C2).
+    d = 1e-7
+
+    def jump(delta):
+        return np.abs(path.curvature(inner + delta) - path.curvature(inner - delta))
+
+    slope = np.max([np.abs(path.curvature(inner + side * 2e-6) - path.curvature(inner + side * 1e-6)) / 1e-6
+                    for side in (-1, 1)], axis=0)
+    assert np.all(jump(d) <= 1.01 * 2 * d * slope + 1e-9)
+    assert np.all(np.abs(jump(d) / jump(d / 10) - 10) < 0.5)
     kappa = path.curvature(np.linspace(0, path.length, 500))
-    assert np.max(np.abs(kappa)) > 1.0  # a curved path, with a sign change (an S)
+    assert np.max(np.abs(kappa)) > 1.0  # a curved path, bending both ways
     assert kappa.min() < 0 < kappa.max()
     assert abs(kappa[0]) < 1e-9 and abs(kappa[-1]) < 1e-9  # natural ends
 

@@ -35,8 +35,11 @@ def base(model):
 
 @pytest.fixture(scope="module")
 def reference(model):
-    """Converged references on 20,000 intervals: ni, and toppra (first order, ~1e-5 off)."""
-    return {m: plan(model, method=m, grid_points=20000).motion_time for m in ("ni", "toppra")}
+    """Converged references: ni on 20,000 intervals (second order), and toppra on 5,000 and
+    10,000 intervals, with its Richardson extrapolation 2 T(10,000) - T(5,000) (first order)."""
+    tp = {n: plan(model, method="toppra", grid_points=n).motion_time for n in (5000, 10000)}
+    return {"ni": plan(model, grid_points=20000).motion_time, "toppra_runs": tp,
+            "toppra": 2 * tp[10000] - tp[5000]}
 
 
 def test_optimal_time_and_tip_speed_match_the_paper(model, base):
@@ -79,11 +82,19 @@ def test_samples_lie_on_the_path(model, base):
 
 
 def test_accuracy_at_500_grid_points(model, reference):
-    """ni at N = 500 within 1e-4 of converged references (the scheme is second order)."""
+    """ni at N = 500 within 1e-4 of converged references (the scheme is second order).
+
+    toppra's error against ni, e(N) = T_toppra(N) - T_ni, must halve with N (its discretisation
+    is first order): an observed order log2(e(N/2)/e(N)) within 0.1 of 1 says the two methods
+    converge to the same time, to within a tenth of toppra's error at N = 10,000. (On much finer
+    grids toppra's own backoff of 1e-8 in ṡ² per node, which grows with N, takes over.)
+    """
     t500 = plan(model, grid_points=500).motion_time
     assert t500 == pytest.approx(reference["ni"], rel=1e-4)
     assert t500 == pytest.approx(reference["toppra"], rel=1e-4)
-    assert reference["ni"] == pytest.approx(reference["toppra"], rel=2e-5)
+    err = {n: t - reference["ni"] for n, t in reference["toppra_runs"].items()}
+    ratio = err[5000] / err[10000]
+    assert ratio > 0.0 and abs(math.log2(ratio) - 1.0) < 0.1
 
 
 def test_ni_and_toppra_agree_at_2000(model):

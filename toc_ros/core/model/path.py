@@ -3,8 +3,10 @@
 The tip waypoints are joined by a C2 cubic spline P(u) (natural end conditions, chord-length
 parameter u), so the tip curvature is continuous and zero at both ends. The arc length
 s(u) = ∫|P′(u)| du is integrated per spline piece with 8-point Gauss-Legendre quadrature on a
-fine table, interpolated by a cubic Hermite spline with the exact slope |P′(u)|, and inverted
-by Newton's method; derivatives in s follow by the chain rule (exact given u(s)):
+fine table; between table entries s(u) is the entry plus the Gauss-Legendre integral up to u,
+so ds/du = |P′(u)| holds to quadrature precision. u(s) starts from a cubic Hermite interpolant
+of the inverted table and is refined by Newton's method on that s(u); derivatives in s follow
+by the chain rule (exact given u(s)):
 
     dP/ds = P_u u′,  d²P/ds² = P_uu u′² + P_u u″,  u′ = 1/|P_u|,  u″ = -(P_u·P_uu)/|P_u|⁴
 
@@ -70,7 +72,6 @@ class TipPath:
         if np.any(np.linalg.norm(self._d1(u), axis=-1) < 1e-9):
             raise PathError("path.waypoints: the spline has a cusp (zero tip speed in u)")
         self._u_tab, self._s_tab = u, s_tab
-        self._s_of_u = CubicHermiteSpline(u, s_tab, np.linalg.norm(self._d1(u), axis=-1))
         self._u_of_s = CubicHermiteSpline(s_tab, u, 1.0 / np.linalg.norm(self._d1(u), axis=-1))
         self.length = float(s_tab[-1])
         self.knots_s = self.s_of_u(self._u_knots)
@@ -80,14 +81,22 @@ class TipPath:
     # ---------------------------------------------------------------- parametrisation
 
     def s_of_u(self, u) -> np.ndarray:
-        return self._s_of_u(np.asarray(u, float))
+        """Arc length at spline parameters u: the table entry below u plus the Gauss-Legendre
+        integral of |P′| from that entry to u (exact to quadrature precision, so that ds/du is
+        |P′(u)| itself and not the slope of an interpolant of the table)."""
+        u = np.clip(np.asarray(u, float), 0.0, self._u_knots[-1])
+        k = np.clip(np.searchsorted(self._u_tab, u, side="right") - 1, 0, len(self._u_tab) - 2)
+        half = 0.5 * (u - self._u_tab[k])
+        nodes = (self._u_tab[k] + half)[..., None] + half[..., None] * _GL_X
+        speed = np.linalg.norm(self._d1(nodes), axis=-1)
+        return self._s_tab[k] + half * (speed @ _GL_W)
 
     def u_of_s(self, s) -> np.ndarray:
-        """Spline parameter at arc lengths s: Hermite guess refined by Newton on s(u)."""
+        """Spline parameter at arc lengths s: Hermite guess refined by Newton on the exact s(u)."""
         s = np.clip(np.asarray(s, float), 0.0, self.length)
         u = self._u_of_s(s)
         for _ in range(2):
-            u = u - (self._s_of_u(u) - s) / np.linalg.norm(self._d1(u), axis=-1)
+            u = u - (self.s_of_u(u) - s) / np.linalg.norm(self._d1(u), axis=-1)
         return np.clip(u, 0.0, self._u_knots[-1])
 
     def tip_derivatives(self, s):
