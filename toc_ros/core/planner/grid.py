@@ -73,8 +73,8 @@ class PathGrid:
         θ: quintic Hermite through (θ, f′, f″) at the cell ends; f′: cubic Hermite through
         (f′, f″); f″, a, b, c: cubic Hermite with second-order slopes (one-sided at the
         knots, where they jump). Each is interpolated from its own node values rather than
-        differentiated, so the small inconsistency between the path's θ and its f′ (its arc
-        length is tabulated) is not amplified by 1/h. The tip is quintic Hermite like θ.
+        differentiated, so that the path's own rounding and quadrature error is not amplified
+        by 1/h. The tip is quintic Hermite like θ.
         The polynomial coefficients per cell are computed once per grid.
         """
         k, w = self.locate(s)
