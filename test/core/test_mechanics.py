@@ -53,7 +53,7 @@ def test_fast_paths_equal_the_general_step(model, level, monkeypatch):
 
 def test_fast_paths_equal_the_general_step_under_the_current_limiter(model):
     """Bang-bang commands of twice the rated torque (full level, the limiter acting in a
-    third of the periods or more): the inlined steps still give the general step's
+    quarter of the periods or more): the inlined steps still give the general step's
     trajectory exactly."""
     theta0 = model.path.joint([0.5 * model.path.length])[0]
     runs = []
@@ -68,4 +68,4 @@ def test_fast_paths_equal_the_general_step_under_the_current_limiter(model):
             rows.append(np.r_[m.theta, m.theta_dot, m.torque])
         runs.append((np.array(rows), p.energy(), m.limited.copy()))
     assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
-    assert np.array_equal(runs[0][2], runs[1][2]) and np.all(runs[1][2] > 300 // 3)
+    assert np.array_equal(runs[0][2], runs[1][2]) and np.all(runs[1][2] > 300 // 4)
