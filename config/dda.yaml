@@ -63,7 +63,7 @@ controller:                      # host PC position loop (paper Fig 4)
   period: 0.001                  # s [paper] 1 ms sampling
   # K_p, K_v [ours]: omega = 130 rad/s, zeta = 0.8 on the driver's velocity loop, the highest
   # well-damped bandwidth of `toc-ros tune-gains` on the full plant: at 140 rad/s the base
-  # frame's mode makes the step overshoot 7 %, at 160 rad/s the loop rings in a limit cycle
+  # frame's mode makes the step overshoot over 5 %, at 160 rad/s the loop rings in a limit cycle
   # (the paper: "the highest bandwidth that does not excite the structural resonance modes")
   kp: [201.0, 202.9]             # 1/s [ours] position gain K_p
   kv: [1.97, 2.00]               # - [ours] derivative gain K_v

@@ -31,7 +31,7 @@ ALL_STATES = QoSProfile(depth=N_STATES, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def test_recorder_round_trip(graph, probe, tmp_path):
-    traj = plan(load_model(), grid_points=200).trajectory
+    traj = plan(load_model(), grid_points=300).trajectory
     out = tmp_path / "run.mcap"
     # the plan is latched before the recorder exists: transient local must still deliver it
     planned = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
@@ -79,7 +79,7 @@ def test_each_channel_carries_the_qos_its_publishers_offered(graph, probe, tmp_p
     """rosbag2's `offered_qos_profiles`: what `ros2 bag play` offers again on replay."""
     out = tmp_path / "qos.mcap"
     planned = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)  # reliable, transient local
-    planned.publish(trajectory_to_msg(plan(load_model(), grid_points=200).trajectory))
+    planned.publish(trajectory_to_msg(plan(load_model(), grid_points=300).trajectory))
     lossy = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
     states = probe.publisher(JointState, topics.JOINT_STATES, lossy)

@@ -39,7 +39,7 @@ def register(sub):
     p.add_argument("target", choices=sorted(TARGETS), help="what to measure")
     p.add_argument("--repeats", type=int, default=15, metavar="R", help="timed runs per case after one "
                    "warm-up run (default: %(default)s; the median is reported)")
-    p.add_argument("--grids", default="100,500,1000,2000", metavar="N,N,...",
+    p.add_argument("--grids", default="250,500,1000,2000", metavar="N,N,...",
                    help="planner: grid sizes (default: %(default)s)")
     p.set_defaults(func=run)
 

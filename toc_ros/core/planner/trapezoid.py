@@ -68,9 +68,12 @@ def trapezoid(model, max_speed: float | None = None, motion_time: float | None =
             raise InputError(f"trapezoid.motion_time: {T:.4g} s is too short for accel={A:g} m/s^2 over "
                              f"{L:.4g} m; the triangle profile needs at least {t_min:.4g} s")
         disc = max(A * A * T * T - 4.0 * A * L, 0.0)
-        v = (A * T - math.sqrt(disc)) / 2.0
+        # the smaller root of v² − A T v + A L = 0, in the form without cancellation
+        # ((A T − √disc) / 2 loses digits when the cruise is long: v ≪ A T)
+        v = 2.0 * A * L / (A * T + math.sqrt(disc))
     t1 = v / A                    # end of acceleration
-    T = L / v + v / A
+    if motion_time is None:
+        T = L / v + v / A
     t2 = T - t1                   # start of deceleration
     check_samples(f"trapezoid: motion time {T:.4g} s (from motion_time, or max_speed and accel) / "
                   f"sample period {dt:g} s", T / dt + 1)
