@@ -156,3 +156,15 @@ def test_trapezoid_closed_form(model):
         trapezoid(model, motion_time=0.5)
     with pytest.raises(InputError, match="exactly one of max_speed"):
         trapezoid(model)
+
+
+@pytest.mark.parametrize("motion_time", [1.17, 10.0, 100.0, 1000.0])
+def test_a_trapezoid_of_a_given_motion_time_lasts_exactly_that_long(model, motion_time):
+    """ceil(T / dt) + 1 samples, the last at T and at the path's end; the cruise speed v solves
+    T = L / v + v / A to rounding also when v ≪ A T (a long cruise)."""
+    traj = trapezoid(model, motion_time=motion_time)
+    assert len(traj) == round(motion_time / 1e-3) + 1
+    assert traj.duration == pytest.approx(motion_time, rel=1e-12)
+    assert traj.s[-1] == model.path.length and traj.s_dot[-1] == 0.0
+    v, L, A = traj.s_dot.max(), model.path.length, 8.0
+    assert L / v + v / A == pytest.approx(motion_time, rel=1e-12)
