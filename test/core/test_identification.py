@@ -36,9 +36,11 @@ def test_ideal_level_has_no_friction_to_find(model):
         assert np.abs(getattr(ident.friction, f)).max() < 0.05  # N m or N m s/rad
 
 
-def test_full_plant_returns_eq_19_20_within_15_percent(full_ident):
+def test_full_plant_returns_eq_19_20_within_5_percent(full_ident):
+    """The arm as built (Stribeck dip, ripple, drift, model error) still gives lines within 5 %
+    of eq. 19-20: the true friction is calibrated so; what the lines miss is the residual."""
     dev = deviation(full_ident.friction, PAPER)
-    assert np.abs(dev).max() < 0.15
+    assert np.abs(dev).max() < 0.05
     assert np.all(full_ident.points > 500)  # each line fitted to many samples
     assert np.all(full_ident.residual_rms < 0.3)  # N m: ripple and estimation noise only
 
