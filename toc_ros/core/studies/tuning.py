@@ -14,13 +14,14 @@ any limit cycle at rest on the simulated plant (the poles are reported, not used
 with the derivative filter the least-damped pair is a fast one whose share of the position
 response is small, so the measured step says more).
 
-What bounds the bandwidth here is what bounded it on the DDA in kind: not the loop's poles but
-what the loop excites. The paper's limit was the base frame's structural modes; ours is the
-host's 16-bit encoder: the sampled derivative turns each count (96 µrad) into a velocity
-command step K_v q / T, i.e. a torque spike K_va K_t K_v q / T, which grows with ω. `sweep`
-therefore also measures the high-frequency torque noise of a PD run along a trajectory, and
-`select` keeps the highest ω whose step overshoot, rest behaviour and noise pass the
-thresholds below.
+What bounds the bandwidth is, as on the DDA, not the loop's poles but what the loop excites.
+The paper's limit was the base frame's structural modes; on the `full` plant with its base
+mode (`plant.base`) the step overshoots and, higher up, the loop rings in a limit cycle at
+rest. The host's 16-bit encoder bounds it too: the sampled derivative turns each count
+(96 µrad) into a velocity command step K_v q / T, i.e. a torque spike K_va K_t K_v q / T,
+which grows with ω. `sweep` therefore measures the step, the rest behaviour and the
+high-frequency torque noise of a PD run along a trajectory, and `select` keeps the highest ω
+that passes all the thresholds below.
 """
 
 from __future__ import annotations
