@@ -8,7 +8,7 @@ import pytest
 from toc_ros.core.config import config_from_dict, load_config, to_dict
 from toc_ros.core.errors import ConfigError
 from toc_ros.core.model.friction import LinearFriction
-from toc_ros.core.plant.joint_friction import JointFriction
+from toc_ros.core.plant.joint_friction import JointFriction, kinetic_friction
 
 
 def test_from_linear_is_exactly_the_paper_lines_away_from_zero():
@@ -46,18 +46,16 @@ def test_breakaway_below_coulomb_refused():
 
 
 @pytest.mark.parametrize("law", ["config", "linear"])
-def test_kinetic_terms_give_the_same_floats_as_kinetic(law):
-    """The integrator's inner loop forms a + b exp(-(v/v_s)²) + σ v from `kinetic_terms`
-    (a + σ v when b = 0): bit for bit `kinetic`, both joints and directions."""
+def test_the_kernel_law_is_the_vectorised_law(law):
+    """`kinetic` (the compiled kernel the integrator calls) against `torque` (numpy), both
+    joints and directions, and its interpreted form bit for bit."""
     f = JointFriction.from_config(load_config().plant.friction) if law == "config" \
         else JointFriction.from_linear(LinearFriction.paper())
     rng = np.random.default_rng(3)
     for j in range(2):
         for d in (1, -1):
-            a, b, sig, vs = f.kinetic_terms(j, d)
-            assert (b == 0.0) == (law == "linear")
-            for v in d * np.r_[0.0, np.abs(rng.normal(0.0, 0.3, 20)), 5.0]:
+            for v in d * np.r_[np.abs(rng.normal(0.0, 0.3, 20)), 5.0]:
                 v = float(v)
-                z = v / vs
-                fast = a + b * math.exp(-z * z) + sig * v if b else a + sig * v
-                assert fast == f.kinetic(j, v, d)
+                want = f.torque(np.array([v, v]))[j]
+                assert f.kinetic(j, v, d) == pytest.approx(want, rel=1e-14, abs=1e-14)
+                assert f.kinetic(j, v, d) == kinetic_friction.py_func(f.params[j], v, d)

@@ -18,15 +18,18 @@ switch (docs/plant.md):
 - `friction_structure`: the Stribeck dip from break-away to Coulomb, a position-dependent
   ripple (`FrictionRipple`) and a trial-to-trial drift of the whole friction drawn from
   `plant.seed` (`true_friction`).
+
+The per-step pieces are compiled kernels (numba) the plant's step calls: `ripple_torque`,
+`delay_step` and `base_step`; the classes hold their parameters and state in float64 arrays.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import replace
 
 import numpy as np
+from numba import njit
 from scipy.linalg import expm
 
 from ..config import (
@@ -94,46 +97,68 @@ class FrictionRipple:
     """Position-dependent friction: a · sin(n θ) against the motion of each moving joint (N m).
 
     It averages to zero over each ripple period, so the lines identified from long square
-    waves are not biased by it; compensating with the lines leaves it as a residual."""
+    waves are not biased by it; compensating with the lines leaves it as a residual.
+    `params`: per joint (rows) the amplitude and the cycles per radian."""
 
     def __init__(self, structure: FrictionStructureConfig):
         on = structure.enabled
         self.amplitude = tuple(a if on else 0.0 for a in structure.ripple)
         self.cycles = structure.ripple_cycles
         self.active = any(self.amplitude)
+        self.params = np.array([(self.amplitude[j], self.cycles[j]) for j in range(2)], dtype=float)
 
     def torque(self, theta, direction) -> tuple[float, float]:
         """Friction torque on each joint at angles θ (rad), moving in `direction` (+1, −1, 0)."""
-        return tuple(d * a * math.sin(n * th) for th, d, a, n in
+        return tuple(ripple_torque(int(d), a, float(n), float(th)) for th, d, a, n in
                      zip(theta, direction, self.amplitude, self.cycles))
+
+
+@njit(cache=True)
+def ripple_torque(d, a, n, theta):
+    """The ripple d · a · sin(n θ) (N m) of a joint at θ (rad) moving in direction d."""
+    return d * a * math.sin(n * theta)
 
 
 class CommandDelay:
     """The driver's computation delay: the current command computed at one loop instant takes
-    effect `periods` loop periods later (before the first, the arm's start commands zero)."""
+    effect `periods` loop periods later (before the first, the arm's start commands zero).
+
+    `queue`: the commands waiting (a ring of `periods` rows, the oldest at `head`)."""
 
     def __init__(self, periods: int):
         self.periods = periods
+        self.queue = np.zeros((max(periods, 1), 2))
         self.reset()
 
     def reset(self) -> None:
-        self._queue = deque([[0.0, 0.0]] * self.periods)
+        self.queue[:] = 0.0
+        self.head = 0
 
     def __call__(self, current):
         """The current command (A, per joint) that acts this period, given this period's new one."""
         if self.periods == 0:
             return current
-        self._queue.append(current)
-        return self._queue.popleft()
+        i0, i1, self.head = delay_step(self.queue, self.head, float(current[0]), float(current[1]))
+        return [i0, i1]
+
+
+@njit(cache=True)
+def delay_step(queue, head, i0, i1):
+    """Push this period's command (i0, i1) into the ring `queue` (oldest at row `head`) and
+    take out the one that acts now; returns it and the new head."""
+    out0, out1 = queue[head, 0], queue[head, 1]
+    queue[head, 0], queue[head, 1] = i0, i1
+    return out0, out1, (head + 1) % queue.shape[0]
 
 
 class BaseMode:
     """Torsional mode of the base frame: J φ̈ + 2ζωJ φ̇ + Jω² φ = −(τ1 + τ2).
 
     Integrated exactly over each control period with the period's mean motor torques held
-    (zero-order hold: a matrix exponential computed once). The encoders see θ − φ; the base's
-    rotation is small (micro-radians): its effect on the arm's own dynamics and on the
-    motors' commutation is neglected.
+    (zero-order hold: a matrix exponential computed once; `params` holds its entries a00, a01,
+    a10, a11, b0, b1). The encoders see θ − φ; the base's rotation is small (micro-radians):
+    its effect on the arm's own dynamics and on the motors' commutation is neglected.
+    `state`: φ (rad) and φ̇ (rad/s).
     """
 
     def __init__(self, inertia: float, frequency: float, damping_ratio: float, period: float):
@@ -141,19 +166,30 @@ class BaseMode:
         a = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * damping_ratio * w, -1.0 / inertia],
                       [0.0, 0.0, 0.0]])
         ad = expm(a * period)  # the third state is the held reaction torque τ1 + τ2
-        self._a = ad[:2, :2].tolist()
-        self._b = ad[:2, 2].tolist()
+        self.params = np.array((ad[0, 0], ad[0, 1], ad[1, 0], ad[1, 1], ad[0, 2], ad[1, 2]))
         self.stiffness = inertia * w * w
-        self.reset()
+        self.state = np.zeros(2)
 
     def reset(self) -> None:
-        self.angle = 0.0  # φ (rad)
-        self.rate = 0.0  # φ̇ (rad/s)
+        self.state[:] = 0.0
+
+    @property
+    def angle(self) -> float:
+        """φ (rad)."""
+        return float(self.state[0])
+
+    @property
+    def rate(self) -> float:
+        """φ̇ (rad/s)."""
+        return float(self.state[1])
 
     def step(self, torque_sum: float) -> None:
         """Advance one period under the motors' torques τ1 + τ2 (N m; the base gets −τ1 − τ2)."""
-        (a00, a01), (a10, a11) = self._a
-        b0, b1 = self._b
-        phi, rate = self.angle, self.rate
-        self.angle = a00 * phi + a01 * rate + b0 * torque_sum
-        self.rate = a10 * phi + a11 * rate + b1 * torque_sum
+        self.state[0], self.state[1] = base_step(self.params, self.state[0], self.state[1], float(torque_sum))
+
+
+@njit(cache=True)
+def base_step(p, phi, rate, torque_sum):
+    """One period of the base mode (`BaseMode.params` p) from φ, φ̇ under τ1 + τ2 held."""
+    return (p[0] * phi + p[1] * rate + p[4] * torque_sum,
+            p[2] * phi + p[3] * rate + p[5] * torque_sum)

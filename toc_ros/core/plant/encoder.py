@@ -4,11 +4,15 @@ The encoder has `counts_per_rev` native counts (655,360 on the DDA). The driver 
 velocity estimate from the native counts; the host reads a position divided by `divider`
 (10 on the DDA: 65,536 counts/rev, 0.0055° per count). Quantisation is centred (the index is
 placed so that a count covers ±half a step around its nominal angle).
+
+`quantise` and `velocity_update` are the compiled kernels (numba) the plant's step calls.
 """
 
 from __future__ import annotations
 
 import math
+
+from numba import njit
 
 from ..config import EncoderConfig
 
@@ -36,7 +40,7 @@ class Encoder:
 
     def host_position(self, theta: float) -> float:
         """Position the host reads at joint angle `theta` (rad), a multiple of `host_step`."""
-        return math.floor(theta / self.host_step + 0.5) * self.host_step
+        return quantise(theta, self.host_step)
 
 
 class VelocityEstimator:
@@ -59,9 +63,22 @@ class VelocityEstimator:
 
     def update(self, theta: float) -> float:
         """New sample at joint angle `theta` (rad); returns the estimate in rad/s."""
-        step = self.encoder.native_step
-        count = math.floor(theta / step + 0.5)  # = encoder.native_count(theta), inlined
-        raw = (count - self.count) * step / self.period
-        self.count = count
-        self.value += self.alpha * (raw - self.value)
+        self.count, self.value = velocity_update(float(self.count), self.value, theta,
+                                                 self.encoder.native_step, self.period, self.alpha)
         return self.value
+
+
+@njit(cache=True)
+def quantise(theta, step):
+    """The angle (rad) a centred quantiser of `step` rad per count reads at `theta`."""
+    return math.floor(theta / step + 0.5) * step
+
+
+@njit(cache=True)
+def velocity_update(count, value, theta, step, period, alpha):
+    """The velocity estimate's update at a new sample `theta` (rad): the count (a float
+    holding an integer) at `step` rad per count, and the estimate value + α (raw − value)
+    with raw the count difference over `period`; returns (count, estimate)."""
+    new = float(math.floor(theta / step + 0.5))
+    raw = (new - count) * step / period
+    return new, value + alpha * (raw - value)

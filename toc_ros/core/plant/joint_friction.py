@@ -10,14 +10,19 @@ At rest the joint sticks while the torque it would need to stay at rest lies wit
 lives in `mechanics.py`). This is not the controller-side model: `friction.LinearFriction`
 holds the paper's eq. 19-20 lines, and `JointFriction.from_linear` turns those lines into a
 true friction with break-away equal to the line offsets (the `friction` plant level).
+
+`kinetic_friction` and `breakaway_side` are the law as compiled kernels (numba) on one
+joint's parameter row (`JointFriction.params`); the integrator's kernels call them.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from ..config import JointFrictionConfig
 from ..model.friction import LinearFriction
@@ -81,24 +86,14 @@ class JointFriction:
 
     def kinetic(self, j: int, v: float, d: int) -> float:
         """Friction torque (N m, signed) of joint j moving in direction d at velocity v."""
-        if d > 0:
-            s, c, sig = self.breakaway_pos[j], self.coulomb_pos[j], self.viscous_pos[j]
-        else:
-            s, c, sig = self.breakaway_neg[j], self.coulomb_neg[j], self.viscous_neg[j]
-        if s != c:
-            r = v / self.stribeck_velocity[j]
-            c += (s - c) * math.exp(-r * r)
-        return d * c + sig * v
+        return kinetic_friction(self.params[j], float(v), int(d))
 
-    def kinetic_terms(self, j: int, d: int) -> tuple[float, float, float, float]:
-        """`kinetic(j, v, d)` as (a, b, σ, v_s) with kinetic = a + b exp(−(v/v_s)²) + σ v,
-        formed so that the sum is the same float as `kinetic` gives (d = ±1 only flips signs);
-        b = 0 without Stribeck fall-off. For the integrator's inner loop."""
-        if d > 0:
-            s, c, sig = self.breakaway_pos[j], self.coulomb_pos[j], self.viscous_pos[j]
-        else:
-            s, c, sig = self.breakaway_neg[j], self.coulomb_neg[j], self.viscous_neg[j]
-        return d * c, d * (s - c), sig, self.stribeck_velocity[j]
+    @cached_property
+    def params(self) -> np.ndarray:
+        """Per joint (rows), the parameter row of the kernels: S⁺, S⁻, C⁺, C⁻, σ⁺, σ⁻, v_s."""
+        return np.array([(self.breakaway_pos[j], self.breakaway_neg[j], self.coulomb_pos[j],
+                          self.coulomb_neg[j], self.viscous_pos[j], self.viscous_neg[j],
+                          self.stribeck_velocity[j]) for j in range(2)], dtype=float)
 
     def torque(self, velocity) -> np.ndarray:
         """Kinetic friction (..., 2) in N m at velocities (..., 2) rad/s; 0 where v = 0."""
@@ -112,3 +107,28 @@ class JointFriction:
                 f = d * (c + (s - c) * np.exp(-r * r)) + sig * vj
                 out[..., j] = np.where(d * vj > 0.0, f, out[..., j])
         return out
+
+
+@njit(cache=True)
+def kinetic_friction(f, v, d):
+    """Friction torque (N m, signed) of a joint with parameter row f (`JointFriction.params`)
+    moving in direction d = ±1 at velocity v: d [C + (S − C) exp(−(v/v_s)²)] + σ v."""
+    if d > 0:
+        s, c, sig = f[0], f[2], f[4]
+    else:
+        s, c, sig = f[1], f[3], f[5]
+    if s != c:
+        r = v / f[6]
+        c += (s - c) * math.exp(-r * r)
+    return d * c + sig * v
+
+
+@njit(cache=True)
+def breakaway_side(f, torque):
+    """Direction a joint at rest (parameter row f) breaks away in under the holding torque
+    `torque`: +1 beyond S⁺, −1 below −S⁻, 0 while stiction holds it."""
+    if torque > f[0]:
+        return 1
+    if torque < -f[1]:
+        return -1
+    return 0

@@ -16,6 +16,10 @@ Levels (`plant.level`):
 All levels share the driver (limits, velocity servo loop) and the encoders. Every step
 holds the command for one control period (1 ms).
 
+A step is one call of the compiled kernel `plant_step` (numba), which composes the pieces'
+kernels (driver, delay, current drives and motors, ripple, arm integration, base mode,
+encoders); the state it advances lives in float64/int64 arrays of the `Plant` and its parts.
+
 Examples
 --------
 >>> from toc_ros.core.model.model import load_model
@@ -33,17 +37,56 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..config import DRIVE_MODES, PLANT_LEVELS, Config, check_choice
 from ..errors import InputError
 from ..model.arm import FiveBarArm
+from ..model.arm_scalar import OK
 from ..model.friction import LinearFriction
-from .as_built import BaseMode, CommandDelay, FrictionRipple, true_arm, true_driver, true_friction, true_motor
-from .driver import CurrentDrive, Driver, check_timing
-from .encoder import Encoder
+from .as_built import (
+    BaseMode,
+    CommandDelay,
+    FrictionRipple,
+    base_step,
+    delay_step,
+    ripple_torque,
+    true_arm,
+    true_driver,
+    true_friction,
+    true_motor,
+)
+from .driver import (
+    DRIVE_PARAMS,
+    DRIVE_STATE,
+    IA,
+    IB,
+    CurrentDrive,
+    Driver,
+    averaged_period,
+    check_timing,
+    current_command,
+    switching_period,
+)
+from .encoder import Encoder, quantise, velocity_update
 from .joint_friction import JointFriction
-from .mechanics import ArmIntegrator
+from .mechanics import A1, MOTOR_WORK, TH1, TH2, W1, ArmIntegrator, advance, raise_kinematics
 from .motor import Motor
+
+LEVEL_CODES = {"ideal": 0, "friction": 1, "full": 2}
+FULL = 2
+# the step's settings (floats)
+(PERIOD, LEVEL, VELOCITY_MODE, SWITCHING, N_PWM, SUBSTEPS, T_PWM, DELAYED, BASE_ON, RIPPLE_ON,
+ FRICTION_ON, HOST_STEP, NATIVE_STEP, ALPHA, KT1, KT2) = range(16)
+# the counters (int64): refused commands, limiter periods per joint, the delay ring's head,
+# the arm's status after the step
+REFUSED, LIMITED1, LIMITED2, HEAD, STATUS = range(5)
+# the running sums (floats): time, electrical energy in, copper loss, ripple work, the
+# period's mean motor torques, the command held
+TIME, ENERGY_IN, COPPER, RIPPLE_WORK, TORQUE1, TORQUE2, LAST1, LAST2 = range(8)
+# the measurement's floats (`plant_measure`)
+O_T, O_POS, O_VEL, O_TORQUE, O_THETA, O_THETA_DOT, O_BASE, O_SAT = 0, 1, 3, 5, 7, 9, 11, 12
+MEASURED = 14
 
 
 @dataclass(slots=True)
@@ -86,6 +129,12 @@ class Plant:
         Default: `config.plant.level`.
     mode : "velocity" or "torque", optional
         Driver mode; default `config.plant.mode`.
+
+    Attributes
+    ----------
+    step_torques : ndarray (n, 2)
+        The motor torques (N m) of the last period's n internal steps, as the arm received
+        them (the ripple included).
     """
 
     def __init__(self, model, config: Config | None = None, level: str | None = None,
@@ -114,6 +163,9 @@ class Plant:
         self.base = BaseMode(pc.base.inertia, pc.base.frequency, pc.base.damping_ratio, self.period) \
             if full and pc.base.enabled else None
         self.ripple = FrictionRipple(pc.friction_structure) if full else None
+        self.n_pwm, self.substeps = 1, 1
+        self.drive_params = np.zeros((2, DRIVE_PARAMS))
+        self.drive_state = np.zeros((2, DRIVE_STATE))
         if level == "ideal":
             friction, n = None, 1
         elif level == "friction":
@@ -131,9 +183,32 @@ class Plant:
             self.drives = [CurrentDrive(cfg.driver, self.motors[j], cfg.driver.current_gain_asymmetry[j],
                                         self.encoder, self.driver.i_max[j] * self.kt[j])
                            for j in range(2)]
+            for j, d in enumerate(self.drives):  # the drives' arrays are rows of the plant's
+                self.drive_params[j] = d.params
+                d.params, d.state = self.drive_params[j], self.drive_state[j]
         self.friction = friction
         self.internal_steps = n
         self.mech = ArmIntegrator(self.arm, friction)
+        self.step_torques = np.zeros((n, 2))
+        self.settings = np.zeros(16)
+        st = self.settings
+        st[PERIOD], st[LEVEL], st[VELOCITY_MODE] = self.period, LEVEL_CODES[level], mode == "velocity"
+        st[SWITCHING] = full and cfg.driver.pwm == "switching"
+        st[N_PWM], st[SUBSTEPS], st[T_PWM] = self.n_pwm, self.substeps, self.period / self.n_pwm
+        st[DELAYED], st[BASE_ON] = delay > 0, self.base is not None
+        st[RIPPLE_ON] = self.ripple is not None and self.ripple.active
+        st[FRICTION_ON] = self.mech.friction is not None
+        st[HOST_STEP], st[NATIVE_STEP], st[ALPHA] = self.encoder.host_step, self.encoder.native_step, \
+            self.driver.alpha
+        st[KT1], st[KT2] = self.kt
+        self.counters = np.zeros(5, dtype=np.int64)
+        self.sums = np.zeros(8)
+        base = self.base if self.base is not None else BaseMode(1.0, 1.0, 0.0, self.period)
+        ripple = self.ripple.params if self.ripple is not None else np.zeros((2, 2))
+        self._args = (st, self.counters, self.sums, self.mech.state, self.mech.directions,
+                      self.mech.fast.params, self.mech.friction_params, self.driver.params,
+                      self.driver.estimate, self.drive_params, self.drive_state, self.delay.queue,
+                      base.params, base.state, ripple, self.step_torques)
         self._started = False
 
     # ------------------------------------------------------------------ public
@@ -147,20 +222,12 @@ class Plant:
         self.delay.reset()
         if self.base is not None:
             self.base.reset()
-        self.ripple_work = 0.0
-        self.t = 0.0
-        self.refused = 0
-        self.limited = [0, 0]
-        self._last = [0.0, 0.0]
-        self._torque = [0.0, 0.0]
-        self.energy_in = 0.0
-        self.copper = 0.0
-        if self.level == "full":
-            self.currents = [[0.0, 0.0], [0.0, 0.0]]
-            for d in self.drives:
-                d.reset()
+        self.counters[:] = 0
+        self.sums[:] = 0.0
+        self.drive_state[:] = 0.0
         self._started = True
-        return self._measure([False, False])
+        st, _, sums, x, _, _, _, _, est, _, _, _, _, base_state, _, _ = self._args
+        return self._measurement(plant_measure(st, sums, x, est, base_state, False, False))
 
     def step(self, command) -> Measurement:
         """Advance one control period holding `command` (rad/s in velocity mode, N m in
@@ -173,35 +240,10 @@ class Plant:
             c0, c1 = float(c0), float(c1)
         except (TypeError, ValueError):
             raise InputError(f"plant.step: command: expected two numbers, got {command!r}") from None
-        if math.isfinite(c0) and math.isfinite(c1):
-            self._last = [c0, c1]
-        else:
-            self.refused += 1
-        i_cmd, sat = self.driver.current_command(self._last)
-        i_cmd = self.delay(i_cmd)
-        if self.level == "full":
-            torques = self._electrical(i_cmd, sat)
-        else:
-            tau = (self.kt[0] * i_cmd[0], self.kt[1] * i_cmd[1])
-            torques = [tau] * self.internal_steps
-            self._torque = list(tau)
-        mech = self.mech
-        if self.ripple is not None and self.ripple.active:
-            # held over the period from its start; its work r Δθ is friction work
-            r0, r1 = self.ripple.torque(mech.theta, mech.direction)
-            start = tuple(mech.theta)
-            torques = [(a - r0, b - r1) for a, b in torques]
-            mech.advance(torques, self.period)
-            work = r0 * (mech.theta[0] - start[0]) + r1 * (mech.theta[1] - start[1])
-            self.ripple_work += work
-            mech.motor_work += work
-        else:
-            mech.advance(torques, self.period)
-        if self.base is not None:
-            self.base.step(self._torque[0] + self._torque[1])
-        self.t += self.period
-        self.driver.sample(self._measured_angles())
-        return self._measure(sat)
+        out = plant_step(c0, c1, *self._args)
+        if self.counters[STATUS] != OK:
+            raise_kinematics(int(self.counters[STATUS]), self.mech.state)
+        return self._measurement(out)
 
     def energy(self) -> dict:
         """Energy bookkeeping since reset (J): electrical input, copper losses, magnetic
@@ -213,6 +255,39 @@ class Plant:
                 "motor_work": self.mech.motor_work,
                 "friction_work": self.mech.friction_work + self.ripple_work}
 
+    @property
+    def t(self) -> float:
+        """Time since reset (s)."""
+        return float(self.sums[TIME])
+
+    @property
+    def refused(self) -> int:
+        """Non-finite commands refused since reset."""
+        return int(self.counters[REFUSED])
+
+    @property
+    def limited(self) -> list[int]:
+        """Per joint, the periods since reset in which the current limiter acted."""
+        return self.counters[LIMITED1:LIMITED2 + 1].tolist()
+
+    @property
+    def energy_in(self) -> float:
+        return float(self.sums[ENERGY_IN])
+
+    @property
+    def copper(self) -> float:
+        return float(self.sums[COPPER])
+
+    @property
+    def ripple_work(self) -> float:
+        """Work of the friction ripple since reset (J)."""
+        return float(self.sums[RIPPLE_WORK])
+
+    @property
+    def currents(self) -> list[list[float]]:
+        """Per motor, the αβ currents (A)."""
+        return self.drive_state[:, IA:IB + 1].tolist()
+
     # ------------------------------------------------------------------ internals
 
     @staticmethod
@@ -222,91 +297,106 @@ class Plant:
             raise InputError(f"plant.reset: {name}: expected two finite numbers, got {v!r}")
         return float(a[0]), float(a[1])
 
-    def _measured_angles(self) -> list[float]:
-        """The rotors' angles against the base frame, which the encoders measure (rad)."""
-        th = self.mech.theta
-        if self.base is None:
-            return th
-        phi = self.base.angle
-        return [th[0] - phi, th[1] - phi]
+    def _measurement(self, out: np.ndarray) -> Measurement:
+        c = self.counters
+        return Measurement(float(out[O_T]), out[O_POS:O_POS + 2], out[O_VEL:O_VEL + 2],
+                           out[O_TORQUE:O_TORQUE + 2], out[O_THETA:O_THETA + 2],
+                           out[O_THETA_DOT:O_THETA_DOT + 2], out[O_SAT:O_SAT + 2] != 0.0, int(c[REFUSED]),
+                           c[LIMITED1:LIMITED2 + 1].copy(), float(out[O_BASE]))
 
-    def _measure(self, sat) -> Measurement:
-        th, w = self.mech.theta, self.mech.theta_dot
-        enc = self._measured_angles()
-        pos = self.encoder.host_position
-        v = self.driver.velocity
-        a = np.array((pos(enc[0]), pos(enc[1]), v[0], v[1], self._torque[0], self._torque[1],
-                      th[0], th[1], w[0], w[1]))
-        return Measurement(self.t, a[0:2], a[2:4], a[4:6], a[6:8], a[8:10], np.array(sat), self.refused,
-                           np.array(self.limited), self.base.angle if self.base is not None else 0.0)
 
-    def _electrical(self, i_cmd, sat) -> list:
-        """Currents and torques of both motors over one control period (full level).
+@njit(cache=True)
+def plant_measure(st, sums, x, est, base_state, sat1, sat2):
+    """The measurement's floats: time, the host's encoder positions (the rotors against the
+    base frame), the driver's velocity estimates, the period's mean motor torques, θ, θ̇,
+    the base angle and the saturation flags (`O_*` indices)."""
+    out = np.empty(MEASURED)
+    phi = base_state[0] if st[BASE_ON] != 0.0 else 0.0
+    out[O_T] = sums[TIME]
+    for j in range(2):
+        enc = x[TH1 + j] - phi if st[BASE_ON] != 0.0 else x[TH1 + j]
+        out[O_POS + j] = quantise(enc, st[HOST_STEP])
+        out[O_VEL + j] = est[j, 1]
+        out[O_TORQUE + j] = sums[TORQUE1 + j]
+        out[O_THETA + j] = x[TH1 + j]
+        out[O_THETA_DOT + j] = x[W1 + j]
+    out[O_BASE] = phi
+    out[O_SAT], out[O_SAT + 1] = sat1, sat2
+    return out
 
-        The rotor path over the period is the mechanics' prediction θ0 + ω0 t + a t²/2
-        (the mechanical time scale is far longer than a PWM period); the torques it returns,
-        one (τ1, τ2) per internal step of the mechanics, are held over those steps.
-        """
-        mech = self.mech
-        n_pwm, k = self.n_pwm, self.substeps
-        t_pwm = self.period / n_pwm
-        per_joint = []
+
+@njit(cache=True)
+def plant_step(c1, c2, st, counters, sums, x, d, arm, fr, drv, est, dp, ds, queue, base_p, base_s,
+               ripple, torques):
+    """One control period of the plant holding the command (c1, c2); returns the
+    measurement's floats (`plant_measure`) and leaves the arm's status in counters[STATUS].
+
+    The driver forms the current commands from the velocity estimates (`current_command`),
+    the computation delay holds them back (`delay_step`); on the full level each joint's
+    current drive and motor turn them into the internal steps' torques over the rotor's
+    predicted path (`averaged_period` or `switching_period`), on the others the torque is
+    K_t i. The ripple acts against the motion, `advance` integrates the arm, the base mode
+    follows the reaction torques (`base_step`), and the encoders sample the rotors against
+    the base (`velocity_update`).
+    """
+    if math.isfinite(c1) and math.isfinite(c2):
+        sums[LAST1], sums[LAST2] = c1, c2
+    else:
+        counters[REFUSED] += 1
+    velocity_mode = st[VELOCITY_MODE] != 0.0
+    i1, sat1 = current_command(drv[0], velocity_mode, sums[LAST1], est[0, 1])
+    i2, sat2 = current_command(drv[1], velocity_mode, sums[LAST2], est[1, 1])
+    if st[DELAYED] != 0.0:
+        i1, i2, counters[HEAD] = delay_step(queue, counters[HEAD], i1, i2)
+    if st[LEVEL] == FULL:
+        n_pwm, k = int(st[N_PWM]), int(st[SUBSTEPS])
         e_total = cu_total = 0.0
         for j in range(2):
-            drive = self.drives[j]
-            w0, a = (mech.theta_dot[j], mech.accel[j]) if mech.direction[j] else (0.0, 0.0)
-            ia, ib = self.currents[j]
-            if drive.switching:
-                tq, total, e_in, cu, limited, clipped, ia, ib = self._switching(
-                    drive, i_cmd[j], mech.theta[j], w0, a, ia, ib)
+            w0, a = (x[W1 + j], x[A1 + j]) if d[j] != 0 else (0.0, 0.0)
+            i_j = i1 if j == 0 else i2
+            if st[SWITCHING] != 0.0:
+                total, e_in, cu, limited, clipped = switching_period(dp[j], ds[j], i_j, x[TH1 + j], w0, a,
+                                                                     st[T_PWM], n_pwm, k, torques, j)
             else:
-                tq, total, e_in, cu, limited, clipped, ia, ib = drive.averaged_period(
-                    i_cmd[j], mech.theta[j], w0, a, ia, ib, t_pwm, n_pwm, k)
+                total, e_in, cu, limited, clipped = averaged_period(dp[j], ds[j], i_j, x[TH1 + j], w0, a,
+                                                                    st[T_PWM], n_pwm, k, torques, j)
             if limited or clipped:
-                sat[j] = True
+                if j == 0:
+                    sat1 = True
+                else:
+                    sat2 = True
             if clipped:
-                self.limited[j] += 1
+                counters[LIMITED1 + j] += 1
             e_total += e_in
             cu_total += cu
-            per_joint.append(tq)
-            self.currents[j] = [ia, ib]
-            self._torque[j] = total / (n_pwm * k)
-        self.energy_in += e_total
-        self.copper += cu_total
-        return list(zip(*per_joint))
-
-    def _switching(self, drive, i_j, th0, w0, a, ia, ib):
-        """`CurrentDrive.averaged_period` with the inverter switch by switch: each PWM
-        period's mean torque, through the current limiter, is held over its k internal steps
-        (same returns)."""
-        n_pwm, k = self.n_pwm, self.substeps
-        t_pwm = self.period / n_pwm
-        native = self.encoder.native_step
-        step = drive.motor.step
-        torques = []
-        total = e_total = cu_total = 0.0
-        limited_any = clipped_any = False
-        for p in range(n_pwm):
-            t0 = p * t_pwm
-            th_s = th0 + t0 * (w0 + 0.5 * a * t0)
-            ra, rb = drive.reference(i_j, math.floor(th_s / native + 0.5) * native)
-            va, vb, legs, limited = drive.voltages(ra, rb, ia, ib)
-            limited_any = limited_any or limited
-            tm = t0 + 0.5 * t_pwm
-            th_m, w_m = th0 + tm * (w0 + 0.5 * a * tm), w0 + a * tm
-            tq = e_p = cu_p = 0.0
-            ia0, ib0 = ia, ib
-            for dt, ua, ub in drive.switching_intervals(legs):
-                ia, ib, t_i, e_in, cu = step(ia, ib, ua, ub, th_m, w_m, dt)
-                tq += t_i * dt
-                e_p += e_in
-                cu_p += cu
-            ia, ib, tq, e_p, cu_p, clipped = drive.limit(ia0, ib0, w_m, t_pwm, ia, ib, tq / t_pwm, e_p, cu_p)
-            if clipped:
-                clipped_any = True
-                drive.hold_integration()
-            e_total += e_p
-            cu_total += cu_p
-            torques.extend([tq] * k)
-            total += tq * k
-        return torques, total, e_total, cu_total, limited_any, clipped_any, ia, ib
+            sums[TORQUE1 + j] = total / (n_pwm * k)
+        sums[ENERGY_IN] += e_total
+        sums[COPPER] += cu_total
+    else:
+        tau1, tau2 = st[KT1] * i1, st[KT2] * i2
+        torques[:, 0] = tau1
+        torques[:, 1] = tau2
+        sums[TORQUE1], sums[TORQUE2] = tau1, tau2
+    friction = st[FRICTION_ON] != 0.0
+    if st[RIPPLE_ON] != 0.0:
+        # held over the period from its start; its work r Δθ is friction work
+        r1 = ripple_torque(d[0], ripple[0, 0], ripple[0, 1], x[TH1])
+        r2 = ripple_torque(d[1], ripple[1, 0], ripple[1, 1], x[TH2])
+        start1, start2 = x[TH1], x[TH2]
+        torques[:, 0] -= r1
+        torques[:, 1] -= r2
+        counters[STATUS] = advance(x, d, torques, st[PERIOD], arm, fr, friction)
+        work = r1 * (x[TH1] - start1) + r2 * (x[TH2] - start2)
+        sums[RIPPLE_WORK] += work
+        x[MOTOR_WORK] += work
+    else:
+        counters[STATUS] = advance(x, d, torques, st[PERIOD], arm, fr, friction)
+    if st[BASE_ON] != 0.0:
+        base_s[0], base_s[1] = base_step(base_p, base_s[0], base_s[1], sums[TORQUE1] + sums[TORQUE2])
+    sums[TIME] += st[PERIOD]
+    phi = base_s[0] if st[BASE_ON] != 0.0 else 0.0
+    for j in range(2):
+        enc = x[TH1 + j] - phi if st[BASE_ON] != 0.0 else x[TH1 + j]
+        est[j, 0], est[j, 1] = velocity_update(est[j, 0], est[j, 1], enc, st[NATIVE_STEP], st[PERIOD],
+                                               st[ALPHA])
+    return plant_measure(st, sums, x, est, base_s, sat1, sat2)
