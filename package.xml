@@ -25,6 +25,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- compiled plant kernels (toc_ros/core/plant); pinned numba==0.68.0 with llvmlite==0.50.0 -->
+  <exec_depend>python3-numba</exec_depend>
   <!-- pip-only (no rosdep key; installed from requirements.txt by scripts/setup_venv.sh):
        toppra (the planner's second method), mcap (the recorder's MCAP writer);
        tests: mcap-ros2-support, hypothesis -->

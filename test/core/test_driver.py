@@ -201,18 +201,12 @@ def test_bang_bang_never_exceeds_the_rated_peak_torque(model, cfg, pwm, mode, am
     peak = np.array(c.motor.peak_torque)
     p = Plant(model, c, level="full", mode=mode)
     steps = []
-    advance = p.mech.advance
-
-    def recorded(torques, period):
-        steps.extend(torques)
-        return advance(torques, period)
-
-    p.mech.advance = recorded
     p.reset(model.path.joint([0.5 * model.path.length])[0])
     n_limited = np.zeros(2, int)
     for k in range(400 if pwm == "averaged" else 120):
         s = 1.0 if (k // 40) % 2 == 0 else -1.0
         m = p.step((s * amplitude, -s * amplitude))
+        steps.extend(p.step_torques.tolist())  # the internal steps' torques the arm received
         assert np.all(np.abs(m.torque) <= peak)
         n_limited += m.saturated & (m.limited > n_limited)
         assert np.array_equal(m.limited, n_limited)

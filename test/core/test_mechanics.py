@@ -1,9 +1,10 @@
-"""The integrator's inlined friction steps against its general segmented step."""
+"""The integrator's compiled kernel against its interpreted form, through every stick/slip
+case and under the current limiter."""
 
 import numpy as np
 import pytest
 
-from toc_ros.core.plant.mechanics import ArmIntegrator
+from toc_ros.core.plant.mechanics import TH1, TH2, W1, W2, ArmIntegrator, advance
 from toc_ros.core.plant.plant import Plant
 
 
@@ -19,53 +20,43 @@ def _commands(n):
     return c
 
 
+def _twin_run(p, theta0, theta_dot0, commands):
+    """The plant stepped on `commands` beside a twin `ArmIntegrator` advanced by the
+    interpreted `advance` (its sub-kernels compiled) on the torques the plant's arm received;
+    returns both trajectories (θ, θ̇), the directions seen and the twins' friction work."""
+    twin = ArmIntegrator(p.arm, p.friction)
+    p.reset(theta0, theta_dot0)
+    twin.reset(theta0, theta_dot0)
+    compiled, interpreted, directions = [], [], set()
+    for c in commands:
+        p.step(c)
+        advance.py_func(twin.state, twin.directions, p.step_torques.copy(), p.period, twin.fast.params,
+                        twin.friction_params, twin.friction is not None)
+        compiled.append(p.mech.state[[TH1, TH2, W1, W2]].copy())
+        interpreted.append(twin.state[[TH1, TH2, W1, W2]].copy())
+        assert p.mech.direction == twin.direction
+        directions.add(tuple(p.mech.direction))
+    return np.array(compiled), np.array(interpreted), directions, (p.mech.friction_work, twin.friction_work)
+
+
 @pytest.mark.parametrize("level", ["friction", "full"])
-def test_fast_paths_equal_the_general_step(model, level, monkeypatch):
+def test_the_compiled_step_is_the_interpreted_step_in_every_stick_slip_case(model, level):
     theta0 = model.path.joint([0.5 * model.path.length])[0]
-    calls = {"n": 0}
-    general = ArmIntegrator._segments
-
-    def counted(self, *args):
-        calls["n"] += 1
-        return general(self, *args)
-
-    monkeypatch.setattr(ArmIntegrator, "_segments", counted)
-    runs = {}
-    for fast in (False, True):
-        p = Plant(model, level=level, mode="torque")
-        p.mech.fast_paths = fast
-        p.reset(theta0, (0.4, -0.3))
-        calls["n"] = 0
-        rows, directions = [], set()
-        for c in _commands(900):
-            m = p.step(c)
-            rows.append(np.r_[m.theta, m.theta_dot, m.torque])
-            directions.add(tuple(p.mech.direction))
-        runs[fast] = (np.array(rows), p.energy(), calls["n"])
-    (slow, e_slow, n_slow), (quick, e_quick, n_quick) = runs[False], runs[True]
+    p = Plant(model, level=level, mode="torque")
+    compiled, interpreted, directions, (wf, wf_twin) = _twin_run(p, theta0, (0.4, -0.3), _commands(900))
     # every case met: both moving, one held either way, both held
     assert {(0, 0)} < directions and any(d[0] == 0 < abs(d[1]) for d in directions) \
         and any(d[1] == 0 < abs(d[0]) for d in directions)
-    assert np.array_equal(slow, quick)
-    assert e_slow == e_quick
-    assert n_slow == 9000 and n_quick < 0.05 * n_slow  # the fast paths did the work
+    np.testing.assert_allclose(compiled, interpreted, rtol=1e-12, atol=0.0)
+    assert wf == pytest.approx(wf_twin, rel=1e-12)
 
 
-def test_fast_paths_equal_the_general_step_under_the_current_limiter(model):
+def test_the_compiled_step_is_the_interpreted_step_under_the_current_limiter(model):
     """Bang-bang commands of twice the rated torque (full level, the limiter acting in a
-    quarter of the periods or more): the inlined steps still give the general step's
-    trajectory exactly."""
+    quarter of the periods or more)."""
     theta0 = model.path.joint([0.5 * model.path.length])[0]
-    runs = []
-    for fast in (False, True):
-        p = Plant(model, level="full", mode="torque")
-        p.mech.fast_paths = fast
-        p.reset(theta0)
-        rows = []
-        for k in range(300):
-            s = 60.0 if (k // 30) % 2 == 0 else -60.0
-            m = p.step((s, -s))
-            rows.append(np.r_[m.theta, m.theta_dot, m.torque])
-        runs.append((np.array(rows), p.energy(), m.limited.copy()))
-    assert np.array_equal(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
-    assert np.array_equal(runs[0][2], runs[1][2]) and np.all(runs[1][2] > 300 // 4)
+    p = Plant(model, level="full", mode="torque")
+    commands = [(60.0, -60.0) if (k // 30) % 2 == 0 else (-60.0, 60.0) for k in range(300)]
+    compiled, interpreted, _, _ = _twin_run(p, theta0, (0.0, 0.0), commands)
+    np.testing.assert_allclose(compiled, interpreted, rtol=1e-12, atol=0.0)
+    assert np.all(np.array(p.limited) > 300 // 4)

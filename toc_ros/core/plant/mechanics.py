@@ -74,7 +74,7 @@ class ArmIntegrator:
         x[TH1], x[TH2] = float(theta[0]), float(theta[1])
         x[W1], x[W2] = float(theta_dot[0]), float(theta_dot[1])
         # +1/-1 moving, 0 at rest; without friction no joint is ever held
-        self.directions[:] = [(w > 0) - (w < 0) for w in x[W1:W2 + 1]] if self.friction else [1, 1]
+        self.directions[:] = [(w > 0) - (w < 0) for w in x[W1:W2 + 1].tolist()] if self.friction else [1, 1]
         check_terms(arm_terms(self.fast.params, x[TH1], x[TH2], x[S0:S0_AT]), x[TH1], x[TH2])
         x[S0_AT], x[S0_AT + 1] = x[TH1], x[TH2]
 
