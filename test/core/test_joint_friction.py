@@ -1,6 +1,5 @@
 """The plant's true friction law and its configuration."""
 
-import math
 
 import numpy as np
 import pytest

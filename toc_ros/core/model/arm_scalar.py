@@ -23,6 +23,7 @@ from .arm import FiveBarArm
 
 _TINY = 1e-12
 TERMS = 11  # floats `arm_terms` writes
+ARM_PARAMS = 33  # floats of `ScalarArm.params`
 OK, OUT_OF_REACH, SINGULAR = 0, 1, 2  # statuses of `arm_terms`
 
 

@@ -43,6 +43,7 @@ _SQ3 = math.sqrt(3.0)
 
 # a driver's parameter row per joint (`Driver.params`)
 KVA, KFV, KT, T_MAX, W_MAX, I_MAX = range(6)
+DRIVER_PARAMS = 6
 # a current drive's parameter row (`CurrentDrive.params`)
 (D_K, D_R, D_L, D_N, D_K5, D_ASYM, D_KP, D_KIT, D_VDC, D_VDEAD, D_LIMIT, D_NATIVE, D_TPWM) = range(13)
 DRIVE_PARAMS = 13

@@ -27,6 +27,8 @@ from numba import njit
 from ..config import JointFrictionConfig
 from ..model.friction import LinearFriction
 
+FRICTION_PARAMS = 7  # floats per joint of `JointFriction.params`
+
 
 @dataclass(frozen=True)
 class JointFriction:

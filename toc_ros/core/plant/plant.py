@@ -42,7 +42,7 @@ from numba import njit
 from ..config import DRIVE_MODES, PLANT_LEVELS, Config, check_choice
 from ..errors import InputError
 from ..model.arm import FiveBarArm
-from ..model.arm_scalar import OK
+from ..model.arm_scalar import ARM_PARAMS, OK
 from ..model.friction import LinearFriction
 from .as_built import (
     BaseMode,
@@ -59,6 +59,7 @@ from .as_built import (
 from .driver import (
     DRIVE_PARAMS,
     DRIVE_STATE,
+    DRIVER_PARAMS,
     IA,
     IB,
     CurrentDrive,
@@ -69,8 +70,8 @@ from .driver import (
     switching_period,
 )
 from .encoder import Encoder, quantise, velocity_update
-from .joint_friction import JointFriction
-from .mechanics import A1, MOTOR_WORK, TH1, TH2, W1, ArmIntegrator, advance, raise_kinematics
+from .joint_friction import FRICTION_PARAMS, JointFriction
+from .mechanics import A1, MECH_STATE, MOTOR_WORK, TH1, TH2, W1, ArmIntegrator, advance, raise_kinematics
 from .motor import Motor
 
 LEVEL_CODES = {"ideal": 0, "friction": 1, "full": 2}
@@ -78,15 +79,34 @@ FULL = 2
 # the step's settings (floats)
 (PERIOD, LEVEL, VELOCITY_MODE, SWITCHING, N_PWM, SUBSTEPS, T_PWM, DELAYED, BASE_ON, RIPPLE_ON,
  FRICTION_ON, HOST_STEP, NATIVE_STEP, ALPHA, KT1, KT2) = range(16)
+SETTINGS = 16
 # the counters (int64): refused commands, limiter periods per joint, the delay ring's head,
-# the arm's status after the step
-REFUSED, LIMITED1, LIMITED2, HEAD, STATUS = range(5)
+# the arm's status after the step, the joints' directions
+REFUSED, LIMITED1, LIMITED2, HEAD, STATUS, DIR1, DIR2 = range(7)
+COUNTERS = 7
+# blocks of the parameter array: settings, arm, friction rows, driver rows, drive rows, base,
+# ripple rows
+P_ARM = SETTINGS
+P_FRICTION = P_ARM + ARM_PARAMS
+P_DRIVER = P_FRICTION + 2 * FRICTION_PARAMS
+P_DRIVE = P_DRIVER + 2 * DRIVER_PARAMS
+P_BASE = P_DRIVE + 2 * DRIVE_PARAMS
+P_RIPPLE = P_BASE + 6
+PARAMS = P_RIPPLE + 4
+# blocks of the state array: running sums, mechanics, velocity estimates, drive rows, base,
+# the delay's ring (to the end)
+S_SUMS = 0
+S_MECH = S_SUMS + 8
+S_EST = S_MECH + MECH_STATE
+S_DRIVE = S_EST + 4
+S_BASE = S_DRIVE + 2 * DRIVE_STATE
+S_QUEUE = S_BASE + 2
 # the running sums (floats): time, electrical energy in, copper loss, ripple work, the
 # period's mean motor torques, the command held
 TIME, ENERGY_IN, COPPER, RIPPLE_WORK, TORQUE1, TORQUE2, LAST1, LAST2 = range(8)
 # the measurement's floats (`plant_measure`)
-O_T, O_POS, O_VEL, O_TORQUE, O_THETA, O_THETA_DOT, O_BASE, O_SAT = 0, 1, 3, 5, 7, 9, 11, 12
-MEASURED = 14
+O_T, O_POS, O_VEL, O_TORQUE, O_THETA, O_THETA_DOT, O_BASE = 0, 1, 3, 5, 7, 9, 11
+MEASURED = 12
 
 
 @dataclass(slots=True)
@@ -183,15 +203,13 @@ class Plant:
             self.drives = [CurrentDrive(cfg.driver, self.motors[j], cfg.driver.current_gain_asymmetry[j],
                                         self.encoder, self.driver.i_max[j] * self.kt[j])
                            for j in range(2)]
-            for j, d in enumerate(self.drives):  # the drives' arrays are rows of the plant's
+            for j, d in enumerate(self.drives):
                 self.drive_params[j] = d.params
-                d.params, d.state = self.drive_params[j], self.drive_state[j]
         self.friction = friction
         self.internal_steps = n
         self.mech = ArmIntegrator(self.arm, friction)
         self.step_torques = np.zeros((n, 2))
-        self.settings = np.zeros(16)
-        st = self.settings
+        st = np.zeros(SETTINGS)
         st[PERIOD], st[LEVEL], st[VELOCITY_MODE] = self.period, LEVEL_CODES[level], mode == "velocity"
         st[SWITCHING] = full and cfg.driver.pwm == "switching"
         st[N_PWM], st[SUBSTEPS], st[T_PWM] = self.n_pwm, self.substeps, self.period / self.n_pwm
@@ -201,14 +219,29 @@ class Plant:
         st[HOST_STEP], st[NATIVE_STEP], st[ALPHA] = self.encoder.host_step, self.encoder.native_step, \
             self.driver.alpha
         st[KT1], st[KT2] = self.kt
-        self.counters = np.zeros(5, dtype=np.int64)
-        self.sums = np.zeros(8)
         base = self.base if self.base is not None else BaseMode(1.0, 1.0, 0.0, self.period)
         ripple = self.ripple.params if self.ripple is not None else np.zeros((2, 2))
-        self._args = (st, self.counters, self.sums, self.mech.state, self.mech.directions,
-                      self.mech.fast.params, self.mech.friction_params, self.driver.params,
-                      self.driver.estimate, self.drive_params, self.drive_state, self.delay.queue,
-                      base.params, base.state, ripple, self.step_torques)
+        # one parameter array, one state array and one counter array for the kernel (fewer
+        # arguments: less call overhead); the parts keep views of their blocks
+        self.params = np.concatenate([st, self.mech.fast.params, self.mech.friction_params.ravel(),
+                                      self.driver.params.ravel(), self.drive_params.ravel(), base.params,
+                                      ripple.ravel()])
+        assert self.params.size == PARAMS
+        self.state = np.zeros(S_QUEUE + self.delay.queue.size)
+        self.measured = np.zeros(MEASURED)
+        self.saturated = np.zeros(2, dtype=bool)
+        self.counters = np.zeros(COUNTERS, dtype=np.int64)
+        self.settings = self.params[:SETTINGS]
+        self.sums = self.state[S_SUMS:S_MECH]
+        self.mech.state = self.state[S_MECH:S_EST]
+        self.mech.directions = self.counters[DIR1:DIR2 + 1]
+        self.driver.estimate = self.state[S_EST:S_DRIVE].reshape(2, 2)
+        self.drive_state = self.state[S_DRIVE:S_BASE].reshape(2, DRIVE_STATE)
+        self.drive_params = self.params[P_DRIVE:P_BASE].reshape(2, DRIVE_PARAMS)
+        for j, d in enumerate(self.drives if full else ()):  # the drives' arrays: rows of the plant's
+            d.params, d.state = self.drive_params[j], self.drive_state[j]
+        base.state = self.state[S_BASE:S_QUEUE]
+        self.delay.queue = self.state[S_QUEUE:].reshape(-1, 2)
         self._started = False
 
     # ------------------------------------------------------------------ public
@@ -226,8 +259,10 @@ class Plant:
         self.sums[:] = 0.0
         self.drive_state[:] = 0.0
         self._started = True
-        st, _, sums, x, _, _, _, _, est, _, _, _, _, base_state, _, _ = self._args
-        return self._measurement(plant_measure(st, sums, x, est, base_state, False, False))
+        self.saturated[:] = False
+        plant_measure(self.settings, self.sums, self.mech.state, self.driver.estimate,
+                      self.state[S_BASE:S_QUEUE], self.measured)
+        return self._measurement()
 
     def step(self, command) -> Measurement:
         """Advance one control period holding `command` (rad/s in velocity mode, N m in
@@ -240,10 +275,11 @@ class Plant:
             c0, c1 = float(c0), float(c1)
         except (TypeError, ValueError):
             raise InputError(f"plant.step: command: expected two numbers, got {command!r}") from None
-        out = plant_step(c0, c1, *self._args)
-        if self.counters[STATUS] != OK:
-            raise_kinematics(int(self.counters[STATUS]), self.mech.state)
-        return self._measurement(out)
+        status = plant_step(c0, c1, self.params, self.state, self.counters, self.step_torques,
+                            self.measured, self.saturated)
+        if status != OK:
+            raise_kinematics(status, self.mech.state)
+        return self._measurement()
 
     def energy(self) -> dict:
         """Energy bookkeeping since reset (J): electrical input, copper losses, magnetic
@@ -297,20 +333,19 @@ class Plant:
             raise InputError(f"plant.reset: {name}: expected two finite numbers, got {v!r}")
         return float(a[0]), float(a[1])
 
-    def _measurement(self, out: np.ndarray) -> Measurement:
-        c = self.counters
+    def _measurement(self) -> Measurement:
+        out, c = self.measured.copy(), self.counters
         return Measurement(float(out[O_T]), out[O_POS:O_POS + 2], out[O_VEL:O_VEL + 2],
                            out[O_TORQUE:O_TORQUE + 2], out[O_THETA:O_THETA + 2],
-                           out[O_THETA_DOT:O_THETA_DOT + 2], out[O_SAT:O_SAT + 2] != 0.0, int(c[REFUSED]),
+                           out[O_THETA_DOT:O_THETA_DOT + 2], self.saturated.copy(), int(c[REFUSED]),
                            c[LIMITED1:LIMITED2 + 1].copy(), float(out[O_BASE]))
 
 
 @njit(cache=True)
-def plant_measure(st, sums, x, est, base_state, sat1, sat2):
-    """The measurement's floats: time, the host's encoder positions (the rotors against the
-    base frame), the driver's velocity estimates, the period's mean motor torques, θ, θ̇,
-    the base angle and the saturation flags (`O_*` indices)."""
-    out = np.empty(MEASURED)
+def plant_measure(st, sums, x, est, base_state, out):
+    """The measurement's floats into `out`: time, the host's encoder positions (the rotors
+    against the base frame), the driver's velocity estimates, the period's mean motor
+    torques, θ, θ̇ and the base angle (`O_*` indices)."""
     phi = base_state[0] if st[BASE_ON] != 0.0 else 0.0
     out[O_T] = sums[TIME]
     for j in range(2):
@@ -321,15 +356,32 @@ def plant_measure(st, sums, x, est, base_state, sat1, sat2):
         out[O_THETA + j] = x[TH1 + j]
         out[O_THETA_DOT + j] = x[W1 + j]
     out[O_BASE] = phi
-    out[O_SAT], out[O_SAT + 1] = sat1, sat2
-    return out
 
 
 @njit(cache=True)
-def plant_step(c1, c2, st, counters, sums, x, d, arm, fr, drv, est, dp, ds, queue, base_p, base_s,
-               ripple, torques):
-    """One control period of the plant holding the command (c1, c2); returns the
-    measurement's floats (`plant_measure`) and leaves the arm's status in counters[STATUS].
+def plant_step(c1, c2, params, state, counters, torques, out, saturated):
+    """One control period of the plant holding the command (c1, c2): `period_step` on the
+    blocks of the parameter, state and counter arrays (`P_*`, `S_*` and the counter
+    indices); torques: the internal steps' torques, out: the measurement's floats,
+    saturated: the saturation flags (all three written). Returns the arm's status."""
+    fr = params[P_FRICTION:P_DRIVER].reshape((2, FRICTION_PARAMS))
+    drv = params[P_DRIVER:P_DRIVE].reshape((2, DRIVER_PARAMS))
+    dp = params[P_DRIVE:P_BASE].reshape((2, DRIVE_PARAMS))
+    ripple = params[P_RIPPLE:PARAMS].reshape((2, 2))
+    est = state[S_EST:S_DRIVE].reshape((2, 2))
+    ds = state[S_DRIVE:S_BASE].reshape((2, DRIVE_STATE))
+    queue = state[S_QUEUE:].reshape(((state.shape[0] - S_QUEUE) // 2, 2))
+    return period_step(c1, c2, params[:SETTINGS], counters, state[S_SUMS:S_MECH], state[S_MECH:S_EST],
+                       counters[DIR1:DIR2 + 1], params[P_ARM:P_FRICTION], fr, drv, est, dp, ds, queue,
+                       params[P_BASE:P_RIPPLE], state[S_BASE:S_QUEUE], ripple, torques, out, saturated)
+
+
+@njit(cache=True)
+def period_step(c1, c2, st, counters, sums, x, d, arm, fr, drv, est, dp, ds, queue, base_p, base_s,
+                ripple, torques, out, saturated):
+    """One control period of the plant holding the command (c1, c2); writes the
+    measurement's floats into `out` (`plant_measure`) and the saturation flags into
+    `saturated`, and returns the arm's status (also left in counters[STATUS]).
 
     The driver forms the current commands from the velocity estimates (`current_command`),
     the computation delay holds them back (`delay_step`); on the full level each joint's
@@ -399,4 +451,6 @@ def plant_step(c1, c2, st, counters, sums, x, d, arm, fr, drv, est, dp, ds, queu
         enc = x[TH1 + j] - phi if st[BASE_ON] != 0.0 else x[TH1 + j]
         est[j, 0], est[j, 1] = velocity_update(est[j, 0], est[j, 1], enc, st[NATIVE_STEP], st[PERIOD],
                                                st[ALPHA])
-    return plant_measure(st, sums, x, est, base_s, sat1, sat2)
+    saturated[0], saturated[1] = sat1, sat2
+    plant_measure(st, sums, x, est, base_s, out)
+    return counters[STATUS]
