@@ -250,14 +250,14 @@ class Plant:
         """Place the arm at θ (rad) moving at θ̇ (rad/s), time 0, currents zero."""
         theta = self._vector(theta, "theta")
         theta_dot = self._vector(theta_dot, "theta_dot")
-        self.mech.reset(theta, theta_dot)
+        self.counters[:] = 0
+        self.sums[:] = 0.0
+        self.drive_state[:] = 0.0
+        self.mech.reset(theta, theta_dot)  # its directions are counters
         self.driver.reset(theta, theta_dot)
         self.delay.reset()
         if self.base is not None:
             self.base.reset()
-        self.counters[:] = 0
-        self.sums[:] = 0.0
-        self.drive_state[:] = 0.0
         self._started = True
         self.saturated[:] = False
         plant_measure(self.settings, self.sums, self.mech.state, self.driver.estimate,
