@@ -19,7 +19,10 @@ import numpy as np
 from numba import njit
 
 from ..errors import KinematicsError
+from ..kernel_cache import install as install_kernel_cache
 from .arm import FiveBarArm
+
+install_kernel_cache()  # before the kernels below are defined
 
 _TINY = 1e-12
 TERMS = 11  # floats `arm_terms` writes

@@ -19,6 +19,8 @@ holds the command for one control period (1 ms).
 A step is one call of the compiled kernel `plant_step` (numba), which composes the pieces'
 kernels (driver, delay, current drives and motors, ripple, arm integration, base mode,
 encoders); the state it advances lives in float64/int64 arrays of the `Plant` and its parts.
+The kernels are cached on disk (`cache=True`: compiled once per machine, about 15 s, then
+loaded in about 0.3 s), keyed on all the kernels' source files (`core.kernel_cache`).
 
 Examples
 --------
