@@ -244,7 +244,16 @@ class Plant:
             d.params, d.state = self.drive_params[j], self.drive_state[j]
         base.state = self.state[S_BASE:S_QUEUE]
         self.delay.queue = self.state[S_QUEUE:].reshape(-1, 2)
+        self._load_kernels(model.path.joint([0.0])[0])
         self._started = False
+
+    def _load_kernels(self, theta) -> None:
+        """Load the step kernel from numba's cache (or compile it, once per install) now, with
+        one step from rest at `theta` on scratch copies of the state: a node's first step of a
+        run then does not wait for it."""
+        self.reset(theta)
+        plant_step(0.0, 0.0, self.params, self.state.copy(), self.counters.copy(), self.step_torques.copy(),
+                   self.measured.copy(), self.saturated.copy())
 
     # ------------------------------------------------------------------ public
 
