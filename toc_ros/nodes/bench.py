@@ -63,10 +63,11 @@ def _stamp(msg, as_bytes: bool) -> int:
 
 
 def _pong(as_bytes: bool) -> int:
-    """Answer every joint_states message with a joint_commands message (bench helper process)."""
+    """Answer every joint_states message with a joint_commands message (bench helper process,
+    reading with the reader TOC_ROS_READER names)."""
     import rclpy
 
-    from . import topics
+    from . import runtime, topics
 
     rclpy.init()
     node, sub, pub, reader, make = _endpoint("bench_pong", topics.JOINT_STATES, topics.JOINT_COMMANDS,
@@ -79,18 +80,22 @@ def _pong(as_bytes: bool) -> int:
     except KeyboardInterrupt:
         pass
     finally:
+        runtime.close_loop()
         rclpy.try_shutdown()
     return 0
 
 
-def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000) -> dict:
+def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000, reader: str | None = None) -> dict:
     """Round trips per second between this process and a pong process; each side decodes the
-    stamp and builds its answer, as the plant and the controller do."""
+    stamp and builds its answer, as the plant and the controller do, and reads with `reader`
+    (a `runtime.READERS` name; None: the default)."""
     import rclpy
 
-    from . import topics
+    from . import runtime, topics
 
-    env = isolated_env(domain_id)
+    kind = reader or runtime.READER
+    runtime.use_reader(kind)
+    env = isolated_env(domain_id, TOC_ROS_READER=kind)
     pong = subprocess.Popen([sys.executable, "-m", "toc_ros.nodes.bench", "--pong",
                              "bytes" if as_bytes else "messages"], env=env, start_new_session=True)
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
@@ -115,8 +120,9 @@ def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000) -> dict:
                         break
             rates.append(n / (time.perf_counter() - t0))
         return {"round_trips_per_s": round(statistics.median(rates)), "bound_x_real_time":
-                round(statistics.median(rates) / 1000.0, 2)}
+                round(statistics.median(rates) / 1000.0, 2), "reader": kind}
     finally:
+        runtime.close_loop()
         rclpy.try_shutdown()
         pong.terminate()
         pong.wait(timeout=5)

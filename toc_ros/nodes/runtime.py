@@ -1,18 +1,34 @@
 """Node plumbing shared by the five nodes: `main()`, the executor thread, and the direct path.
 
-The 1 kHz path (state -> command -> state) cannot afford rclpy's executor: on a 2-core host a
-round trip through two `SingleThreadedExecutor`s costs about 0.75 ms, against 0.26 ms when
-each side blocks on an rcl wait set holding just its one subscription. So the looping nodes
-(plant, controller, evaluator) put their hot subscriptions in a `Bypass` callback group,
-which the executor never waits on or takes from, and read them with `DirectReader` in the
-node's own loop on the main thread; everything else (parameters, services, trajectories,
-diagnostics) runs in an ordinary executor on a background thread, which sleeps in rcl_wait
-(without the GIL) while nothing happens. The wait set is rclpy's own implementation object,
-used the way `rclpy.wait_for_message` uses it.
+The 1 kHz path (state -> command -> state) cannot afford to share the node's executor with
+its services, parameters and timers: on a 2-core host a round trip through two
+`SingleThreadedExecutor`s holding whole nodes costs about 0.75 ms. So the looping nodes
+(plant, controller, evaluator, recorder) put their hot subscriptions in a `Bypass` callback
+group, which the node's executor never waits on or takes from, and read them with
+`DirectReader` in the node's own loop on the main thread; everything else (parameters,
+services, trajectories, diagnostics) runs in an ordinary executor on a background thread,
+which sleeps in rcl_wait (without the GIL) while nothing happens.
+
+`DirectReader` is one of two readers, chosen per process by the environment variable
+TOC_ROS_READER (read at import):
+
+- `events` (the default) or `single`: `ExecutorReader`, public rclpy API only. Each Bypass
+  subscription is mirrored, the moment it is created, by a raw subscription with the same
+  topic, type and QoS on a hidden node of the process (`_toc_ros_loop_<pid>`, no parameters,
+  services or rosout), whose callback appends the bytes to a queue; the reader spins that node
+  alone in an `rclpy.experimental.EventsExecutor` (`events`) or a `SingleThreadedExecutor`
+  (`single`) on the loop thread, and destroys the original subscription.
+- `private`: `rclpy_private.WaitSetReader`, rclpy's own rcl wait set object and
+  `take_message`, which only that module uses (checked against the rclpy version it was
+  written for).
+
+`toc-ros bench ros` measures both in the same run.
 """
 
 from __future__ import annotations
 
+import collections
+import functools
 import gc
 import os
 import re
@@ -24,16 +40,87 @@ import threading
 import rclpy
 from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.guard_condition import GuardCondition
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerGuardCondition
+from rclpy.parameter import Parameter
+from std_msgs.msg import Empty
 
 from ..core.errors import TocError
 
+READERS = ("events", "single", "private")
+READER = os.environ.get("TOC_ROS_READER", "events") or "events"
+if READER not in READERS:
+    raise ImportError(f"TOC_ROS_READER={READER!r}: expected one of {', '.join(READERS)}")
+
+
+class _Loop:
+    """The hidden node that holds the mirrors of this process's Bypass subscriptions, and the
+    executor (events or single) that the loop thread spins it with."""
+
+    def __init__(self, kind: str):
+        self.node = Node(f"_toc_ros_loop_{os.getpid()}", use_global_arguments=False, enable_rosout=False,
+                         start_parameter_services=False,
+                         parameter_overrides=[Parameter("start_type_description_service", value=False)])
+        if kind == "events":
+            from rclpy.experimental import EventsExecutor
+
+            self.executor = EventsExecutor(context=self.node.context)
+        else:
+            self.executor = SingleThreadedExecutor(context=self.node.context)
+        self.executor.add_node(self.node)
+        if kind == "events":  # (it takes no guard conditions: a message on a topic of this node)
+            self.wake_pub = self.node.create_publisher(Empty, "~/_wake", 10)
+            self.node.create_subscription(Empty, "~/_wake", lambda m: None, 10, raw=True)
+            self.wake = functools.partial(self.wake_pub.publish, b"\x00\x01\x00\x00\x00\x00\x00\x00")
+        else:
+            self.wake = self.node.create_guard_condition(lambda: None).trigger
+        self.boxes = {}  # original subscription -> (mirror, queue of its messages)
+        self.lock = threading.Lock()
+
+    def mirror(self, sub) -> None:
+        box = collections.deque()
+        append = box.append
+        mine = self.node.create_subscription(sub.msg_type, sub.topic_name, lambda m: append(m),
+                                             sub.qos_profile, raw=sub.raw)
+        with self.lock:
+            self.boxes[sub] = (mine, box)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+_loop: _Loop | None = None
+_loop_lock = threading.Lock()
+
+
+def _the_loop() -> _Loop:
+    global _loop
+    with _loop_lock:
+        if _loop is None:
+            _loop = _Loop(READER)
+        return _loop
+
+
+def close_loop() -> None:
+    """Destroy the hidden node and its executor (before the context is shut down)."""
+    global _loop
+    with _loop_lock:
+        if _loop is not None:
+            _loop.close()
+            _loop = None
+
 
 class Bypass(CallbackGroup):
-    """A callback group the executor never runs: its subscriptions are read with DirectReader."""
+    """A callback group the executor never runs: its subscriptions are read with DirectReader.
+
+    With a public reader, each subscription added to it is mirrored on the hidden loop node
+    at once (on the thread that creates it), so that no message is missed between its creation
+    and the first `DirectReader` over it."""
+
+    def add_entity(self, entity) -> None:
+        super().add_entity(entity)
+        if READER != "private" and hasattr(entity, "msg_type"):
+            _the_loop().mirror(entity)
 
     def can_execute(self, entity) -> bool:
         return False
@@ -45,48 +132,69 @@ class Bypass(CallbackGroup):
         pass
 
 
-class DirectReader:
-    """Block on a few subscriptions (and a wake-up guard, and SIGINT) without the executor.
+class ExecutorReader:
+    """Block on a few Bypass subscriptions (and a wake-up) with the public rclpy API: the
+    hidden loop node spun by its executor on this thread, one callback at a time.
 
     Examples
     --------
-    >>> reader = DirectReader(node, [sub])           # doctest: +SKIP
+    >>> reader = ExecutorReader(node, [sub])         # doctest: +SKIP
     >>> if reader.wait(0.1)[0]:                       # doctest: +SKIP
     ...     msg = reader.take(sub)
     """
 
     def __init__(self, node: Node, subscriptions):
-        self._subs = list(subscriptions)
-        ctx = node.context
-        self._ws = _rclpy.WaitSet(len(self._subs), 2, 0, 0, 0, 0, ctx.handle)
-        self._sigint = SignalHandlerGuardCondition(ctx)
-        self._wake = GuardCondition(None, None, ctx)
-        self._handles = [s.handle for s in self._subs]
+        self._loop = loop = _the_loop()
+        with loop.lock:
+            self._boxes = {s: loop.boxes[s][1] for s in subscriptions}
+        self._queues = list(self._boxes.values())
+        self._spin = loop.executor.spin_once
+        for s in subscriptions:
+            node.destroy_subscription(s)  # (its mirror gets the messages; a no-op the second time)
 
     def wait(self, timeout_s: float) -> list[bool]:
         """Wait up to `timeout_s` for a message or a wake-up; readiness of each subscription."""
-        ws = self._ws
-        ws.clear_entities()
-        for h in self._handles:
-            ws.add_subscription(h)
-        ws.add_guard_condition(self._sigint.handle)
-        ws.add_guard_condition(self._wake.handle)
-        ws.wait(max(0, int(timeout_s * 1e9)))
-        return [ws.is_ready("subscription", i) for i in range(len(self._handles))]
+        queues = self._queues
+        if not any(queues):
+            try:
+                self._spin(timeout_sec=max(0.0, timeout_s))
+            except Exception:  # the context shut down during the wait (SIGINT, SIGTERM): the
+                if self._loop.node.context.ok():  # loop sees it in `ok()`
+                    raise
+        return [bool(q) for q in queues]
 
-    @staticmethod
-    def take(sub):
-        """The next message of `sub`, or None."""
-        got = sub.handle.take_message(sub.msg_type, sub.raw)
-        return None if got is None else got[0]
+    def take(self, sub):
+        """The next message of `sub` that the last waits delivered, or None."""
+        box = self._boxes[sub]
+        return box.popleft() if box else None
 
     def wake(self) -> None:
         """Make a `wait` in progress (on the loop thread) return now."""
-        self._wake.trigger()
+        self._loop.wake()
 
     def destroy(self) -> None:
-        self._sigint.destroy()
-        self._wake.destroy()
+        pass
+
+
+def use_reader(kind: str) -> None:
+    """Read with `kind` (a READERS name) from now on in this process (the benchmark compares
+    them in one run); subscriptions already mirrored keep their mirrors until `close_loop`."""
+    global READER
+    if kind not in READERS:
+        raise ValueError(f"reader {kind!r}: expected one of {', '.join(READERS)}")
+    close_loop()
+    READER = kind
+
+
+def DirectReader(node: Node, subscriptions):
+    """The reader TOC_ROS_READER selects (see the module docstring), over `subscriptions` of
+    `node` (created in a `Bypass` group): `wait(timeout_s)` -> readiness per subscription,
+    `take(sub)` -> bytes or None, `wake()`, `destroy()`."""
+    if READER == "private":
+        from .rclpy_private import WaitSetReader
+
+        return WaitSetReader(node, subscriptions)
+    return ExecutorReader(node, subscriptions)
 
 
 def realtime_priority(priority: int) -> str | None:
@@ -144,6 +252,7 @@ class GraphNode(Node):
 
     def close(self) -> None:
         """Stop the background executor (called by `main` before the node is destroyed)."""
+        close_loop()
         if self._executor is None:
             return
         # the executor's spin ends with the context (which wakes it); shutting the executor
@@ -196,7 +305,9 @@ def init(args, name: str) -> str | None:
         try:
             rclpy.init(args=args)
             refused = None
-        except _rclpy.RCLError as exc:
+        except Exception as exc:
+            if type(exc).__name__ != "RCLError":  # rcl's refusal: a type rclpy's public API does not name
+                raise
             refused = " ".join(str(exc).split())
         finally:
             os.dup2(saved, 2)
