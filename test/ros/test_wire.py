@@ -106,3 +106,69 @@ def test_plant_records_read_from_the_bytes_as_from_the_message():
         convert.read_record(serialize_message(msg), ["joint2", "joint1"])
     d = decode_multiarray(serialize_message(msg))
     assert [x[0].split(",")[0] for x in d.dims] == ["sample", "stamp_ns"] and d.data_offset == 0
+
+
+def _padding(data: bytes) -> list[int]:
+    """Byte offsets of the CDR padding of a serialized JointState, found by walking its layout
+    (each primitive aligned to its size from the end of the 4-byte header)."""
+    pads, off = [], 4
+
+    def align(n):
+        nonlocal off
+        while (off - 4) % n:
+            pads.append(off)
+            off += 1
+
+    def u32():
+        nonlocal off
+        align(4)
+        off += 4
+        return int.from_bytes(data[off - 4:off], "little")
+
+    def string():
+        nonlocal off
+        n = u32()
+        off += n
+
+    u32(), u32(), string()  # stamp, frame_id
+    for _ in range(u32()):
+        string()
+    for _ in range(3):
+        n = u32()
+        if n:
+            align(8)
+            off += 8 * n
+    assert off <= len(data)  # (rclpy's buffer may hold bytes after the last field: counted as padding)
+    return pads + list(range(off, len(data)))
+
+
+@pytest.mark.parametrize("fill", [0xAA, 0xFF, 0x01])
+@pytest.mark.parametrize("sizes", [(2, 2, 2), (0, 2, 0), (0, 0, 2)])
+def test_fast_decoder_reads_bytes_with_nonzero_padding_as_rclpy_does(monkeypatch, fill, sizes):
+    names = ["joint1", "joint2"]
+    vals = _values(sizes, fill)
+    data = bytearray(serialize_message(_message(names, "", 1_234_567_891, vals)))
+    pads = _padding(bytes(data))
+    assert len(pads) >= 4  # after the frame_id, after each name, before the doubles
+    for i in pads:
+        data[i] = fill
+    data = bytes(data)
+    expected = deserialize_message(data, JointState)
+    import toc_ros.nodes.wire as wire
+
+    def general(*args):
+        raise AssertionError("padding sent the bytes to the general decoder")
+
+    monkeypatch.setattr(wire, "decode_joint_state", general)
+    d = JointStateDecoder(names, sizes)(data)
+    assert d.ns == expected.header.stamp.sec * 10**9 + expected.header.stamp.nanosec
+    assert d.name == list(expected.name) and d.frame_id == expected.header.frame_id
+    assert [list(d.position), list(d.velocity), list(d.effort)] == \
+        [list(expected.position), list(expected.velocity), list(expected.effort)] == vals
+
+
+def test_encapsulation_options_bytes_are_not_read():
+    data = JointStateEncoder(["joint1", "joint2"])(7, [1.0, 2.0], [3.0, 4.0], [5.0, 6.0])
+    other = data[:2] + b"\x00\x03" + data[4:]  # options: end padding count (XCDR), no meaning here
+    assert repr(JointStateDecoder(["joint1", "joint2"])(other)) == repr(decode_joint_state(data))
+    assert repr(decode_joint_state(other)) == repr(decode_joint_state(data))

@@ -13,7 +13,8 @@ reads plant_state (100 messages/s) and controller_state the same way: building t
 messages as Python objects cost it about a tenth of a core, taken from the lock-step pair.
 
 CDR aligns each primitive to its size, counted from the end of the 4-byte encapsulation
-header; padding bytes carry no meaning (rclpy leaves them uninitialised).
+header; padding bytes carry no meaning (a publisher may leave them uninitialised), and no
+decoder here reads them.
 
 Examples
 --------
@@ -95,26 +96,47 @@ class JointStateEncoder:
 
 class JointStateDecoder:
     """Callable bytes -> JointStateData, fast for the layout of one encoder (same joint names,
-    empty frame_id, the given sequence sizes, zero padding); anything else goes through
+    empty frame_id, the given sequence sizes, any padding bytes); anything else goes through
     `decode_joint_state`, so what it returns does not depend on the layout."""
 
     def __init__(self, joint_names, sizes=(2, 2, 2)):
         enc = JointStateEncoder(joint_names)
         self._names, self._sizes = list(joint_names), tuple(sizes)
-        self._middle, self._end = enc._middle, 4 + enc._start
+        self._end = 4 + enc._start
+        # the bytes between the stamp and the first count that carry meaning (string lengths,
+        # characters, the name count), as (start, stop, bytes): the padding between them is not read
+        self._fixed = _meaningful(enc._middle, 12, [""] + self._names)
         self._tail = enc._tail(self._sizes)
         a, b, _ = self._sizes
         self._cuts = (1, 1 + a, 2 + a, 2 + a + b, 3 + a + b)  # where counts and values lie
 
     def __call__(self, data: bytes, where: str = "joint_states") -> JointStateData:
         end = self._end
-        if data[12:end] == self._middle and data[:4] == CDR_LE and len(data) >= end + self._tail.size:
+        if data[:2] == CDR_LE[:2] and len(data) >= end + self._tail.size \
+                and all(data[i:j] == b for i, j, b in self._fixed):
             v = self._tail.unpack_from(data, end)
             i1, i2, i3, i4, i5 = self._cuts
             if (v[0], v[i2], v[i4]) == self._sizes:
                 sec, nanosec = _STAMP.unpack_from(data, 4)
                 return JointStateData(sec * NS + nanosec, self._names, v[i1:i2], v[i3:i4], v[i5:])
         return decode_joint_state(data, where)
+
+
+def _meaningful(middle: bytes, start: int, strings) -> list:
+    """(start, stop, bytes) of the non-padding runs of `middle` (which begins at byte `start` of
+    the message, header included): the frame_id, the name count, each name; adjacent runs merged."""
+    runs, off = [], start
+    pieces = [("s", strings[0]), ("n", len(strings) - 1)] + [("s", x) for x in strings[1:]]
+    for kind, v in pieces:
+        off += _pad(off - 4, 4)
+        raw = _U32.pack(v) if kind == "n" else _U32.pack(len(v.encode()) + 1) + v.encode() + b"\0"
+        if runs and runs[-1][1] == off:
+            runs[-1] = (runs[-1][0], off + len(raw), runs[-1][2] + raw)
+        else:
+            runs.append((off, off + len(raw), raw))
+        off += len(raw)
+    assert off == start + len(middle) and all(middle[i - start:j - start] == b for i, j, b in runs)
+    return runs
 
 
 def trajectory_times(data: bytes, where: str = "controller_state") -> tuple[int, int]:
@@ -214,7 +236,7 @@ def _parse(data: bytes, where: str, what: str, read):
     """`read(_Reader)` over little-endian CDR bytes; InputError naming `where` and the type
     `what` when the bytes are not that."""
     try:
-        if data[:4] != CDR_LE:
+        if data[:2] != CDR_LE[:2]:  # (the two option bytes after it carry no meaning here)
             raise ValueError("not little-endian CDR")
         return read(_Reader(data))
     except (struct.error, ValueError, UnicodeDecodeError) as exc:
@@ -223,7 +245,7 @@ def _parse(data: bytes, where: str, what: str, read):
 
 def decode_joint_state(data: bytes, where: str = "joint_states") -> JointStateData:
     """The content of a serialized JointState; InputError naming `where` if the bytes are not one."""
-    if data[:4] != CDR_LE:
+    if data[:2] != CDR_LE[:2]:
         return _decode_other(data, where)
 
     def read(r: _Reader) -> JointStateData:
