@@ -149,6 +149,7 @@ class ExecutorReader:
             self._boxes = {s: loop.boxes[s][1] for s in subscriptions}
         self._queues = list(self._boxes.values())
         self._spin = loop.executor.spin_once
+        self._looked = set()  # subscriptions the last wait found ready, not yet drained
         for s in subscriptions:
             node.destroy_subscription(s)  # (its mirror gets the messages; a no-op the second time)
 
@@ -156,17 +157,33 @@ class ExecutorReader:
         """Wait up to `timeout_s` for a message or a wake-up; readiness of each subscription."""
         queues = self._queues
         if not any(queues):
-            try:
-                self._spin(timeout_sec=max(0.0, timeout_s))
-            except Exception:  # the context shut down during the wait (SIGINT, SIGTERM): the
-                if self._loop.node.context.ok():  # loop sees it in `ok()`
-                    raise
-        return [bool(q) for q in queues]
+            self._poll(timeout_s)
+        ready = [bool(q) for q in queues]
+        self._looked = {s for s, r in zip(self._boxes, ready) if r}
+        return ready
 
     def take(self, sub):
-        """The next message of `sub` that the last waits delivered, or None."""
+        """The next message of `sub`, or None.
+
+        The messages come from the queue the waits fill; when it is empty, the executor is
+        polled for newer ones, unless the last wait found `sub` ready and no take has found its
+        queue empty since (a drain after a wait costs no extra poll)."""
         box = self._boxes[sub]
-        return box.popleft() if box else None
+        if not box:
+            if sub in self._looked:
+                self._looked.discard(sub)
+                return None
+            self._poll(0.0)
+            if not box:
+                return None
+        return box.popleft()
+
+    def _poll(self, timeout_s: float) -> None:
+        try:
+            self._spin(timeout_sec=max(0.0, timeout_s))
+        except Exception:  # the context shut down during the wait (SIGINT, SIGTERM): the
+            if self._loop.node.context.ok():  # loop sees it in `ok()`
+                raise
 
     def wake(self) -> None:
         """Make a `wait` in progress (on the loop thread) return now."""
