@@ -1,13 +1,18 @@
 """Speed of the node graph, measured in one run (not a test): `python -m toc_ros.nodes.bench`.
 
+0. The JointState codec: `wire` against rclpy's `serialize_message`/`deserialize_message`.
 1. The bare rclpy round trip between two processes on the same host: a JointState out, a
    JointState back, each side blocking on its one subscription (the floor of any lock-step
-   loop; the best a 1 kHz lock-step loop can do is this rate / 1000 times real time); with
-   the messages serialized by `wire` (as the plant and the controller do) and, for
-   comparison, as message objects converted by rclpy.
-2. The lock-step loop with all five nodes in separate processes, per plant level: the
-   simulated time of the motion over its wall time, from the evaluator's summary.
-3. Real-time mode: the controller's and the plant's period jitter and overruns as they
+   loop; the best a 1 kHz lock-step loop can do is this rate / 1000 times real time), with
+   each reader of `runtime` (the private wait set, the public EventsExecutor and
+   SingleThreadedExecutor; alternated, twice); with the messages serialized by `wire` (as
+   the plant and the controller do) and, for comparison, as message objects converted by rclpy.
+2. The lock-step loop with all five nodes in separate processes, per plant level, with the
+   private reader and the default one alternated: the simulated time of the motion over its
+   wall time and the steps per wall second, from the evaluator's summary; the steps per
+   second over the round trips per second (`loop_to_round_trip`); each node's peak RSS.
+3. Start-up: from starting the graph as scripts/launch.sh does to the first lock-step step.
+4. Real-time mode: the controller's and the plant's period jitter and overruns as they
    report them on /diagnostics (the evaluator puts them in its summary).
 
 Prints a table, or one JSON object with --json. Also `toc-ros bench ros`.
@@ -128,18 +133,134 @@ def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000, reader: str 
         pong.wait(timeout=5)
 
 
+def _peak_rss_mb(pid: int) -> float | None:
+    """The peak resident set size (VmHWM) of a live process, in MB."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return round(int(line.split()[1]) / 1024.0, 1)
+    except OSError:
+        pass
+    return None
+
+
 def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = "preshape-friction",
-              timeout: float = 120.0, settle: float = 3.0) -> dict:
+              timeout: float = 120.0, settle: float = 3.0, reader: str | None = None,
+              rss: dict | None = None) -> dict:
     """One launch of the five nodes; the evaluator's summary. The planner starts last, once
-    the others have settled, so that no node's start-up competes with the motion."""
+    the others have settled, so that no node's start-up competes with the motion. The nodes
+    read with `reader` (TOC_ROS_READER; None: the default); `rss`, when given, gets the peak
+    RSS in MB of each node process, read at the end of the motion."""
+    env = {"TOC_ROS_READER": reader} if reader else {}
     with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
-        with NodeGraph(tmp, domain_id) as g:
+        with NodeGraph(tmp, domain_id, env) as g:
             p = g.write_params(launch_params(mode, None, level, timing, tmp)["/**"]["ros__parameters"])
             g.start_all(p, nodes=("evaluator", "plant", "controller", "preshaper"))
             g.wait_for_log("plant", "arm at the path start", timeout)
             time.sleep(settle)
             g.start("planner", p)
-            return g.summary(timeout)
+            summary = g.summary(timeout)
+            if rss is not None:
+                rss.update({k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()})
+            return summary
+
+
+def steps_per_s(summary: dict) -> float:
+    """Lock-step steps (controller periods) per wall second of a run's summary."""
+    wall = summary["simulated_time_s"] / summary["real_time_factor"]
+    return (summary["samples"] - 1) / wall
+
+
+def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction", timeout: float = 120.0,
+            record: bool = True) -> dict:
+    """Seconds from starting the graph as scripts/launch.sh does (recorder, evaluator, plant,
+    controller, preshaper, planner at once, the plant and controller gated on the recorder)
+    to the first lock-step step: the first joint_states stamped after t = 0, seen by a probe
+    in this process. Also each node's peak RSS in MB, read once the motion is complete."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from . import topics
+    from .wire import decode_joint_state
+
+    os.environ.update({k: v for k, v in isolated_env(domain_id).items()
+                       if k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    rclpy.init()
+    first = []
+    try:
+        probe = Node("bench_startup_probe")
+        ex = SingleThreadedExecutor()
+        ex.add_node(probe)
+
+        def on_state(data):
+            if not first and decode_joint_state(data).ns > 0:
+                first.append(time.monotonic())
+
+        probe.create_subscription(JointState, topics.JOINT_STATES, on_state, topics.LOOP, raw=True)
+        with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
+            with NodeGraph(tmp, domain_id) as g:
+                p = g.write_params(launch_params(mode, None, level, "lockstep", tmp)["/**"][
+                    "ros__parameters"])
+                gate = ["-p", "wait_for_subscribers:=2"] if record else []
+                t0 = time.monotonic()
+                if record:
+                    g.start("recorder", p, ["-p", f"output:={tmp}/run.mcap"])
+                for node in ("evaluator", "plant", "controller", "preshaper", "planner"):
+                    g.start(node, p, gate if node in ("plant", "controller") else ())
+                end = t0 + timeout
+                while not first and time.monotonic() < end:
+                    ex.spin_once(timeout_sec=0.05)
+                    dead = [k for k in g.procs if not g.alive(k)]
+                    if dead:
+                        raise RuntimeError(f"bench: node {dead[0]} ended during start-up:\n"
+                                           f"{g.log(dead[0])[-2000:]}")
+                if not first:
+                    raise RuntimeError(f"bench: no lock-step step within {timeout} s of the start")
+                g.summary(timeout)
+                rss = {k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()}
+        return {"startup_s": round(first[0] - t0, 3), "peak_rss_mb": rss}
+    finally:
+        rclpy.try_shutdown()
+
+
+def codec(n: int = 20000, repeats: int = 5) -> dict:
+    """µs per JointState, encode and decode, by toc_ros.nodes.wire and by rclpy's serializer
+    (`serialize_message` of a message built from the values, `deserialize_message` and reading
+    its fields), alternated; the medians of `repeats` timings of `n` calls."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    from .convert import joint_state
+    from .wire import JointStateDecoder, JointStateEncoder
+
+    names, vals = ["joint1", "joint2"], ([0.1, -0.2], [0.3, -0.4], [0.5, -0.6])
+    enc, dec = JointStateEncoder(names), JointStateDecoder(names)
+    data = enc(1_000_000, *vals)
+
+    def rclpy_encode():
+        return serialize_message(joint_state(names, 1_000_000, *vals))
+
+    def rclpy_decode():
+        m = deserialize_message(data, JointState)
+        return (m.header.stamp.sec, m.header.stamp.nanosec, list(m.name), tuple(m.position),
+                tuple(m.velocity), tuple(m.effort))
+
+    cases = {"wire_encode": lambda: enc(1_000_000, *vals), "wire_decode": lambda: dec(data),
+             "rclpy_encode": rclpy_encode, "rclpy_decode": rclpy_decode}
+    times = {k: [] for k in cases}
+    for _ in range(repeats):
+        for k, fn in cases.items():
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn()
+            times[k].append((time.perf_counter() - t0) / n * 1e6)
+    out = {f"{k}_us": round(statistics.median(v), 2) for k, v in times.items()}
+    wire = out["wire_encode_us"] + out["wire_decode_us"]
+    out["wire_speedup"] = round((out["rclpy_encode_us"] + out["rclpy_decode_us"]) / wire, 1)
+    return out
 
 
 def measure(levels=("friction", "full"), repeats: int = 3, realtime: bool = True,
@@ -157,19 +278,50 @@ def measure(levels=("friction", "full"), repeats: int = 3, realtime: bool = True
 
 
 def _measure(levels, repeats, realtime, domain, progress) -> dict:
-    out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
-    progress("bare rclpy round trip, serialized by toc_ros.nodes.wire (as the nodes do)")
-    out["roundtrip"] = roundtrip(domain, as_bytes=True)
-    progress("bare rclpy round trip, message objects converted by rclpy")
-    out["roundtrip_messages"] = roundtrip(domain, as_bytes=False)
-    out["lockstep"] = {}
+    from . import runtime
+
+    default = runtime.READER
+    pair = ["private", default] if default != "private" else ["private", "events"]
+    out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2), "reader": default}
+    progress("JointState codec: toc_ros.nodes.wire against rclpy's serializer")
+    out["codec"] = codec()
+    rts = {k: [] for k in runtime.READERS}
+    for i in range(2):  # the readers alternated, twice
+        for kind in runtime.READERS:
+            progress(f"bare rclpy round trip, {kind} reader, wire bytes: run {i + 1} of 2")
+            rts[kind].append(roundtrip(domain, as_bytes=True, reader=kind)["round_trips_per_s"])
+    out["readers"] = {k: {"round_trips_per_s": round(statistics.median(v)), "runs": v}
+                      for k, v in rts.items()}
+    best = out["readers"][default]["round_trips_per_s"]
+    out["roundtrip"] = {"round_trips_per_s": best, "bound_x_real_time": round(best / 1000.0, 2),
+                        "reader": default}
+    out["round_trip_per_s"] = best
+    progress(f"bare rclpy round trip, {default} reader, message objects converted by rclpy")
+    out["roundtrip_messages"] = roundtrip(domain, as_bytes=False, reader=default)
+    out["lockstep"], out["lockstep_steps_per_s"], out["loop_to_round_trip"] = {}, {}, {}
+    rss_runs = {}
     for level in levels:
-        runs = []
+        runs = {k: [] for k in pair}
         for i in range(repeats):
-            progress(f"lock-step, {level} plant: run {i + 1} of {repeats}")
-            runs.append(graph_run(domain, level)["real_time_factor"])
-        out["lockstep"][level] = {"x_real_time": round(statistics.median(runs), 3),
-                                  "runs": [round(r, 3) for r in runs]}
+            for kind in pair:  # alternated
+                progress(f"lock-step, {level} plant, {kind} reader: run {i + 1} of {repeats}")
+                rss = {}
+                runs[kind].append(graph_run(domain, level, reader=kind, rss=rss))
+                for k, v in rss.items():
+                    if v is not None:
+                        rss_runs.setdefault(kind, {}).setdefault(k, []).append(v)
+        per = {}
+        for kind, ss in runs.items():
+            per[kind] = {"x_real_time": round(statistics.median(s["real_time_factor"] for s in ss), 3),
+                         "steps_per_s": round(statistics.median(steps_per_s(s) for s in ss)),
+                         "runs": [round(s["real_time_factor"], 3) for s in ss]}
+        out["lockstep"][level] = {**{k: per[default][k] for k in ("x_real_time", "runs")}, "readers": per}
+        out["lockstep_steps_per_s"][level] = per[default]["steps_per_s"]
+        out["loop_to_round_trip"][level] = round(per[default]["steps_per_s"] / best, 3)
+    out["lockstep_peak_rss_mb"] = {kind: {k: max(v) for k, v in nodes.items()}
+                                   for kind, nodes in rss_runs.items()}
+    progress("start-up as scripts/launch.sh starts the graph, to the first lock-step step")
+    out.update(startup(domain))
     if realtime:
         progress("real time, full plant")
         s = graph_run(domain, "full", "realtime")
@@ -183,15 +335,32 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
 def table(out: dict) -> list[str]:
     rt = out["roundtrip"]
     lines = [f"machine: {out['cpus']} CPUs, load average {out['load_average_1min']} before, "
-             f"{out['load_average_1min_after']} after",
-             f"bare rclpy round trip      {rt['round_trips_per_s']} /s  (lock-step bound "
-             f"{rt['bound_x_real_time']}x real time; JointState bytes by toc_ros.nodes.wire)"]
+             f"{out['load_average_1min_after']} after"]
+    if "codec" in out:
+        c = out["codec"]
+        lines.append(f"JointState codec, us per message   wire: encode {c['wire_encode_us']}, decode "
+                     f"{c['wire_decode_us']}   rclpy serializer: encode {c['rclpy_encode_us']}, decode "
+                     f"{c['rclpy_decode_us']}   ({c['wire_speedup']}x)")
+    for kind, r in out.get("readers", {}).items():
+        lines.append(f"bare rclpy round trip, {kind:<7} reader  {r['round_trips_per_s']} /s  "
+                     f"(runs {r['runs']})")
+    lines.append(f"bare rclpy round trip      {rt['round_trips_per_s']} /s  (lock-step bound "
+                 f"{rt['bound_x_real_time']}x real time; JointState bytes by toc_ros.nodes.wire; "
+                 f"{rt.get('reader', 'private')} reader)")
     if "roundtrip_messages" in out:
         rm = out["roundtrip_messages"]
         lines.append(f"  ... with message objects {rm['round_trips_per_s']} /s  ({rm['bound_x_real_time']}x; "
                      "rclpy converts each JointState)")
     for level, r in out["lockstep"].items():
         lines.append(f"lock-step, {level:<8} plant  {r['x_real_time']:.2f}x real time  (runs {r['runs']})")
+        for kind, p in r.get("readers", {}).items():
+            lines.append(f"  ... {kind:<7} reader  {p['steps_per_s']} steps/s, {p['x_real_time']:.2f}x "
+                         f"(runs {p['runs']})")
+        if level in out.get("loop_to_round_trip", {}):
+            lines.append(f"  ... loop / round trip {out['loop_to_round_trip'][level]}")
+    if "startup_s" in out:
+        lines.append(f"start-up (launch.sh order) to the first lock-step step  {out['startup_s']} s")
+        lines.append("peak RSS, MB  " + ", ".join(f"{k} {v}" for k, v in out["peak_rss_mb"].items()))
     if "realtime" in out:
         r = out["realtime"]
         lines.append(f"real time, full plant       mean tracking error {r['mean_tracking_error_mm']:.3f} mm, "
@@ -207,7 +376,8 @@ def table(out: dict) -> list[str]:
 def bench_ros(args, progress) -> dict:
     """`toc-ros bench ros`: the figures above, as the bench command's rows and table."""
     out = measure(repeats=max(1, min(int(getattr(args, "repeats", 3)), 3)), progress=progress)
-    rows = [{"case": f"lockstep-{k}", "x_real_time": v["x_real_time"]} for k, v in out["lockstep"].items()]
+    rows = [{"case": f"lockstep-{k}", "x_real_time": v["x_real_time"],
+             "steps_per_s": out["lockstep_steps_per_s"][k]} for k, v in out["lockstep"].items()]
     rows.insert(0, {"case": "roundtrip", "x_real_time": out["roundtrip"]["bound_x_real_time"]})
     return {"rows": rows, "table": table(out), **out}
 
