@@ -72,7 +72,7 @@ def test_a_bypass_subscription_is_read_through_the_public_reader(reader_node):
     assert time.monotonic() - t0 < 2.0
 
 
-def test_the_reader_is_chosen_by_the_environment():
+def test_an_unknown_reader_is_refused():
     assert runtime.READER in runtime.READERS
     with pytest.raises(ValueError, match="expected one of events, single, private"):
         runtime.use_reader("fast")

@@ -25,8 +25,10 @@ TARGETS = {
              "plant level, against real time"),
     "plant": ("toc_ros.cli.plant_bench", "bench_plant", "the simulated plant per level against real "
               "time, and its memory over 60 s"),
-    "ros": ("toc_ros.nodes.bench", "bench_ros", "the node graph: bare rclpy round trip, lock-step loop "
-            "per plant level with the five nodes in separate processes, real-time jitter"),
+    "ros": ("toc_ros.nodes.bench", "bench_ros", "the node graph: JointState codec against rclpy's "
+            "serializer, bare rclpy round trip per reader (private wait set, public executors), lock-step "
+            "loop per plant level with the five nodes in separate processes (private and public reader), "
+            "start-up to the first step, peak RSS per node, real-time jitter"),
     "all": (__name__, "bench_all", "every other target in turn, in this one process"),
 }
 
