@@ -36,6 +36,7 @@ import signal
 import sys
 import tempfile
 import threading
+import time
 
 import rclpy
 from rclpy.callback_groups import CallbackGroup
@@ -47,6 +48,7 @@ from std_msgs.msg import Empty
 from ..core.errors import TocError
 
 READERS = ("events", "single", "private")
+LOOKED_S = 0.0002  # s: a take this soon after a wait does not poll the executor again
 READER = os.environ.get("TOC_ROS_READER", "events") or "events"
 if READER not in READERS:
     raise ImportError(f"TOC_ROS_READER={READER!r}: expected one of {', '.join(READERS)}")
@@ -150,6 +152,7 @@ class ExecutorReader:
         self._queues = list(self._boxes.values())
         self._spin = loop.executor.spin_once
         self._looked = set()  # subscriptions the last wait found ready, not yet drained
+        self._waited = 0.0  # time.monotonic() at the end of the last wait
         for s in subscriptions:
             node.destroy_subscription(s)  # (its mirror gets the messages; a no-op the second time)
 
@@ -158,6 +161,7 @@ class ExecutorReader:
         queues = self._queues
         if not any(queues):
             self._poll(timeout_s)
+        self._waited = time.monotonic()
         ready = [bool(q) for q in queues]
         self._looked = {s for s, r in zip(self._boxes, ready) if r}
         return ready
@@ -167,11 +171,14 @@ class ExecutorReader:
 
         The messages come from the queue the waits fill; when it is empty, the executor is
         polled for newer ones, unless the last wait found `sub` ready and no take has found its
-        queue empty since (a drain after a wait costs no extra poll)."""
+        queue empty since (a drain after a wait costs no extra poll), or the last wait ended less
+        than LOOKED_S ago (a real-time loop's wait to its deadline has just looked)."""
         box = self._boxes[sub]
         if not box:
             if sub in self._looked:
                 self._looked.discard(sub)
+                return None
+            if time.monotonic() - self._waited < LOOKED_S:
                 return None
             self._poll(0.0)
             if not box:
