@@ -49,7 +49,9 @@ def reference_ticks(model) -> int:
     return moving + round(model.config.runner.settle_time / period)
 
 
-def test_lockstep_metrics_equal_the_offline_runner(graph, offline, model):
+@pytest.mark.parametrize("reader", ["events", "private"])
+def test_lockstep_metrics_equal_the_offline_runner(graph, offline, model, reader):
+    graph.env["TOC_ROS_READER"] = reader  # the public reader (default) and the private one
     graph.start_all(graph.write_params(run_params(graph.out)))
     got = graph.summary(timeout=90)
     want = offline["full"]

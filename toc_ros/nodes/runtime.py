@@ -15,9 +15,9 @@ TOC_ROS_READER (read at import):
 - `events` (the default) or `single`: `ExecutorReader`, public rclpy API only. Each Bypass
   subscription is mirrored, the moment it is created, by a raw subscription with the same
   topic, type and QoS on a hidden node of the process (`_toc_ros_loop_<pid>`, no parameters,
-  services or rosout), whose callback appends the bytes to a queue; the reader spins that node
-  alone in an `rclpy.experimental.EventsExecutor` (`events`) or a `SingleThreadedExecutor`
-  (`single`) on the loop thread, and destroys the original subscription.
+  services or rosout), whose callback appends the bytes to a queue, and the original is
+  destroyed; the reader spins that node alone in an `rclpy.experimental.EventsExecutor`
+  (`events`) or a `SingleThreadedExecutor` (`single`) on the loop thread.
 - `private`: `rclpy_private.WaitSetReader`, rclpy's own rcl wait set object and
   `take_message`, which only that module uses (checked against the rclpy version it was
   written for).
@@ -28,7 +28,6 @@ TOC_ROS_READER (read at import):
 from __future__ import annotations
 
 import collections
-import functools
 import gc
 import os
 import re
@@ -43,7 +42,6 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import Empty
 
 from ..core.errors import TocError
 
@@ -69,10 +67,11 @@ class _Loop:
         else:
             self.executor = SingleThreadedExecutor(context=self.node.context)
         self.executor.add_node(self.node)
-        if kind == "events":  # (it takes no guard conditions: a message on a topic of this node)
-            self.wake_pub = self.node.create_publisher(Empty, "~/_wake", 10)
-            self.node.create_subscription(Empty, "~/_wake", lambda m: None, 10, raw=True)
-            self.wake = functools.partial(self.wake_pub.publish, b"\x00\x01\x00\x00\x00\x00\x00\x00")
+        if kind == "events":  # (it takes no guard conditions: a zero-period timer, cancelled
+            # until a wake-up resets it, and cancelled again when it fires)
+            timer = self.node.create_timer(0.0, lambda: timer.cancel())
+            timer.cancel()
+            self.wake = timer.reset
         else:
             self.wake = self.node.create_guard_condition(lambda: None).trigger
         self.boxes = {}  # original subscription -> (mirror, queue of its messages)
@@ -123,6 +122,9 @@ class Bypass(CallbackGroup):
         super().add_entity(entity)
         if READER != "private" and hasattr(entity, "msg_type"):
             _the_loop().mirror(entity)
+            # its DDS reader goes at once, so that no publisher counts it (a gate on the
+            # subscription count, e.g. wait_for_subscribers) in place of the mirror
+            entity.destroy()
 
     def can_execute(self, entity) -> bool:
         return False
@@ -154,7 +156,7 @@ class ExecutorReader:
         self._looked = set()  # subscriptions the last wait found ready, not yet drained
         self._waited = 0.0  # time.monotonic() at the end of the last wait
         for s in subscriptions:
-            node.destroy_subscription(s)  # (its mirror gets the messages; a no-op the second time)
+            node.destroy_subscription(s)  # (its handle is gone already: off the node's list)
 
     def wait(self, timeout_s: float) -> list[bool]:
         """Wait up to `timeout_s` for a message or a wake-up; readiness of each subscription."""
