@@ -51,7 +51,7 @@ def reference_ticks(model) -> int:
 
 @pytest.mark.parametrize("reader", ["events", "private"])
 def test_lockstep_metrics_equal_the_offline_runner(graph, offline, model, reader):
-    graph.env["TOC_ROS_READER"] = reader  # the public reader (default) and the private one
+    graph.env["TOC_ROS_READER"] = reader  # the private reader (default) and the public one
     graph.start_all(graph.write_params(run_params(graph.out)))
     got = graph.summary(timeout=90)
     want = offline["full"]

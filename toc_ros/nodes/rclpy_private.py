@@ -3,8 +3,8 @@
 `WaitSetReader` blocks on a few subscriptions with rclpy's own rcl wait set object
 (`rclpy.impl.implementation_singleton.rclpy_implementation.WaitSet`, used the way
 `rclpy.wait_for_message` uses it) and takes their messages with `Subscription.handle.take_message`,
-without any executor. It is the reference the public reader (`runtime.ExecutorReader`) is
-measured against (`toc-ros bench ros`), and the reader of a run with TOC_ROS_READER=private.
+without any executor: the nodes' default reader (TOC_ROS_READER=private), measured against
+the public one (`runtime.ExecutorReader`) by `toc-ros bench ros`.
 `RCLError` is the error rcl raises when it refuses the start arguments.
 
 These names are not part of rclpy's public API: importing this module with another rclpy
@@ -39,7 +39,7 @@ def check_version(found: dict | None = None) -> None:
         want = ", ".join(f"{d} {v}" for d, v in WRITTEN_FOR.items())
         have = ", ".join(f"{d} {v}" for d, v in found.items()) or "none found"
         raise ImportError(f"toc_ros.nodes.rclpy_private uses private rclpy internals written for {want}; "
-                          f"installed: {have}. Run with TOC_ROS_READER=events (public API) and check "
+                          f"installed: {have}. Run with TOC_ROS_READER=events (public API only) and check "
                           "test/ros/test_rclpy_private.py before updating WRITTEN_FOR")
 
 

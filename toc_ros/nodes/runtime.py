@@ -12,17 +12,21 @@ which sleeps in rcl_wait (without the GIL) while nothing happens.
 `DirectReader` is one of two readers, chosen per process by the environment variable
 TOC_ROS_READER (read at import):
 
-- `events` (the default) or `single`: `ExecutorReader`, public rclpy API only. Each Bypass
-  subscription is mirrored, the moment it is created, by a raw subscription with the same
-  topic, type and QoS on a hidden node of the process (`_toc_ros_loop_<pid>`, no parameters,
-  services or rosout), whose callback appends the bytes to a queue, and the original is
-  destroyed; the reader spins that node alone in an `rclpy.experimental.EventsExecutor`
-  (`events`) or a `SingleThreadedExecutor` (`single`) on the loop thread.
-- `private`: `rclpy_private.WaitSetReader`, rclpy's own rcl wait set object and
+- `private` (the default): `rclpy_private.WaitSetReader`, rclpy's own rcl wait set object and
   `take_message`, which only that module uses (checked against the rclpy version it was
   written for).
+- `events` or `single`: `ExecutorReader`, public rclpy API only. Each Bypass subscription is
+  mirrored, the moment it is created, by a raw subscription with the same topic, type and QoS
+  on a hidden node of the process (`_toc_ros_loop_<pid>`, no parameters, services or rosout),
+  whose callback appends the bytes to a queue, and the original is destroyed; the reader
+  spins that node alone in an `rclpy.experimental.EventsExecutor` (`events`) or a
+  `SingleThreadedExecutor` (`single`) on the loop thread. Its known limit: the evaluator
+  sometimes misses the plant's first plant_state message (the motion is then not scored),
+  most likely because the plant, gated on its subscription count (`wait_for_subscribers`),
+  counted the original before it was destroyed and published before the mirror was matched.
+  Subscriptions created on the hidden node by the looping nodes themselves would not have it.
 
-`toc-ros bench ros` measures both in the same run.
+`toc-ros bench ros` measures them in the same run.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ from ..core.errors import TocError
 
 READERS = ("events", "single", "private")
 LOOKED_S = 0.0002  # s: a take this soon after a wait does not poll the executor again
-READER = os.environ.get("TOC_ROS_READER", "events") or "events"
+READER = os.environ.get("TOC_ROS_READER", "private") or "private"
 if READER not in READERS:
     raise ImportError(f"TOC_ROS_READER={READER!r}: expected one of {', '.join(READERS)}")
 
