@@ -52,7 +52,9 @@ def reference_ticks(model) -> int:
 @pytest.mark.parametrize("reader", ["events", "private"])
 def test_lockstep_metrics_equal_the_offline_runner(graph, offline, model, reader):
     graph.env["TOC_ROS_READER"] = reader  # the private reader (default) and the public one
-    graph.start_all(graph.write_params(run_params(graph.out)))
+    # the summary carries the plant's counts as of its last /diagnostics report, and a lock-step
+    # run of the default motion lasts well under a second of wall time: report every 0.1 s
+    graph.start_all(graph.write_params(run_params(graph.out, diagnostics_period=0.1)))
     got = graph.summary(timeout=90)
     want = offline["full"]
     ticks = reference_ticks(model)
