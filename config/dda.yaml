@@ -80,6 +80,13 @@ preshaper:                       # trajectory preshaping stages (paper §3); [ou
   velocity_estimate: difference  # [ours] use the driver's own velocity estimate on the nominal
   torque_hold: interval          # [ours] hold the interval-mean torque (switches between samples)
 
+learning:                        # iterative learning of the reference over repetitions (docs/control.md)
+  gain: 0.5                      # [ours] half the last error per repetition: averages the friction drift
+  q_cutoff: 40.0                 # Hz [ours] above the closed loop's bandwidth (~20 Hz), below the base mode's
+  q_order: 2                     # [ours] Butterworth, run forward and backward
+  start_ramp: 0.01               # s [ours] the correction rises from 0 (the initial offset is not learned)
+  repetitions: 5                 # [ours]
+
 runner:
   settle_time: 0.3               # s [ours] simulated after the motion ends
 
@@ -159,6 +166,7 @@ plant:                           # simulated plant (docs/plant.md)
     ripple: [0.15, 0.12]         # N m [ours] position-dependent friction (bearings, seals)
     ripple_cycles: [8, 11]       # [ours] ripple periods per revolution
     drift: 0.02                  # [ours] trial-to-trial spread of the friction (1 sigma), temperature
+    drift_correlation: 0.9       # [ours] between consecutive repetitions (temperature drifts slowly)
 
 trajectory:                      # trajectory messages the nodes accept
   max_points: 600000             # [ours] 10 minutes at 1 kHz; longer messages are refused unread

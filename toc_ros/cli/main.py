@@ -21,7 +21,7 @@ from ..core.errors import TocError
 
 # subcommand modules, in the order `--help` lists them
 SUBCOMMANDS = ["path_cmd", "simulate_cmd", "tune_cmd", "plan_cmd", "trapezoid_cmd", "identify_cmd",
-               "openloop_cmd", "experiments_cmd", "bench_cmd"]
+               "openloop_cmd", "learn_cmd", "experiments_cmd", "bench_cmd"]
 
 
 def add_common(parser: argparse.ArgumentParser, json_flag: bool = True) -> None:

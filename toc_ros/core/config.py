@@ -356,6 +356,23 @@ class PreshaperConfig:
                             choices=("interval", "sample"))
 
 
+@dataclass(frozen=True)
+class LearningConfig:
+    """Iterative learning of the preshaped reference over repetitions (docs/control.md)."""
+
+    gain: float = spec(0.5, doc="learning gain: share of the last repetition's error the correction "
+                       "takes up (1: all of it; smaller: slower, averages the trial-to-trial "
+                       "variation)", unit="-", lo=0.0, lo_open=True, hi=1.5)
+    q_cutoff: float = spec(40.0, doc="cut-off of the zero-phase Butterworth Q-filter on the "
+                           "correction (learning stops above it)", unit="Hz", lo=0.0, lo_open=True)
+    q_order: int = spec(2, doc="order of the Butterworth Q-filter (run forward and backward: twice "
+                        "the order, zero phase)", lo=1, hi=8)
+    start_ramp: float = spec(0.01, doc="the correction rises from 0 over this time from the start of "
+                             "the motion (the arm's initial offset is not learned)", unit="s", lo=0.0, hi=1.0)
+    repetitions: int = spec(5, doc="repetitions of the motion `toc-ros learn` and the node graph run "
+                            "by default", lo=1, hi=10_000)
+
+
 MAX_SETTLE_TIME = 300.0  # s: five minutes, 300,000 samples at 1 kHz, within MAX_SAMPLES
 
 
@@ -546,6 +563,10 @@ class FrictionStructureConfig:
     drift: float = spec(0.02, doc="trial-to-trial spread (one standard deviation) of each joint's "
                         "friction, as a fraction (temperature, lubrication); drawn from plant.seed",
                         unit="-", lo=0.0, hi=0.2)
+    drift_correlation: float = spec(0.9, doc="correlation of the drift between consecutive "
+                                    "repetitions of a motion (AR(1) over the trials: temperature "
+                                    "changes over minutes, a repetition takes seconds; 0: "
+                                    "independent draws)", unit="-", lo=0.0, hi=0.999)
 
 
 @dataclass(frozen=True)
@@ -614,6 +635,7 @@ class Config:
     planner: PlannerConfig = spec(PlannerConfig(), doc="time-optimal planner")
     controller: ControllerConfig = spec(ControllerConfig(), doc="PD position loop")
     preshaper: PreshaperConfig = spec(PreshaperConfig(), doc="trajectory preshaping")
+    learning: LearningConfig = spec(LearningConfig(), doc="iterative learning over repetitions")
     runner: RunnerConfig = spec(RunnerConfig(), doc="offline closed-loop run")
     motor: MotorConfig = spec(MotorConfig(), doc="direct-drive motors")
     driver: DriverConfig = spec(DriverConfig(), doc="Dynaserv drivers")

@@ -19,6 +19,7 @@ from ..core.sim.metrics import evaluate
 from ..core.sim.runner import nominal_plan, simulate
 from ..core.studies.budget import BUDGET_MODES, budget_cases, budget_run, budget_shares
 from ..core.studies.identification import identify_friction
+from ..core.studies.learning import LEARNING_CASES, PAYLOAD_AT, case_rows, case_summary
 from ..core.studies.openloop import open_loop
 
 
@@ -32,12 +33,18 @@ class Settings:
     sweep_points: int = 12  # [ours] trapezoid motion times, the optimal one included
     sweep_max_time: float = 5.0  # s [paper] right end of Figs 24-25
     plant: str | None = None  # plant level; None: the config's plant.level (full)
+    learning_repetitions: int = 50  # [issue] repetitions of pd, preshape-friction and learning
+    payload_repetitions: int = 20  # [ours] repetitions of learning through the payload change
+    learning_bound: float = 0.03  # mm [ours] the paper's 0.30 mm divided by 10
 
     def validate(self) -> None:
         if not (self.torque_limit > 0 and self.high_torque_limit > 0):
             raise InputError("experiments: torque limits must be positive (N m)")
         if self.sweep_points < 2:
             raise InputError(f"experiments.sweep_points: expected >= 2, got {self.sweep_points}")
+        if self.learning_repetitions < 5 or self.payload_repetitions <= PAYLOAD_AT + 1:
+            raise InputError("experiments: learning_repetitions must be >= 5 and payload_repetitions > "
+                             f"{PAYLOAD_AT + 1} (the payload changes after repetition {PAYLOAD_AT})")
         if not self.trapezoid_accel > 0:
             raise InputError(f"experiments.trapezoid_accel: expected > 0 m/s², got {self.trapezoid_accel}")
 
@@ -77,6 +84,7 @@ class Results:
     identification: object = None  # identification.Identification
     openloop: object = None  # openloop.OpenLoopResult
     budget: dict = field(default_factory=dict)  # mode -> {"runs", "effects", "interaction"} (error_budget)
+    learning: dict = field(default_factory=dict)  # case -> {"rows", "summary"} (studies.learning)
     path_length: float = 0.0  # m
 
 
@@ -264,6 +272,38 @@ def budget_case() -> Case:
                 "each alone off and each alone on", ("plan10",), steps)
 
 
+# ------------------------------------------------------------------------------ repetitions
+
+
+def learning_case() -> Case:
+    """The cases of `studies.learning.LEARNING_CASES`, one step each; the summaries after the last."""
+    def point(name: str):
+        def run(ctx: Context) -> str:
+            s = ctx.settings
+            n = s.payload_repetitions if "payload_change" in LEARNING_CASES[name] else s.learning_repetitions
+            ctx.results.learning[name] = {"rows": case_rows(ctx.model, name, n)}
+            if len(ctx.results.learning) == len(LEARNING_CASES):
+                base = ctx.results.learning["preshape-friction"]["rows"]
+                for key, entry in ctx.results.learning.items():
+                    at = PAYLOAD_AT if "payload_change" in LEARNING_CASES[key] else None
+                    entry["summary"] = case_summary(entry["rows"], base, s.learning_bound, at)
+            rows = ctx.results.learning[name]["rows"]
+            return (f"mean tracking error {rows[0]['mean_tracking_error_mm']:.4f} -> "
+                    f"{rows[-1]['mean_tracking_error_mm']:.4f} mm")
+
+        return run
+
+    def steps(s: Settings) -> list[Step]:
+        return [Step(f"repetitions: {name}", 0.5 * (s.payload_repetitions if "payload_change" in kw
+                                                    else s.learning_repetitions), point(name))
+                for name, kw in LEARNING_CASES.items()]
+
+    return Case("learning", "the motion repeated {learning_repetitions} times with its time-optimal return "
+                "(full plant, offline runner): pd, preshape-friction, and preshape-friction learning its "
+                "reference from each repetition; learning again over {payload_repetitions} repetitions "
+                "with the true payload +20 % from repetition 11 on", (), steps)
+
+
 # ------------------------------------------------------------------------------ the set
 
 CASES: tuple[Case, ...] = (
@@ -283,6 +323,7 @@ CASES: tuple[Case, ...] = (
     friction_case(),
     openloop_case(),
     budget_case(),
+    learning_case(),
 )
 
 

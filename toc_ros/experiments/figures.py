@@ -75,3 +75,12 @@ def budget(ctx: Context, out: str) -> None:
     from ..plots.budget_plot import plot_budget
 
     plot_budget(ctx.results.budget, out, torque_limit=ctx.settings.torque_limit)
+
+
+def learning(ctx: Context, out: str) -> None:
+    from ..core.studies.learning import PAYLOAD_AT
+    from ..plots.learning_plot import plot_repetitions
+
+    cases = {name: entry["rows"] for name, entry in ctx.results.learning.items()}
+    plot_repetitions(cases, out, bounds={"mean_tracking_error_mm": ctx.settings.learning_bound},
+                     marks={"payload +20 %": PAYLOAD_AT})

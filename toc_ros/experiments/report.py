@@ -103,6 +103,7 @@ def report_dict(outcome: Outcome, config_file: str | None = None) -> dict:
                                     if res.identification is not None else None),
         "open_loop": res.openloop.summary if res.openloop is not None else None,
         "budget": res.budget or None,
+        "learning": res.learning or None,
         "backend_vs_offline": compare(res.comparisons),
         "wall_time_s": outcome.wall_time_s,
         "steps": [{"label": label, "wall_time_s": dt} for label, dt in outcome.step_times],
@@ -120,6 +121,21 @@ def _num(x, unit: str = "") -> str:
         return f"{x:.0f}"
     a = abs(x)
     return f"{x:.3g}" if a < 0.1 else f"{x:.3f}" if a < 10 else f"{x:.2f}" if a < 100 else f"{x:.1f}"
+
+
+def learning_table(learning: dict) -> list[str]:
+    """Per case: the mean tracking error of repetitions 1, 2, 5, 10 and the last, the largest
+    growth, and the largest motor torque against preshape-friction's."""
+    lines = ["| case | rep. 1 mm | rep. 2 mm | rep. 5 mm | rep. 10 mm | last mm | last geometric mm | "
+             "largest growth | torque / preshape-friction |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, entry in learning.items():
+        track = [r["mean_tracking_error_mm"] for r in entry["rows"]]
+        pick = [f"{track[i]:.4f}" if i < len(track) else "–" for i in (0, 1, 4, 9)]
+        s = entry["summary"]
+        lines.append(f"| {name} | " + " | ".join(pick) + f" | {track[-1]:.4f} (rep. {len(track)}) | "
+                     f"{s['last_mean_geometric_error_mm']:.4f} | {s['largest_growth']:.3f} | "
+                     + " / ".join(f"{x:.3f}" for x in s["torque_to_reference"]) + " |")
+    return lines
 
 
 def markdown(rep: dict, command: str) -> str:
@@ -180,6 +196,8 @@ def markdown(rep: dict, command: str) -> str:
     if rep["budget"]:
         lines += ["", "## Error budget of the arm as built", "",
                   budget_markdown(rep["budget"], rep["settings"]["torque_limit"]).rstrip("\n")]
+    if rep["learning"]:
+        lines += ["", "## Repetitions and learning", "", *learning_table(rep["learning"])]
     lines += ["", "## Figures", ""]
     for f in rep["figures"]:
         lines += [f"![{f['paper']}]({f['file']})", "", f"*{f['file']}* ({f['paper']}): {f['caption']}", ""]

@@ -91,6 +91,18 @@ def _joint_ratio(j: int) -> Callable[[Results], float]:
                       / r.metrics["pd10"]["mean_joint_error_mrad"][j])
 
 
+def _learn(case: str, index: int, name: str) -> Callable[[Results], float]:
+    return lambda r: float(r.learning[case]["rows"][index][name])
+
+
+def _learn_summary(case: str, name: str) -> Callable[[Results], float]:
+    """A summary figure of a learning case; a count that was never reached reads as inf."""
+    def get(r: Results) -> float:
+        v = r.learning[case]["summary"][name]
+        return math.inf if v is None else float(v)
+    return get
+
+
 def _sweep_ratio(name: str) -> Callable[[Results], float]:
     return lambda r: r.sweep[0][name] / r.sweep[-1][name]
 
@@ -236,6 +248,31 @@ ROWS: tuple[Row, ...] = (
     Row("ol_lines", "open loop: gap to the full plant of the rigid model + eq. 19-20 lines, rms",
         "N m", ("openloop",), _openloop("models_vs_full", "friction_lines", "torque_gap_rms_nm"), None,
         "adequate at these speeds", NONE),
+    # ---------------------------------------------------------------- repetition and learning
+    Row("learn_track5", "learning: mean tracking error of the 5th repetition, ±10 N m", "mm", ("learning",),
+        _learn("learning", 4, "mean_tracking_error_mm"), 0.03, "0.30 fixed preshaper; goal 0.30 / 10",
+        BELOW, "the reference's correction learned from the encoder errors of each repetition "
+        "(docs/control.md); preshape-friction's own: {pf_rep_track:.3f} mm on every repetition",
+        "{learn_why}"),
+    Row("learn_geom5", "learning: mean geometric error of the 5th repetition", "mm", ("learning",),
+        _learn("learning", 4, "mean_geometric_error_mm"), 0.015, "0.13 fixed preshaper; goal 0.015", BELOW,
+        "", "{learn_why}"),
+    Row("learn_growth", "learning: largest growth of the tracking error from one repetition to the next",
+        "×", ("learning",), _learn_summary("learning", "largest_growth"), 1.10,
+        "goal < 1.10", BELOW, "over all {learn_n} repetitions; the floor left is the trial-to-trial friction "
+        "drift and the encoder's counts; "
+        "largest mean geometric error from the 5th repetition on {learn_geom_max:.4f} mm",
+        "{learn_why}"),
+    Row("learn_torque", "learning: largest motor torque against preshape-friction's (larger joint)", "×",
+        ("learning",), lambda r: max(r.learning["learning"]["summary"]["torque_to_reference"]), 1.0,
+        "goal ≤ preshape-friction's", BELOW, "largest |motor torque| over all repetitions, encoder-count "
+        "spikes through the PD's derivative included (per repetition in results.json, `learning`)",
+        "{learn_why}"),
+    Row("learn_payload", "learning: repetitions after the payload +20 % until the mean tracking error is "
+        "≤ 0.03 mm", "", ("learning",), _learn_summary("learning, payload +20 %",
+                                                       "repetitions_to_bound_after_change"),
+        6, "goal ≤ 5", BELOW, "counting the first repetition with the heavier payload; the model keeps "
+        "the nominal payload", "{learn_why}"),
     # ---------------------------------------------------------------- friction identification
     *(Row(f"friction_m{j + 1}_{d}_{part}",
           f"friction motor {j + 1}, θ̇ {'>' if d == 'pos' else '<'} 0: {part}",
@@ -277,6 +314,10 @@ FIGURES: tuple[Figure, ...] = (
            "required torque (N m, also the largest while cruising) against motion time (s); the "
            "time-optimal point marked.", ("sweep",),
            "sweep"),
+    Figure("learning.png", "beyond §6 (repetition)", "Mean tracking and geometric error (mm, log scale) per "
+           "repetition of the motion: pd, preshape-friction, preshape-friction learning its reference, and "
+           "learning with the true payload +20 % after repetition 10 (dashed); dotted: 0.03 mm.",
+           ("learning",), "learning"),
     Figure("budget.png", "§6 (sources of error)", "Error budget of the arm as built at ±10 N m, pd and "
            "preshape-friction: per effect of the full plant, the mean tracking and geometric error (mm) "
            "it alone causes (blue, rising from the all-off level) and adds to the others (red, hanging "
@@ -324,6 +365,16 @@ def facts(results: Results, model) -> dict:
         out["trap_cruise_nm"] = cruise_torque(traj)
         above = (np.abs(traj.torque) > out["rating"]).any(axis=1)
         out["trap_above_rating_ms"] = 1e3 * float(above.sum()) * float(traj.t[1] - traj.t[0])
+    if results.learning:
+        lr = results.learning
+        pf_rows = lr["preshape-friction"]["rows"]
+        out["pf_rep_track"] = float(np.mean([r["mean_tracking_error_mm"] for r in pf_rows]))
+        out["learn_n"] = len(lr["learning"]["rows"])
+        out["learn_geom_max"] = lr["learning"]["summary"]["max_mean_geometric_error_from_5_mm"]
+        out["learn_why"] = ("the trial-to-trial friction drift (plant.friction_structure.drift, correlated "
+                            "by drift_correlation between repetitions) and the encoder's counts set the "
+                            "floor the learning reaches; a larger learning.gain learns faster and follows "
+                            "the drift's noise more")
     if results.openloop is not None:
         d = results.openloop.summary["models_vs_full"]
         for name in ("motor", "rigid"):

@@ -96,6 +96,8 @@ class Reference:
     mode : "velocity" or "torque"
     motion_time : s, end of the nominal motion (later samples hold the end point)
     meta : stages used, count of samples whose v exceeds the command limit
+    correction : learned correction already added to y, rad (zeros without learning;
+        `control.learning`)
     """
 
     t: np.ndarray
@@ -108,6 +110,11 @@ class Reference:
     mode: str
     motion_time: float
     meta: dict = field(default_factory=dict)
+    correction: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.correction is None:
+            object.__setattr__(self, "correction", np.zeros_like(self.y))
 
     def __len__(self) -> int:
         return len(self.t)
@@ -195,8 +202,10 @@ class Preshaper:
         self.period = float(period)
         self.friction = friction
 
-    def shape(self, traj: Trajectory, settle_time: float = 0.0) -> Reference:
-        """Preshape `traj` (sampled at the controller period), extended `settle_time` s at rest."""
+    def shape(self, traj: Trajectory, settle_time: float = 0.0, correction=None) -> Reference:
+        """Preshape `traj` (sampled at the controller period), extended `settle_time` s at rest;
+        `correction` (samples of the extended trajectory, 2), rad, is added to y (a learned
+        correction, `control.learning`)."""
         cfg, period = self.config, self.period
         if abs(traj.sample_period - period) > 1e-9 * period or abs(traj.t[0]) > 1e-12:
             raise InputError(f"preshaper: trajectory sampled every {traj.sample_period:.6g} s from "
@@ -212,16 +221,13 @@ class Preshaper:
             if cfg.torque_hold == "interval":
                 w = _switch_weights(traj.theta_dot, traj.theta_ddot, period)[:, None]
                 T_d = (1.0 - w) * T_d + w * np.concatenate([T_d[1:], T_d[-1:]])
-            if self.mode == "velocity":
-                v = T_d / self.driver.torque_gain
-                if cfg.feedforward:
-                    v = v + self.driver.velocity_feedback_gain * self._driver_velocity(traj)
-            else:
-                v = T_d
-            if cfg.invert_controller:
-                y = traj.theta + invert_pd(self.gains, period, v)
-            else:
-                y = traj.theta.copy()
+            y, v = self.positions_for(traj.theta, traj.theta_dot, T_d)
+            if correction is not None:
+                correction = np.asarray(correction, float)
+                if correction.shape != y.shape:
+                    raise InputError(f"preshaper: correction: expected {y.shape[0]} samples of 2 joints "
+                                     f"(the trajectory and its settle time), got shape {correction.shape}")
+                y = y + correction
         _check_finite(traj, {"positions y": y, "effort T_d": T_d, "controller output v": v})
         beyond = int(np.count_nonzero(np.any(np.abs(v) > self.gains.limit, axis=1)))
         if beyond and cfg.invert_controller:
@@ -231,13 +237,28 @@ class Preshaper:
                 "feedforward": bool(cfg.feedforward and self.mode == "velocity"),
                 "invert_controller": bool(cfg.invert_controller), "torque_hold": cfg.torque_hold,
                 "velocity_estimate": cfg.velocity_estimate, "samples_beyond_limit": beyond}
-        return Reference(traj.t, y, traj.theta, traj.theta_dot, u_d, T_d, v, self.mode, motion_time, meta)
+        return Reference(traj.t, y, traj.theta, traj.theta_dot, u_d, T_d, v, self.mode, motion_time, meta,
+                         correction)
 
-    def _driver_velocity(self, traj: Trajectory) -> np.ndarray:
-        """The velocity estimate the driver forms on the nominal trajectory."""
+    def positions_for(self, theta, theta_dot, torque) -> tuple[np.ndarray, np.ndarray]:
+        """Stages 2-3 for positions θ, velocities θ̇ and the torque T_d to deliver (n, 2): the
+        reference y that the PD turns into the output v, and v. Linear in its arguments: the
+        learning law (`control.learning`) applies it to small deviations."""
+        cfg = self.config
+        if self.mode == "velocity":
+            v = torque / self.driver.torque_gain
+            if cfg.feedforward:
+                v = v + self.driver.velocity_feedback_gain * self._driver_velocity(theta, theta_dot)
+        else:
+            v = torque
+        if cfg.invert_controller:
+            return theta + invert_pd(self.gains, self.period, v), v
+        return np.array(theta, float), v
+
+    def _driver_velocity(self, th, theta_dot) -> np.ndarray:
+        """The velocity estimate the driver forms on the positions th (n, 2), velocities θ̇."""
         if self.config.velocity_estimate == "nominal":
-            return traj.theta_dot
-        th = traj.theta
+            return theta_dot
         diff = np.diff(th, axis=0, prepend=th[:1]) / self.period
         tau = self.driver.velocity_filter
         if tau <= 0.0:

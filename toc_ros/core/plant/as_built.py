@@ -17,7 +17,7 @@ switch (docs/plant.md):
   encoders measure each rotor against the base (`BaseMode`);
 - `friction_structure`: the Stribeck dip from break-away to Coulomb, a position-dependent
   ripple (`FrictionRipple`) and a trial-to-trial drift of the whole friction drawn from
-  `plant.seed` (`true_friction`).
+  `plant.seed`, correlated between consecutive repetitions of a motion (`true_friction`).
 
 The per-step pieces are compiled kernels (numba) the plant's step calls: `ripple_torque`,
 `delay_step` and `base_step`; the classes hold their parameters and state in float64 arrays.
@@ -40,6 +40,7 @@ from ..config import (
     ModelErrorConfig,
     MotorConfig,
 )
+from ..errors import InputError
 
 
 def true_arm(arm: ArmConfig, error: ModelErrorConfig) -> ArmConfig:
@@ -70,21 +71,33 @@ def true_motor(motor: MotorConfig, error: ModelErrorConfig) -> MotorConfig:
     return replace(motor, torque_constant=_scaled(motor.torque_constant, error.torque_constant))
 
 
-def friction_drift(structure: FrictionStructureConfig, seed: int) -> tuple[float, float]:
-    """Per joint, the factor (1 + drift z) of this trial's friction, z standard normal from
-    `seed` (the same seed gives the same factors)."""
+def friction_drift(structure: FrictionStructureConfig, seed: int, trial: int = 0) -> tuple[float, float]:
+    """Per joint, the factor (1 + drift z) of the friction in repetition `trial` of a motion.
+
+    z is standard normal per joint and an AR(1) process over the trials, drawn from `seed`:
+    z_0 ~ N(0, 1), z_k = ρ z_(k−1) + sqrt(1 − ρ²) w_k with w_k ~ N(0, 1) and
+    ρ = `structure.drift_correlation`, so every trial has the configured spread and consecutive
+    trials differ by drift sqrt(2 (1 − ρ)) (one standard deviation). The same seed and trial
+    give the same factors.
+    """
     if not structure.enabled or structure.drift == 0.0:
         return (1.0, 1.0)
-    z = np.random.default_rng(seed).standard_normal(2)
+    if trial < 0:
+        raise InputError(f"plant trial: expected a repetition index >= 0, got {trial!r}")
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal(2)
+    rho = structure.drift_correlation
+    for _ in range(trial):
+        z = rho * z + math.sqrt(1.0 - rho * rho) * rng.standard_normal(2)
     return tuple(float(max(1.0 + structure.drift * x, 0.0)) for x in z)
 
 
 def true_friction(joints: tuple[JointFrictionConfig, ...], structure: FrictionStructureConfig,
-                  seed: int) -> tuple[JointFrictionConfig, ...]:
-    """The true joint friction of this trial: the config's scaled by the drift; without the
-    structure, Coulomb + viscous with the break-away at Coulomb (no Stribeck dip)."""
+                  seed: int, trial: int = 0) -> tuple[JointFrictionConfig, ...]:
+    """The true joint friction of repetition `trial`: the config's scaled by the drift; without
+    the structure, Coulomb + viscous with the break-away at Coulomb (no Stribeck dip)."""
     out = []
-    for joint, f in zip(joints, friction_drift(structure, seed)):
+    for joint, f in zip(joints, friction_drift(structure, seed, trial)):
         sides = []
         for d in (joint.positive, joint.negative):
             breakaway = d.breakaway if structure.enabled else d.coulomb

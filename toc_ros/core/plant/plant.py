@@ -151,6 +151,9 @@ class Plant:
         Default: `config.plant.level`.
     mode : "velocity" or "torque", optional
         Driver mode; default `config.plant.mode`.
+    trial : int, optional
+        Repetition index of the motion this plant runs (0: the first): selects the friction
+        drift of that repetition (`as_built.friction_drift`).
 
     Attributes
     ----------
@@ -160,7 +163,7 @@ class Plant:
     """
 
     def __init__(self, model, config: Config | None = None, level: str | None = None,
-                 mode: str | None = None):
+                 mode: str | None = None, trial: int = 0):
         cfg = config if config is not None else model.config
         level = cfg.plant.level if level is None else level
         mode = cfg.plant.mode if mode is None else mode
@@ -194,7 +197,8 @@ class Plant:
             lines = LinearFriction.from_config(cfg.friction) if cfg.friction else LinearFriction.paper()
             friction, n = JointFriction.from_linear(lines), cfg.plant.friction_substeps
         else:
-            friction = JointFriction.from_config(true_friction(pc.friction, pc.friction_structure, pc.seed))
+            friction = JointFriction.from_config(true_friction(pc.friction, pc.friction_structure, pc.seed,
+                                                                   trial))
             self.n_pwm = check_timing(cfg.driver, self.period)
             self.substeps = cfg.plant.substeps
             n = self.n_pwm * self.substeps
@@ -290,6 +294,12 @@ class Plant:
                             self.measured, self.saturated)
         if status != OK:
             raise_kinematics(status, self.mech.state)
+        return self._measurement()
+
+    def measurement(self) -> Measurement:
+        """The measurement of the present state (what the last reset or step returned)."""
+        if not self._started:
+            raise InputError("plant.measurement: call reset(theta) first")
         return self._measurement()
 
     def energy(self) -> dict:

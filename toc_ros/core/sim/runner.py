@@ -43,7 +43,7 @@ MODES = {
 
 
 def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, plant, controller,
-                    settle_time: float = 0.0) -> RunResult:
+                    settle_time: float = 0.0, start=None) -> RunResult:
     """Run the loop over the reference, then `settle_time` s more holding its last value.
 
     Parameters
@@ -55,6 +55,8 @@ def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, 
     plant : object with `period`, `reset(theta) -> Measurement`, `step(command) -> Measurement`
     controller : PDController (reset here, so a used one may be passed)
     settle_time : s
+    start : the plant's last Measurement to continue from (the plant is not reset; the run's
+        times then count from it); None: the plant is reset at the reference's first nominal point
     """
     period = float(plant.period)
     if abs(period - controller.period) > 1e-12:
@@ -76,7 +78,7 @@ def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, 
     # the tolerance only matters to `start_index`; the loop starts the plant at y's first point
     follower = ReferenceFollower(controller, start_tolerance=np.pi)
     wall = time.perf_counter()
-    m = plant.reset(reference.theta_d[0])
+    m = plant.reset(reference.theta_d[0]) if start is None else start
     follower.start(reference.y, 0)  # resets the controller; y is held after its last sample
     for k in range(n + 1):
         t[k] = m.t
