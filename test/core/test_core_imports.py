@@ -9,7 +9,7 @@ import toc_ros.core
 BLOCKER = r"""
 import importlib.abc, pkgutil, sys
 BLOCKED = ("rclpy", "rosidl", "trajectory_msgs", "sensor_msgs", "std_msgs", "rosgraph_msgs",
-           "diagnostic_msgs", "matplotlib", "ament_index_python", "toppra")
+           "diagnostic_msgs", "matplotlib", "ament_index_python", "toppra", "pinocchio")
 
 class Block(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
@@ -27,7 +27,8 @@ print(len(names))
 
 
 def test_every_core_module_imports_without_ros():
-    # toppra is blocked too: the toppra back end must import it lazily, when asked for.
+    # toppra and pinocchio are blocked too: the toppra back end and the URDF arm import them
+    # lazily, when asked for.
     root = Path(toc_ros.core.__file__).resolve().parents[2]
     out = subprocess.run([sys.executable, "-c", BLOCKER], cwd=root, capture_output=True, text=True,
                          timeout=120)
