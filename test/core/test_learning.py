@@ -187,3 +187,24 @@ def test_without_learning_the_repetitions_repeat_the_first(model):
     track = np.array([r.metrics["mean_tracking_error_mm"] for r in reps])
     assert np.abs(track / track[0] - 1).max() < 0.1
     assert math.isfinite(track.sum())
+
+
+def test_a_new_trial_draws_that_trials_friction_and_scales_the_true_payload(model):
+    """new_trial(j) gives the friction a plant built for trial j has; payload × 1.2 adds
+    0.2 m_p Jᵀ J to the mass matrix (a point mass at the tip, J the tip Jacobian)."""
+    from toc_ros.core.plant.plant import Plant
+
+    plant = Plant(model, level="full")
+    plant.reset(model.path.joint([0.0])[0])
+    plant.new_trial(3)
+    fresh = Plant(model, level="full", trial=3)
+    np.testing.assert_array_equal(plant.params, fresh.params)
+    theta = model.path.joint([0.4])[0]
+    before = plant.arm.mass_matrix(theta[None])[0]
+    plant.new_trial(3, payload_factor=1.2)
+    after = plant.arm.mass_matrix(theta[None])[0]
+    jac = model.arm.tip_jacobian(theta[None])[0]
+    m_p = plant.arm.config.payload_mass / 1.2
+    np.testing.assert_allclose(after - before, 0.2 * m_p * jac.T @ jac, rtol=1e-9, atol=1e-12)
+    with pytest.raises(InputError, match="payload_factor"):
+        plant.new_trial(4, payload_factor=0.0)

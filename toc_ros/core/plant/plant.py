@@ -36,7 +36,7 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -44,7 +44,7 @@ from numba import njit
 from ..config import DRIVE_MODES, PLANT_LEVELS, Config, check_choice
 from ..errors import InputError
 from ..model.arm import FiveBarArm
-from ..model.arm_scalar import ARM_PARAMS, OK
+from ..model.arm_scalar import ARM_PARAMS, OK, ScalarArm
 from ..model.friction import LinearFriction
 from .as_built import (
     BaseMode,
@@ -295,6 +295,27 @@ class Plant:
         if status != OK:
             raise_kinematics(status, self.mech.state)
         return self._measurement()
+
+    def new_trial(self, trial: int, payload_factor: float = 1.0) -> None:
+        """Repetition `trial` of a motion from here on, the state carrying on: the friction drift
+        of that trial (`as_built.friction_drift`) and the true payload times `payload_factor`
+        (the arm as built changes, the model does not). Only the `full` level has either."""
+        if self.level != "full":
+            if payload_factor != 1.0:
+                raise InputError(f"plant.new_trial: a payload change needs the full level, not {self.level}")
+            return
+        if not (np.isfinite(payload_factor) and payload_factor > 0):
+            raise InputError(f"plant.new_trial: payload_factor: expected a number > 0, got "
+                             f"{payload_factor!r}")
+        pc = self.config.plant
+        friction = JointFriction.from_config(true_friction(pc.friction, pc.friction_structure, pc.seed,
+                                                           trial))
+        self.friction = self.mech.friction = friction
+        self.params[P_FRICTION:P_DRIVER] = friction.params.ravel()
+        arm_config = true_arm(self.model.arm.config, pc.model_error)
+        self.arm = FiveBarArm(replace(arm_config, payload_mass=arm_config.payload_mass * payload_factor))
+        self.mech.fast = ScalarArm(self.arm)
+        self.params[P_ARM:P_FRICTION] = self.mech.fast.params
 
     def measurement(self) -> Measurement:
         """The measurement of the present state (what the last reset or step returned)."""

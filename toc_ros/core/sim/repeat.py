@@ -6,13 +6,10 @@ next repetition starts where the return left the arm. The motion is scored (`met
 the return is not. With learning on, the correction of the motion's reference is updated after
 each repetition from the encoder errors it measured (`control.learning.LearningLaw`).
 
-The plant of repetition j is built with `trial=j` (the friction drift of that repetition,
-correlated with the previous one) and started at rest where the previous return ended (its
-true joint state); the currents, the driver's estimates and the base mode start at rest:
-after the settle time they have decayed to a small part of their peak (the base mode's
-amplitude by exp(−ζ ω t_settle), about 0.2 with the defaults).
-`payload_change` = (j0, factor) multiplies the true payload from repetition j0 on, the model
-keeps its own.
+One plant runs the whole sequence, its state carrying on from each run to the next; at the
+start of repetition j it takes the friction drift of trial j (`Plant.new_trial`, correlated
+with the previous one). `payload_change` = (j0, factor) multiplies the true payload from
+repetition j0 on (the arm as built changes, the model keeps its own).
 """
 
 from __future__ import annotations
@@ -57,16 +54,10 @@ class RepeatedMotion:
     meta: dict = field(default_factory=dict)
 
 
-def _plant_config(cfg, payload_factor: float):
-    """`cfg` with the true payload (as built) scaled by `payload_factor`."""
-    if payload_factor == 1.0:
-        return cfg
-    err = cfg.plant.model_error
-    if not err.enabled:
-        raise ConfigError("payload change: needs plant.model_error.enabled (the true arm is the model's "
-                          "otherwise)")
-    new_error = (1.0 + err.payload_mass) * payload_factor - 1.0
-    return replace(cfg, plant=replace(cfg.plant, model_error=replace(err, payload_mass=new_error)))
+def shifted(run):
+    """`run` with its times counted from its first sample (a run that continues the plant's
+    clock), as the metrics compare them with the nominal's."""
+    return replace(run, t=run.t - run.t[0])
 
 
 def repeat(model, repetitions: int, mode: str = "preshape-friction", plant_level: str = "full",
@@ -112,20 +103,21 @@ def repeat(model, repetitions: int, mode: str = "preshape-friction", plant_level
                           f"got {c.shape}")
 
     out = []
-    theta, theta_dot = reference.theta_d[0], np.zeros(2)
+    plant = Plant(model, cfg, plant_level, drive)
+    plant.reset(reference.theta_d[0])
     for j in range(repetitions):
         factor = payload_change[1] if payload_change is not None and j >= payload_change[0] else 1.0
-        plant = Plant(model, _plant_config(cfg, factor), plant_level, drive, trial=j)
+        plant.new_trial(j, factor)
         ref_j = preshaper.shape(traj, settle, correction=c)
-        start = plant.reset(theta, theta_dot)
-        run = run_closed_loop(model, traj, ref_j, plant, make_controller(model, drive), start=start)
-        metrics = evaluate(model, traj, run, ref_j)
+        run = run_closed_loop(model, traj, ref_j, plant, make_controller(model, drive),
+                              start=plant.measurement())
+        metrics = evaluate(model, traj, shifted(run), ref_j)
         error = reference.theta_d - run.position[:len(reference)]
         ret = run_closed_loop(back_model, back, back_reference, plant, make_controller(back_model, drive),
                               start=plant.measurement())
-        theta, theta_dot = ret.theta[-1], ret.theta_dot[-1]
+        end = ret.theta[-1] - reference.theta_d[0]
         rep = Repetition(j, metrics, c, {"max_abs_motor_torque_nm": np.abs(ret.torque).max(axis=0).tolist(),
-                                         "final_position_error_rad": (theta - reference.theta_d[0]).tolist()})
+                                         "final_position_error_rad": end.tolist()})
         out.append(rep)
         if progress is not None:
             progress(rep)
