@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from toc_ros.core.control.learning import save_correction
 from toc_ros.core.errors import ConfigError
 from toc_ros.core.planner import plan
 from toc_ros.core.sim.runner import make_preshaper
@@ -153,3 +154,26 @@ def test_replan_service_republishes(probe, planner):
     answer = probe.call(Trigger, "/planner/replan", Trigger.Request())
     assert answer.success and "time-optimal" in answer.message
     probe.spin_until(lambda: len(plans) >= 2, 10, "republished plan")
+
+
+def test_a_learned_correction_file_is_in_the_published_reference(probe, planner, model, tmp_path):
+    """`correction_file`: the reference's positions are the core preshaper's plus the file's
+    correction, sample for sample; a file of another motion is refused with the reason."""
+    pre = PreshaperNode(context=probe.context)
+    probe.add(pre)
+    refs = probe.listen(JointTrajectory, topics.REFERENCE, topics.LATCHED)
+    probe.spin_until(lambda: refs, 30, "reference_trajectory")
+    core = make_preshaper(model, "preshape-friction").shape(plan(model).trajectory,
+                                                            model.config.runner.settle_time)
+    c = 1e-5 * np.sin(np.linspace(0.0, 7.0, len(core)))[:, None] * np.array([1.0, -2.0])
+    good, short = tmp_path / "c.csv", tmp_path / "short.csv"
+    save_correction(good, core.t, c, NAMES)
+    save_correction(short, core.t[:-5], c[:-5], NAMES)
+    r = pre.set_parameters([Parameter("correction_file", value=str(good))])[0]
+    assert r.successful, r.reason
+    msg = probe.spin_until(lambda: len(refs) >= 2 and refs[-1], 20, "learned reference")
+    got = convert.read_trajectory(msg, NAMES, "reference_trajectory")
+    assert np.array_equal(got.positions, core.y + c)
+    r = pre.set_parameters([Parameter("correction_file", value=str(short))])[0]
+    assert not r.successful and "short.csv" in r.reason and "samples" in r.reason
+    assert pre.get_parameter("correction_file").value == str(good)
