@@ -1,4 +1,5 @@
-"""Iterative learning control of the preshaped reference (docs/control.md, "Learning").
+"""Iterative learning control of the preshaped reference (docs/control.md, "Repeating the motion
+and learning its reference").
 
 After each repetition j of a motion the correction c (n, 2) added to the preshaped reference y
 is updated from the joint errors the encoders measured in that repetition,

@@ -14,7 +14,6 @@ repetition j0 on (the arm as built changes, the model keeps its own).
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -25,8 +24,6 @@ from ..model.model import reversed_model
 from ..plant.plant import Plant
 from .metrics import evaluate
 from .runner import config_friction, make_controller, make_preshaper, nominal_plan, run_closed_loop
-
-log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
