@@ -36,7 +36,6 @@ import csv
 from pathlib import Path
 
 import numpy as np
-from scipy.signal import butter, filtfilt
 
 from ..errors import InputError
 from .preshaper import Preshaper, Reference
@@ -60,6 +59,9 @@ class LearningLaw:
         if not 0.0 < config.q_cutoff < nyquist:
             raise InputError(f"learning.q_cutoff: expected a frequency in (0, {nyquist:g}) Hz (below the "
                              f"controller's Nyquist frequency), got {config.q_cutoff!r}")
+        from scipy.signal import butter, filtfilt  # here: the preshaper node reads files only
+
+        self._filtfilt = filtfilt
         self.b, self.a = butter(config.q_order, config.q_cutoff, fs=1.0 / self.period)
         self.mass_matrix = np.asarray(mass_matrix, float)
         k = np.arange(len(self.mass_matrix)) * self.period
@@ -74,7 +76,8 @@ class LearningLaw:
     def q_filter(self, x) -> np.ndarray:
         """Q x: the zero-phase low-pass along the samples (axis 0)."""
         x = np.asarray(x, float)
-        return filtfilt(self.b, self.a, x, axis=0, padlen=min(3 * max(len(self.a), len(self.b)), len(x) - 1))
+        return self._filtfilt(self.b, self.a, x, axis=0,
+                              padlen=min(3 * max(len(self.a), len(self.b)), len(x) - 1))
 
     def inverse(self, delta) -> np.ndarray:
         """L δ: the reference change (n, 2), rad, that shifts the motion by δ (n, 2), rad."""
