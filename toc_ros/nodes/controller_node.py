@@ -193,7 +193,7 @@ class ControllerNode(runtime.GraphNode):
                 logger.warning(text)
             else:
                 logger.info(text)
-        if out.reported:
+        if out.reported or out.completed:  # the planner sequences repetitions on `completed`
             self._diagnostics()
 
     def _diagnostics(self) -> None:

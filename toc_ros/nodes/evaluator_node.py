@@ -13,10 +13,15 @@ included) is covered, the run is scored and written by `core.sim.report` (`summa
 older than the newest one is a new simulation (a restarted plant): the old one's records
 are dropped and its next motion is scored as a new one.
 
+Only motions are scored: a plan that does not start at the path's start (the return along the
+reversed path between repetitions) is not, and a motion is scored against its own reference
+(the reference's velocities are the plan's). The summaries are numbered by `repetition`.
+
 Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
 error, both m; z = time since the start, s) every `live_period` s of simulated time. At the
 end of each motion: the summary on /diagnostics (key-values), one JSON line in the log, and
-with `output_dir` the files summary.json and run.csv.
+with `output_dir` the files summary.json and run.csv, and one line per motion in
+summaries.jsonl.
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ from ..core.sim.recorder import RunRecorder
 from . import convert, runtime, topics
 from .convert import msg_to_trajectory, read_record, read_trajectory, rejected, stamp
 from .params import NodeParameters
-from .wire import trajectory_times
+from .wire import trajectory_head
 
 NS = 1_000_000_000
 
@@ -77,6 +82,7 @@ class EvaluatorNode(runtime.GraphNode):
         cfg = self.params.config
         self.model = build_model(cfg)
         self.names = list(cfg.arm.joint_names)
+        self.start_theta = self.model.path.joint([0.0])[0]
         self.period = cfg.controller.period
         self.period_ns = int(round(self.period * NS))
         self.limit = PDGains.from_config(cfg.controller).limit
@@ -86,6 +92,7 @@ class EvaluatorNode(runtime.GraphNode):
         # recent records: a motion whose plan or reference is still being read starts late
         self.history = collections.deque(maxlen=20000)
         self.start_ns = None      # where the latest motion started
+        self.start_sample = None  # (index, y) of the first controller_state of that reference
         self.finished_start = None  # ... and the last one scored
         self.last_sample_ns = -1  # stamp of the newest plant sample: one older is a new simulation
         self.scored = None        # (plan, reference) of the motion being recorded
@@ -141,11 +148,11 @@ class EvaluatorNode(runtime.GraphNode):
             if ready[0]:
                 while (data := take(self.ctrl_sub)) is not None:
                     try:
-                        since_ns, ns = trajectory_times(data, "controller_state")
+                        since_ns, ns, y = trajectory_head(data, "controller_state")
                     except TocError as exc:
                         self.get_logger().error(f"dropped {exc}")
                         continue
-                    self._motion_at(ns - since_ns)
+                    self._motion_at(ns - since_ns, since_ns // self.period_ns, y)
             if ready[1]:
                 while (msg := take(self.plant_sub)) is not None:
                     self._record(msg)
@@ -162,20 +169,31 @@ class EvaluatorNode(runtime.GraphNode):
             if self.recorder is None and self.start_ns is not None:
                 self._start()  # a motion was waiting for these
 
-    def _motion_at(self, start_ns: int) -> None:
-        """controller_state says a motion started at `start_ns` (a rejoin keeps the start; in
-        real time the estimate wanders within a period)."""
+    def _motion_at(self, start_ns: int, index: int, y) -> None:
+        """controller_state says a reference started at `start_ns` and followed its sample
+        `index`, y (a rejoin keeps the start; in real time the estimate wanders within a period)."""
         for known in (self.start_ns, self.finished_start):
             if known is not None and abs(start_ns - known) < self.period_ns:
                 return
-        self.start_ns = start_ns
+        self.start_ns, self.start_sample = start_ns, (index, y)
         self.wall = time.monotonic()
         self._start()
 
+    def _scorable(self) -> bool:
+        """The plan is a motion (from the path's start) and the reference is made from it."""
+        plan, ref = self.plan, self.reference
+        if plan is None or ref is None:
+            return False
+        n = len(plan.t)
+        k, y = self.start_sample
+        return (bool(np.max(np.abs(plan.theta[0] - self.start_theta)) <= 1e-9) and len(ref.velocities) >= n
+                and np.array_equal(ref.velocities[:n], plan.theta_dot)
+                and k < len(ref.positions) and np.array_equal(ref.positions[k], y))
+
     def _start(self) -> None:
         """A recorder for the motion that started at `start_ns`, fed with what came so far."""
-        if self.reference is None or self.plan is None:
-            self.recorder = None  # starts when both have been read
+        if not self._scorable():
+            self.recorder = None  # starts when both have been read (a return is never scored)
             return
         ns = self.start_ns
         self.scored = (self.plan, self.reference)  # what this motion is scored against
@@ -241,7 +259,10 @@ class EvaluatorNode(runtime.GraphNode):
     def _finish(self) -> None:
         rec, self.recorder = self.recorder, None
         self.finished_start, self.start_ns = self.start_ns, None
-        self.history.clear()  # a later motion of this simulation starts after this one's end
+        # a later motion of this simulation starts at this one's last sample or after it
+        kept = [row for row in self.history if row[0] >= rec.end_ns]
+        self.history.clear()
+        self.history.extend(kept)
         wall = time.monotonic() - self.wall
         s = self.params.settings
         plan, reference = self.scored
@@ -266,6 +287,7 @@ class EvaluatorNode(runtime.GraphNode):
         if "safe_stops" in ctrl:
             out["controller_safe_stops"] = int(ctrl["safe_stops"])
         self.summaries += 1
+        out["repetition"] = self.summaries
         line = json.dumps(out, allow_nan=False)
         self.get_logger().info(f"motion complete: {line}")
         self._publish_summary(out)
@@ -283,6 +305,8 @@ class EvaluatorNode(runtime.GraphNode):
             out_dir.mkdir(parents=True, exist_ok=True)
             # the records carry no encoder readings: the run's positions are the true state
             report.write_run_csv(out_dir / "run.csv", self.model, plan, run, target, encoder=False)
+            with open(out_dir / "summaries.jsonl", "a") as fh:
+                fh.write(json.dumps(summary, allow_nan=False) + "\n")
             tmp = out_dir / ".summary.json.tmp"
             tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
             os.replace(tmp, out_dir / "summary.json")  # appears whole, for whoever waits on it

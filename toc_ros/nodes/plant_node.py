@@ -5,6 +5,11 @@ estimate, the motor torque of the period just ended), plant_state (the record th
 scores: true state, torque, driver limits and the command applied, `record_batch` samples a
 message) and, in lock-step, /clock. The arm starts at rest at the start of the path.
 
+Repetitions: each planned_trajectory that starts at the path's start is a motion; from the
+second one on, the plant takes the next trial's friction drift before its next step
+(`Plant.new_trial`), as `core.sim.repeat` does offline. Plans that start elsewhere (the return
+along the reversed path) leave the trial as it is.
+
 Timing (`timing`, read-only):
 
 - ``lockstep`` (the plant owns the clock): publish the state of step k (stamped k T) and
@@ -28,6 +33,7 @@ its rated peak torque are counted per joint. Counts go to /diagnostics.
 from __future__ import annotations
 
 import math
+import queue
 import sys
 import time
 from dataclasses import dataclass
@@ -37,6 +43,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
 
 from ..core.config import spec
 from ..core.errors import InputError
@@ -108,6 +115,9 @@ class PlantNode(runtime.GraphNode):
         self.cmd_sub = self.create_subscription(JointState, topics.JOINT_COMMANDS, lambda m: None,
                                                 topics.LOOP, callback_group=runtime.Bypass(), raw=True)
         self.reader = runtime.DirectReader(self, [self.cmd_sub])
+        self.motions = 0  # motion plans received: the next one is trial `motions`
+        self.trials = queue.SimpleQueue()  # put by the executor thread, taken by the loop before a step
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
         self.get_logger().info(f"{self.plant.level} plant, {self.plant.mode} mode, {s.timing}; arm at "
                                f"the path start {np.round(self.theta0, 6).tolist()} rad")
 
@@ -247,9 +257,25 @@ class PlantNode(runtime.GraphNode):
         if n <= LOG_FIRST or n % LOG_EVERY == 0:
             self.get_logger().warning(f"{reason} ({n} {kind.replace('_', ' ')} so far)")
 
+    def _on_plan(self, msg) -> None:
+        """A motion plan (it starts at the path's start): the next repetition's trial."""
+        try:
+            first = np.array(msg.points[0].positions, float) if msg.points else None
+        except (TypeError, ValueError):
+            first = None
+        if first is None or first.shape != self.theta0.shape or np.max(np.abs(first - self.theta0)) > 1e-9:
+            return
+        if self.motions > 0:
+            self.trials.put(self.motions)
+        self.motions += 1
+
     def _step(self, command_ns: int, command, states: bool = True) -> None:
         if self.wall0 is None:
             self.wall0 = time.monotonic()
+        while not self.trials.empty():
+            trial = self.trials.get()
+            self.plant.new_trial(trial)
+            self.get_logger().info(f"motion {trial + 1}: the friction drift of trial {trial}")
         refused = self.m.refused
         self.m = self.plant.step(command)
         self.k += 1

@@ -22,32 +22,37 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
+import numpy as np
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.config import spec
 from ..core.control.controller import PDGains
-from ..core.control.learning import load_correction
+from ..core.control.learning import LearningLaw, load_correction
 from ..core.control.preshaper import DriverGains, Preshaper, extend_at_rest
 from ..core.errors import TocError
+from ..core.model.arm import FiveBarArm
 from ..core.model.friction import LinearFriction
 from ..core.model.motion_check import check_motion
 from . import runtime, topics
-from .convert import msg_to_trajectory, reference_to_msg, rejected
+from .convert import msg_to_trajectory, read_controller_state, reference_to_msg, rejected
 from .params import NodeParameters
 
-SECTIONS = ("preshaper", "controller", "driver", "motor", "runner")
+SECTIONS = ("preshaper", "controller", "driver", "motor", "runner", "learning")
 
 
 @dataclass(frozen=True)
 class PreshaperSettings:
-    correction_file: str = spec("", doc="learned correction added to the reference's positions "
+    correction_file: str = spec("", doc="learned correction added to the motion's reference positions "
                                 "(`toc-ros learn --out FILE`; '' = none)")
+    learn: bool = spec(False, doc="learn the motion's correction from each repetition's encoder "
+                       "positions on controller_state (needs the controller's state_publish_period 0)")
 
 
 @dataclass(frozen=True)
 class Shaped:
     msg: JointTrajectory
     summary: str
+    reference: object  # core.control.preshaper.Reference
 
 
 def make_preshaper(config) -> Preshaper:
@@ -59,49 +64,85 @@ def make_preshaper(config) -> Preshaper:
                      config.controller.period, friction, drive)
 
 
-def shape(config, trajectory, correction_file: str = "") -> Shaped:
+def shape(config, trajectory, correction=None, note: str = "") -> Shaped:
+    """The reference of `trajectory` (with `correction` (n, 2) rad added to its positions)."""
     settle = config.runner.settle_time
-    correction = None
-    if correction_file:
-        samples = len(extend_at_rest(trajectory, settle).t)
-        correction = load_correction(correction_file, trajectory.joint_names, samples)
     ref = make_preshaper(config).shape(trajectory, settle, correction)
     # what the controller will check, refused here already, where the plan is known
     check_motion(config, ref.t, ref.y, ref.theta_dot_d, "preshaper: reference_trajectory")
     accel = extend_at_rest(trajectory, settle).theta_ddot
     stages = [k for k in ("friction_compensation", "feedforward", "invert_controller") if ref.meta[k]]
-    learned = f", learned correction from {correction_file}" if correction_file else ""
     return Shaped(reference_to_msg(ref, accel, trajectory.joint_names),
-                  f"{len(ref)} points, stages: {', '.join(stages) or 'none (PD only)'}{learned}"
+                  f"{len(ref)} points, stages: {', '.join(stages) or 'none (PD only)'}{note}"
                   + (f"; {ref.meta['samples_beyond_limit']} samples beyond the command limit"
-                     if ref.meta["samples_beyond_limit"] else ""))
+                     if ref.meta["samples_beyond_limit"] else ""), ref)
 
 
-# what the preshaper uses: its stages, the PD it inverts, the driver loop it compensates
+# what the preshaper uses: its stages, the PD it inverts, the driver loop it compensates, the
+# learning law
 PARAMETERS = dict(sections=SECTIONS, settings=PreshaperSettings,
-                  read_only=("controller.mode", "controller.period"),
+                  read_only=("controller.mode", "controller.period", "learn"),
                   include=("preshaper.*", "controller.*", "driver.velocity_loop_gain",
                            "driver.velocity_feedback_gain", "driver.velocity_filter", "motor.torque_constant",
-                           "runner.settle_time"))
+                           "runner.settle_time", "learning.gain", "learning.q_cutoff", "learning.q_order",
+                           "learning.start_ramp"))
 
 
 class PreshaperNode(runtime.GraphNode):
     def __init__(self, **kwargs):
         super().__init__("preshaper", **kwargs)
         self._plan = None
+        self._learned = None  # the motion's learned correction (n, 2), rad
+        self._running = None  # learning: [the motion's Reference, encoder positions (n, 2), count]
+        self._deferred = None  # a motion plan waiting for the last motion's correction
         self.params = NodeParameters(self, **PARAMETERS, check=self._check)
-        self.names = self.params.config.arm.joint_names
+        cfg = self.params.config
+        self.names = cfg.arm.joint_names
+        self.arm = FiveBarArm(cfg.arm)  # (no path spline: the start is its first waypoint)
+        self.start = self.arm.inverse_kinematics(np.asarray(cfg.path.waypoints[0], float))
+        self.period_ns = int(round(cfg.controller.period * 1e9))
         self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
+        if self.params.settings.learn:
+            self.create_subscription(JointTrajectory, topics.CONTROLLER_STATE, self._on_state, topics.RECORD)
         self.params.on_change(lambda names: self._publish(self.params.prepared))
 
+    def _is_motion(self, traj) -> bool:
+        """A plan from the path's start (a return along the reversed path starts at its end)."""
+        return bool(np.max(np.abs(traj.theta[0] - self.start)) <= 1e-9)
+
+    def _shape(self, config, settings, traj) -> Shaped:
+        if not self._is_motion(traj):
+            return shape(config, traj)
+        samples = len(extend_at_rest(traj, config.runner.settle_time).t)
+        if self._learned is not None and len(self._learned) == samples:
+            return shape(config, traj, self._learned, ", learned correction")
+        if settings.correction_file:
+            correction = load_correction(settings.correction_file, traj.joint_names, samples)
+            return shape(config, traj, correction, f", learned correction from {settings.correction_file}")
+        return shape(config, traj)
+
     def _check(self, config, settings):
-        return shape(config, self._plan, settings.correction_file) if self._plan is not None else None
+        return self._shape(config, settings, self._plan) if self._plan is not None else None
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:
             traj = msg_to_trajectory(msg, self.names, "planned_trajectory", self.params.config)
-            shaped = shape(self.params.config, traj, self.params.settings.correction_file)
+        except TocError as exc:
+            self.get_logger().error(rejected("planned_trajectory", exc, "keeping the last reference"))
+            return
+        if self._running is not None and self._is_motion(traj):
+            # the last motion's ticks are still coming in: shape this one once they have taught
+            # the correction (nothing moves meanwhile: the controller has no reference to follow)
+            self._deferred = traj
+            self.get_logger().info("motion plan received while the last motion's controller_state is still "
+                                   "being read: shaped once the correction is learned")
+            return
+        self._take_plan(traj)
+
+    def _take_plan(self, traj) -> None:
+        try:
+            shaped = self._shape(self.params.config, self.params.settings, traj)
         except TocError as exc:
             self.get_logger().error(rejected("planned_trajectory", exc, "keeping the last reference"))
             return
@@ -113,6 +154,38 @@ class PreshaperNode(runtime.GraphNode):
             return
         self.pub.publish(shaped.msg)
         self.get_logger().info(f"published reference_trajectory: {shaped.summary}")
+        if self.params.settings.learn and self._is_motion(self._plan):
+            ref = shaped.reference
+            self._running = [ref, np.full_like(ref.y, np.nan), 0]
+
+    def _on_state(self, msg: JointTrajectory) -> None:
+        """Learning: the encoder position of each tick of the motion's reference; when all are
+        in, the correction for the next motion (`core.control.learning.LearningLaw`)."""
+        if self._running is None:
+            return
+        ref, positions, count = self._running
+        try:
+            since_ns, _, y, position, *_ = read_controller_state(msg)
+        except (TypeError, ValueError, IndexError):
+            self.get_logger().error("dropped a malformed controller_state message")
+            return
+        k = since_ns // self.period_ns
+        if not (0 <= k < len(ref.y)) or not np.array_equal(y, ref.y[k]) or not np.isnan(positions[k, 0]):
+            return  # another reference's tick (the return), or a repeat
+        positions[k] = position
+        self._running[2] = count = count + 1
+        if count < len(ref.y):
+            return
+        cfg = self.params.config
+        law = LearningLaw.for_reference(cfg.learning, make_preshaper(cfg), self.arm, ref)
+        self._learned = law.update(ref.correction, ref.theta_d - positions)
+        self._running = None
+        error = 1e3 * np.abs(ref.theta_d - positions).mean()
+        self.get_logger().info(f"learned from the motion: mean encoder error {error:.4f} mrad; the next "
+                               "motion's reference carries the new correction")
+        if self._deferred is not None:
+            traj, self._deferred = self._deferred, None
+            self._take_plan(traj)
 
 
 def main(args=None) -> int:

@@ -139,21 +139,28 @@ def _meaningful(middle: bytes, start: int, strings) -> list:
     return runs
 
 
-def trajectory_times(data: bytes, where: str = "controller_state") -> tuple[int, int]:
-    """(time_from_start of the first point, header stamp), both in ns, of a serialized
-    trajectory_msgs/JointTrajectory with at least one point: what the evaluator needs of each
-    controller_state message, without building its four points as Python objects."""
-    def read(r: _Reader) -> tuple[int, int]:
+def trajectory_head(data: bytes, where: str = "controller_state") -> tuple[int, int, tuple]:
+    """(time_from_start of the first point, header stamp, both in ns; the first point's
+    positions) of a serialized trajectory_msgs/JointTrajectory with at least one point: what the
+    evaluator needs of each controller_state message, without building its four points as
+    Python objects."""
+    def read(r: _Reader) -> tuple[int, int, tuple]:
         ns, _ = r.header()
         for _ in range(r.u32()):  # joint_names
             r.string()
         if r.u32() < 1:
             raise ValueError("no points")
-        for _ in range(4):  # positions, velocities, accelerations, effort
+        positions = r.doubles()
+        for _ in range(3):  # velocities, accelerations, effort
             r.doubles()
-        return r.stamp(), ns
+        return r.stamp(), ns, positions
 
     return _parse(data, where, "trajectory_msgs/JointTrajectory with a point", read)
+
+
+def trajectory_times(data: bytes, where: str = "controller_state") -> tuple[int, int]:
+    """(time_from_start of the first point, header stamp) in ns (`trajectory_head`)."""
+    return trajectory_head(data, where)[:2]
 
 
 @dataclass(slots=True)

@@ -102,13 +102,15 @@ class StateSample:
 class Actions:
     """What the caller does after one event: send `commands`, publish `samples`, log `logs`
     ((level, text), level one of "info", "warning", "error"). `stop` is the reason of a safe
-    stop, `started` the sample a reference started at (None when neither happened)."""
+    stop, `started` the sample a reference started at (None when neither happened),
+    `completed` that a reference ran to its last sample."""
 
     commands: list[Command] = field(default_factory=list)
     samples: list[StateSample] = field(default_factory=list)
     logs: list[tuple[str, str]] = field(default_factory=list)
     stop: str | None = None
     started: int | None = None
+    completed: bool = False  # a reference ran to its last sample
 
     @property
     def reported(self) -> bool:
@@ -182,6 +184,7 @@ class ControlSupervisor:
         self.plan = None           # (positions, velocities) of the latest plan
         self.fresh = True          # no reference followed yet: a moving arm may be rejoined
         self.stop_reason = None    # reason of the last safe stop
+        self.done_reported = False  # real time: the running reference's end was counted
         self.last = None           # newest _State
         self.answered_ns = None    # stamp of the last command sent
         self.start_ns = None       # stamp at which the reference's first sample was due
@@ -266,6 +269,10 @@ class ControlSupervisor:
                 self._try_start(st, now)
             if self.ref is not None:
                 self._control(st)
+                if self.follower.finished and not self.done_reported:
+                    self.counts["completed"] += 1
+                    self.done_reported = self._out.completed = True
+                    self._log(INFO, "reference done; holding its last sample")
             else:
                 self._send(st.ns, np.zeros(2))
         return self._flush()
@@ -307,6 +314,7 @@ class ControlSupervisor:
         self._control(st)
         if self.follower.finished:
             self.counts["completed"] += 1
+            self._out.completed = True
             self._log(INFO, f"reference done after {self.follower.index} ticks; holding the final state "
                       "(lock-step: simulated time stops)")
             self.ref, self.done = None, self.ref
@@ -333,6 +341,7 @@ class ControlSupervisor:
         self.follower = follower
         self.start_ns = st.ns - index * self.period_ns
         self.ref, self.fresh, self.stop_reason = ref, False, None
+        self.done_reported = False  # real time: the end of this reference not yet counted
         self.counts["started"] += 1
         self._out.started = index
         where = "its first point" if index == 0 else f"sample {index} (rejoined a moving arm)"
