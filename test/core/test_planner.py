@@ -19,7 +19,6 @@ from planner_toys import (
 
 from toc_ros.core.errors import InputError, PlanningError
 from toc_ros.core.planner import limit_usage, plan
-from toc_ros.core.planner.sampling import least_overshoot
 
 
 def torque_ratio(model, traj, lim):
@@ -125,8 +124,8 @@ def test_plan_through_singular_points_respects_limits(singular_plans):
     usage = torque_ratio(model, res.trajectory, VERTICAL_2R_LIMITS)
     assert usage["max_torque_ratio"] <= 1.001
     assert usage["saturated_fraction"] >= 0.98
-    # the integration itself (before s̈ is moved into [α, β] at the samples) is within limits
-    assert res.trajectory.meta["unprojected_max_torque_ratio"] <= 1.001
+    # the motion between the samples too (the torque inside every piece, 7 points each)
+    assert res.trajectory.meta["interior_max_torque_ratio"] <= 1.001
 
 
 def test_plan_through_singular_points_converges(singular_plans):
@@ -299,21 +298,3 @@ def test_five_bar_path_through_the_angle_wrap_respects_the_limits():
                        [-0.3839, -0.4341]])
     res = plan(model, grid_points=1000, sample_period=1e-4)
     assert torque_ratio(model, res.trajectory, model.config.limits)["max_torque_ratio"] <= 1.001
-
-
-def test_samples_above_the_mvc_take_the_least_overshoot():
-    rng = np.random.default_rng(3)
-    tmin, tmax = np.array([-10.0, -8.0]), np.array([12.0, 10.0])
-    a = rng.normal(size=(200, 2)) * np.array([[1e-3, 3.0]])  # joint 1 near a dynamic singularity
-    torque = rng.uniform(-12.0, 12.0, size=(200, 2))
-    u0 = rng.normal(size=200)
-    u = least_overshoot(u0, a, torque, tmin, tmax)
-
-    def worst(v):
-        tau = torque + a * (v - u0)[..., None] if np.ndim(v) == 1 else torque[:, None] + a[:, None] * (
-            v - u0[:, None])[..., None]
-        return np.max(np.maximum(tau / tmax, tau / tmin), axis=-1)
-
-    grid = u0[:, None] + np.linspace(-20.0, 20.0, 40001)  # a dense search, step 1e-3
-    assert np.all(worst(u) <= worst(grid).min(axis=1) + 1e-12)
-    assert np.all(worst(u) <= worst(u0) + 1e-12)

@@ -65,9 +65,8 @@ def test_samples_respect_the_limits_by_inverse_dynamics(model, base):
     usage = id_usage(model, base.trajectory, model.config.limits)
     assert usage["max_torque_ratio"] <= 1.001
     assert usage["saturated_fraction"] >= 0.98
-    # the integrated control itself, before the samples' s̈ is moved into [α, β], is already
-    # within 1e-3 (second order in the grid step; the projection only polishes)
-    assert base.trajectory.meta["unprojected_max_torque_ratio"] <= 1.001
+    # and between the samples: the torque inside every piece of the motion (7 points each)
+    assert base.trajectory.meta["interior_max_torque_ratio"] <= 1.001
 
 
 def test_samples_lie_on_the_path(model, base):

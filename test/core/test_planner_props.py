@@ -56,7 +56,7 @@ def test_random_paths_limits_saturation_and_toppra(path):
     usage = limit_usage(tr, LIMITS, torque=tau)
     assert usage["max_torque_ratio"] <= 1.001
     assert usage["saturated_fraction"] >= 0.97
-    assert tr.meta["unprojected_max_torque_ratio"] <= 1.01  # kinks of β inside a cell: O(h)
+    assert tr.meta["interior_max_torque_ratio"] <= 1.001  # between the samples too
     ref = plan(model, limits=LIMITS, grid_points=1600, method="toppra")
     assert res.motion_time == pytest.approx(ref.motion_time, rel=2e-3)
 

@@ -32,9 +32,11 @@ from ..errors import InputError
 from ..trajectory import Trajectory
 from .bounds import hold_check, limit_arrays, make_bounds
 from .grid import path_grid
-from .integrate import optimal_profile, pieces
-from .phase_plane import SwitchingPoint, singular_control, switching_points
-from .sampling import build_trajectory, sample_phase, time_law
+from .integrate import pieces
+from .motion import PathMotion
+from .phase_plane import SwitchingPoint, switching_points
+from .sampling import interior_usage, sample_motion
+from .solver import solve_ni
 from .trapezoid import TrapezoidInfo, equivalent_trapezoid, trapezoid
 
 __all__ = ["plan", "PlanResult", "PhaseData", "SwitchingPoint", "trapezoid", "equivalent_trapezoid",
@@ -42,7 +44,6 @@ __all__ = ["plan", "PlanResult", "PhaseData", "SwitchingPoint", "trapezoid", "eq
 
 log = logging.getLogger(__name__)
 METHODS = ("ni", "toppra")
-REFINE = 8  # sub-cells per cell around an MVC touch
 
 
 @dataclass(frozen=True)
@@ -122,10 +123,11 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     tmin, tmax = limit_arrays(limits, grid.a.shape[1])
     hold_check(grid.s, grid.c, tmin, tmax)
     if method == "ni":
-        s_nodes, h_nodes, fp_nodes, bounds, x_mvc, u_mvc, profile = _solve_ni(grid, tmin, tmax, friction)
-        cols = pieces(profile, s_nodes, h_nodes)
+        sol = solve_ni(grid, tmin, tmax, friction, sample_period)
+        profile, s_nodes, bounds, x_mvc = sol.profile, sol.s, sol.bounds, sol.x_mvc
+        motion = PathMotion.from_pieces(pieces(profile, s_nodes, sol.h), grid.length)
         x_nodes = profile.x
-        sw = switching_points(bounds, x_mvc, u_mvc, x_nodes, friction, fp_nodes,
+        sw = switching_points(bounds, x_mvc, sol.u_mvc, x_nodes, friction, sol.dtheta,
                               np.searchsorted(s_nodes, grid.s[grid.piece_nodes[1:-1]]))
         switches = tuple(profile.switches)
         extra = {"junctions": len(profile.junctions), "refined_touches": len(profile.touches)}
@@ -136,21 +138,21 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
         x_mvc = bounds.mvc()
         s_nodes = grid.s
         x_nodes, cols = solve_toppra(model, grid, tmin, tmax, friction)
+        motion = PathMotion.from_pieces(cols, grid.length, linear=False)
         sw, switches, extra = [], (), {}
-    t_start, _ = time_law(cols)
-    motion_time = float(t_start[-1])
-    t, s, sd, sdd = sample_phase(cols, t_start, sample_period, grid.length)
+    motion_time = motion.duration
+    inside = interior_usage(motion, grid, tmin, tmax, friction)
     meta = {"method": method, "grid_points": grid_points, "grid_intervals": grid.n_intervals,
             "motion_time_s": motion_time,
             "torque_min": tmin.tolist(), "torque_max": tmax.tolist(),
-            "friction_aware": friction is not None}
-    traj = build_trajectory(model, grid, t, s, sd, sdd, friction, meta,
-                            project=(tmin, tmax) if method == "ni" else None)
-    t_nodes = _node_times(cols, t_start, s_nodes)
+            "friction_aware": friction is not None,
+            "interior_max_torque_ratio": float(inside.max())}
+    traj = sample_motion(model, grid, motion, sample_period, friction, meta)
+    t_nodes = _node_times(motion, s_nodes)
     phase = PhaseData(s_nodes, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,
                       tuple(sw), switches)
     solve = time.perf_counter() - t0
-    result_meta = {"grid_time_s": grid_time, "pieces": len(cols[0]), **extra}
+    result_meta = {"grid_time_s": grid_time, "pieces": len(motion.s0), "motion": motion, **extra}
     log.debug("plan %s N=%d: T=%.5f s in %.2f ms", method, grid_points, motion_time, solve * 1e3)
     return PlanResult(traj, motion_time, phase, method, int(grid_points), solve - grid_time, result_meta)
 
@@ -170,82 +172,9 @@ def limit_usage(trajectory, limits, torque=None, rel_tol: float = 1e-3) -> dict:
             "saturated_fraction": float(np.mean(per_sample >= 1.0 - rel_tol))}
 
 
-def _solve_ni(grid, tmin, tmax, friction):
-    """Sweeps on the grid, then once more with the cells around MVC touches refined.
-
-    Where the profile touches the MVC (α -> β at an MVC node) the touch is resolved to the
-    node: at a corner of the MVC (the binding pair of joints changes, a spline knot, a
-    dynamic singularity) the true touch lies between nodes, and a profile through the node
-    can cross the MVC inside the cell. The four cells around each touch are split into
-    REFINE sub-cells (coefficients from the grid's interpolants, accurate to O(h⁴)) and the
-    sweeps are run again on the refined nodes. A zero of some a_i inside those cells (a
-    dynamic singularity) becomes a node itself, with a_i = 0 there, the MVC x* and the
-    profile's control from L'Hôpital (`singular_control`): at such a corner the node beside
-    s* lies above the profile through it, and the MVC's own control there (the other joint's
-    limit, a different one on each side of s*) is not the profile's, which would make the
-    trapezoidal steps ring around s*.
-    """
-    s, h, fp, a, b, c = grid.s, grid.h, grid.dtheta, grid.a, grid.b, grid.c
-    singular = {}
-    for attempt in range(2):
-        bounds = make_bounds(s, a, b, c, tmin, tmax, friction, fp)
-        x_mvc, u_mvc = bounds.mvc_and_control()
-        for j, u_star in singular.items():
-            if np.isfinite(x_mvc[j]):
-                u_mvc[j] = u_star
-        profile = optimal_profile(bounds, h, x_mvc, u_mvc, singular=singular.keys())
-        if not profile.touches or attempt:
-            return s, h, fp, bounds, x_mvc, u_mvc, profile
-        cells = np.array(sorted({k + d for k in profile.touches for d in (-2, -1, 0, 1)
-                                 if 0 <= k + d < len(h)}))
-        w = np.arange(1, REFINE) / REFINE
-        extra = (s[cells][:, None] + h[cells][:, None] * w).ravel()
-        z, joint, delta = _singular_zeros(grid, s, h, a, cells)
-        new = np.setdiff1d(z, s)  # a zero at a node already (or of both joints at once) is one node
-        near = np.abs(extra[:, None] - new).min(axis=1, initial=np.inf) < np.min(h[cells]) / (3 * REFINE)
-        extra = np.sort(np.concatenate([extra[~near], new]))
-        m = len(extra)
-        _, fp_e, _, a_e, b_e, c_e, _ = grid.evaluate(np.concatenate([extra, z - delta, z + delta]))
-        at = np.searchsorted(s, extra)
-        s = np.insert(s, at, extra)
-        fp, a, b, c = (np.insert(v, at, e[:m], axis=0) for v, e in ((fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
-        h = np.diff(s)
-        if len(z):
-            nodes = np.searchsorted(s, z)
-            a[nodes, joint] = 0.0
-            sides = [np.concatenate([e[m:], v[nodes]]) for e, v in ((fp_e, fp), (a_e, a), (b_e, b), (c_e, c))]
-            u_star = _singular_u(z, delta, joint, *sides, tmin, tmax, friction)
-            singular = dict(zip(nodes.tolist(), u_star.tolist()))
-
-
-def _singular_zeros(grid, s, h, a, cells):
-    """Zeros s* (k,) of the a_i (joints (k,)) on the grid's interpolant inside `cells` (sign
-    changes between the nodes, then a Newton step with the cell's mean slope), and δ (k,), half
-    a refined cell, for the slope there."""
-    k, i = np.nonzero((a[cells] * a[cells + 1] <= 0.0) & (a[cells] != a[cells + 1]))
-    if len(k) == 0:
-        return np.empty(0), np.empty(0, int), np.empty(0)
-    k = cells[k]
-    a0, a1 = a[k, i], a[k + 1, i]
-    slope = (a1 - a0) / h[k]
-    z = s[k] - a0 / slope
-    z = np.clip(z - grid.coefficients(z)[0][np.arange(len(z)), i] / slope, s[k], s[k + 1])
-    order = np.argsort(z)
-    return z[order], i[order], h[k][order] / (2 * REFINE)
-
-
-def _singular_u(z, delta, joint, fp, a, b, c, tmin, tmax, friction):
-    """The profile's control at the singular points z (k,) (`singular_control`); fp, a, b, c
-    (3k, n) at z - δ, z + δ and z (a_i = 0 there)."""
-    pts = np.concatenate([z - delta, z + delta, z])
-    bounds = make_bounds(pts, a, b, c, tmin, tmax, friction, fp)
-    x_star = bounds.mvc()[2 * len(z):]
-    return singular_control(bounds, joint, x_star)
-
-
-def _node_times(cols, t_start, s_nodes):
+def _node_times(motion, s_nodes):
     """Time at each grid node from the piece start times (pieces start at nodes or inside)."""
-    s0 = cols[0]
+    s0, t_start = motion.s0, motion.t0
     idx = np.searchsorted(s0, s_nodes, side="left")
     idx = np.clip(idx, 0, len(s0))
     t = np.empty(len(s_nodes))

@@ -86,6 +86,24 @@ class PathGrid:
         tip = q[:, n:] if self.tip is not None else None
         return (q[:, :n], *np.split(c, 5, axis=1), tip)
 
+    def position(self, s):
+        """θ, dθ/ds, d²θ/ds² at arc lengths s (m,), each (m, n), and the tip with its two
+        derivatives (each (m, 2)) or None: the quintic Hermite interpolant of `evaluate` and
+        its exact derivatives, so that θ̇ = θ′ṡ and θ̈ = θ′s̈ + θ″ṡ² are the time derivatives
+        of the sampled θ (at the nodes θ′ = f′ and θ″ = f″)."""
+        k, w = self.locate(s)
+        quintic = self._polynomials()[0][k]  # (m, 6, ·)
+        one, zero = np.ones_like(w), np.zeros_like(w)
+        powers = np.stack([one, w, w * w, w**3, w**4, w**5], axis=1)
+        d1 = np.stack([zero, one, 2 * w, 3 * w * w, 4 * w**3, 5 * w**4], axis=1)
+        d2 = np.stack([zero, zero, 2 * one, 6 * w, 12 * w * w, 20 * w**3], axis=1)
+        h = self.h[k][:, None]
+        q, q1, q2 = (np.einsum("mij,mi->mj", quintic, p) for p in (powers, d1, d2))
+        q1, q2 = q1 / h, q2 / (h * h)
+        n = self.theta.shape[1]
+        tip = (q[:, n:], q1[:, n:], q2[:, n:]) if self.tip is not None else None
+        return q[:, :n], q1[:, :n], q2[:, :n], tip
+
     def joint(self, s):
         """θ, f′, f″ at arc lengths s (m,); see `evaluate`."""
         return self.evaluate(s)[:3]

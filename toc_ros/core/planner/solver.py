@@ -1,0 +1,244 @@
+"""The phase-plane solver behind `plan(method="ni")`: the nodes, the sweeps, the refinements.
+
+`solve_ni(grid, tmin, tmax, friction)` follows the limits from the grid to the profile:
+
+1. the nodes: the grid's, and with friction a pair of nodes COULOMB_GAP apart at each zero
+   of a joint's velocity θ′_i(s) (where the Coulomb term of eq. 19-20 jumps, a
+   discontinuity of the MVC), so that the cell that holds the jump is too short for any
+   sample to fall inside it and each side of the jump has a node with its own friction;
+2. the bounds at the nodes (`bounds.make_bounds`) and the MVC with its control;
+3. the sweeps (`integrate.optimal_profile`);
+4. around the MVC touches of that profile, the cells refined REFINE x (dynamic
+   singularities inside them made nodes, with the L'Hôpital control `singular_control`),
+   and the sweeps again.
+
+The result is an `NISolution`: the nodes with their bounds, the MVC and the profile, from
+which `integrate.pieces` makes the pieces of the motion (`motion.PathMotion`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bounds import Bounds, friction_terms, make_bounds
+from .integrate import Profile, optimal_profile, pieces
+from .motion import PathMotion
+from .phase_plane import singular_control
+from .sampling import interior_torque
+
+REFINE = 8  # sub-cells per cell around an MVC touch
+COULOMB_GAP = 2e-9  # m, relative to the path length: the cell around a Coulomb jump
+BAND_MARGIN = 1.05  # the band around a Coulomb jump, in sample periods at the profile's speed
+TIGHTEN_ROUNDS = 3  # re-solves with the limits moved in where a piece's inside exceeds them
+TIGHTEN_TOL = 1e-4  # relative excess inside a piece that is let stand
+TIGHTEN_GAIN = 1.5  # the limits at a piece's nodes move in by this times the excess inside it
+
+
+@dataclass(frozen=True)
+class NISolution:
+    """The solver's nodes (m,) and what it found there: s, cell lengths h (m-1,), f′ (m, n)
+    (the velocity's sign at the Coulomb pairs), the bounds, the MVC x_mvc and its control
+    u_mvc, and the profile."""
+
+    s: np.ndarray
+    h: np.ndarray
+    dtheta: np.ndarray
+    bounds: Bounds
+    x_mvc: np.ndarray
+    u_mvc: np.ndarray
+    profile: Profile
+
+
+def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None) -> NISolution:
+    """The time-optimal profile on the grid under the limits (see the module docstring).
+
+    sample_period: s, the clock the motion is published on. With friction, the motion keeps
+    the limits for both directions of a joint's friction for BAND_MARGIN x one period either
+    side of each zero of that joint's velocity (`static_band`); None: no band.
+    """
+    s, fp, a, b, c = grid.s, grid.dtheta, grid.a, grid.b, grid.c
+    band = None
+    if friction is not None:
+        s, fp, a, b, c, z, joint = _coulomb_nodes(grid)
+        if sample_period is not None and len(z):
+            sol = _sweeps(grid, s, np.diff(s), fp, a, b, c, tmin, tmax, friction)
+            half = BAND_MARGIN * sample_period * np.sqrt(np.interp(z, sol.s, np.maximum(sol.profile.x, 0.0)))
+            band = (z - half, z + half, joint)
+            edges = np.setdiff1d(np.clip(np.concatenate([z - half, z + half]), 0.0, grid.length), s)
+            if len(edges):
+                _, fp_e, _, a_e, b_e, c_e, _ = grid.evaluate(edges)
+                at = np.searchsorted(s, edges)
+                s, fp, a, b, c = (np.insert(v, at, e, axis=0)
+                                  for v, e in ((s, edges), (fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
+    cuts = []
+    sol = _sweeps(grid, s, np.diff(s), fp, a, b, c, tmin, tmax, friction, band)
+    for _ in range(TIGHTEN_ROUNDS):
+        cut = _interior_excess(sol, grid, tmin, tmax, friction)
+        if cut is None:
+            break
+        cuts.append(cut)
+        sol = _sweeps(grid, s, np.diff(s), fp, a, b, c, tmin, tmax, friction, band, cuts)
+    return sol
+
+
+def _interior_excess(sol, grid, tmin, tmax, friction):
+    """The pieces of the profile whose torque inside (`sampling.interior_torque`) is beyond a
+    limit by more than TIGHTEN_TOL: (lo, hi, up, down), their ends (k,) and the excess (k, n)
+    above τ_max and below τ_min (N m, 0 where within); None if there are none."""
+    motion = PathMotion.from_pieces(pieces(sol.profile, sol.s, sol.h), grid.length)
+    tau = interior_torque(motion, grid, friction)  # (P, k, n)
+    up = np.maximum(np.max(tau - tmax, axis=1), 0.0)
+    down = np.maximum(np.max(tmin - tau, axis=1), 0.0)
+    bad = np.nonzero(np.any((up > TIGHTEN_TOL * tmax) | (down > -TIGHTEN_TOL * tmin), axis=1))[0]
+    if len(bad) == 0:
+        return None
+    lo = motion.s0[bad]
+    return lo, lo + motion.ell[bad], up[bad], down[bad]
+
+
+def _tighten(bounds, cuts):
+    """`bounds` with the limits at the nodes of each cut piece moved in by TIGHTEN_GAIN x the
+    excess inside it (the largest over the pieces a node belongs to, summed over rounds)."""
+    if not cuts:
+        return bounds
+    tmin, tmax = np.array(bounds.tmin, float), np.array(bounds.tmax, float)
+    for lo, hi, up, down in cuts:
+        du, dd = np.zeros_like(tmax), np.zeros_like(tmin)
+        for k in range(len(lo)):
+            nodes = (bounds.s >= lo[k]) & (bounds.s <= hi[k])
+            du[nodes] = np.maximum(du[nodes], up[k])
+            dd[nodes] = np.maximum(dd[nodes], down[k])
+        tmax -= TIGHTEN_GAIN * du
+        tmin += TIGHTEN_GAIN * dd
+    return Bounds(bounds.s, bounds.a, bounds.b, bounds.c, bounds.d, tmin, tmax)
+
+
+def static_band(bounds, fp, band, friction):
+    """`bounds` with joint i held to the limits for both directions of its Coulomb friction at
+    the nodes inside each band (lo, hi, i): tmin - off_neg <= a u + b x + d y + c_rigid <=
+    tmax - off_pos, with d y the node's own viscous term.
+
+    Where a joint's velocity changes sign the torque of its friction jumps, and a controller
+    (or a user differentiating the positions) at the sample period sees the accelerations of
+    both sides within one period of the jump, each with the friction of the sample's own
+    direction; inside the band either direction is within the limits."""
+    if band is None or len(band[0]) == 0:
+        return bounds
+    c, tmin, tmax = bounds.c.copy(), np.array(bounds.tmin, float), np.array(bounds.tmax, float)
+    off, _ = friction_terms(friction, fp)
+    for lo, hi, i in zip(*band):
+        nodes = (bounds.s >= lo) & (bounds.s <= hi)
+        c[nodes, i] -= off[nodes, i]
+        tmax[nodes, i] -= friction.offset_pos[i]
+        tmin[nodes, i] -= friction.offset_neg[i]
+    return Bounds(bounds.s, bounds.a, bounds.b, c, bounds.d, tmin, tmax)
+
+
+def _coulomb_nodes(grid):
+    """The grid's nodes with a pair z ∓ gap/2 at each zero z of some θ′_i(s) inside a cell (the
+    quintic interpolant's derivative, which is the sign of the sampled velocity), and f′, a, b,
+    c there; f′_i at the pair is the quintic's, so each side carries its own direction."""
+    s, fp = grid.s, grid.dtheta
+    k, i = np.nonzero(np.sign(fp[:-1]) * np.sign(fp[1:]) < 0)
+    arrays = (grid.s, grid.dtheta, grid.a, grid.b, grid.c)
+    if len(k) == 0:
+        return (*arrays, np.empty(0), np.empty(0, int))
+    z = s[k] + grid.h[k] * fp[k, i] / (fp[k, i] - fp[k + 1, i])
+    rows = np.arange(len(k))
+    for _ in range(30):  # Newton on θ′_i of the quintic, kept inside the cell
+        _, d1, d2, _ = grid.position(z)
+        step = d1[rows, i] / np.where(d2[rows, i] != 0.0, d2[rows, i], 1.0)
+        z = np.clip(z - step, s[k], s[k + 1])
+        if np.all(np.abs(step) <= 1e-15 * grid.length):
+            break
+    half = 0.5 * COULOMB_GAP * grid.length
+    keep = (z - half > s[k] + half) & (z + half < s[k + 1] - half)
+    z, i = z[keep], i[keep]
+    order = np.argsort(z)
+    z, i = z[order], i[order]
+    pts = np.column_stack([z - half, z + half]).ravel()
+    _, fp_e, _, a_e, b_e, c_e, _ = grid.evaluate(pts)
+    d1 = grid.position(pts)[1]
+    j = np.repeat(i, 2)
+    fp_e[np.arange(len(pts)), j] = d1[np.arange(len(pts)), j]
+    at = np.searchsorted(s, pts)
+    out = tuple(np.insert(v, at, e, axis=0) for v, e in zip(arrays, (pts, fp_e, a_e, b_e, c_e)))
+    return (*out, z, i)
+
+
+def _sweeps(grid, s, h, fp, a, b, c, tmin, tmax, friction, band=None, cuts=()):
+    """Sweeps on the nodes s, then once more with the cells around MVC touches refined.
+
+    Where the profile touches the MVC (α -> β at an MVC node) the touch is resolved to the
+    node: at a corner of the MVC (the binding pair of joints changes, a spline knot, a
+    dynamic singularity) the true touch lies between nodes, and a profile through the node
+    can cross the MVC inside the cell. The four cells around each touch are split into
+    REFINE sub-cells (coefficients from the grid's interpolants, accurate to O(h⁴)) and the
+    sweeps are run again on the refined nodes. A zero of some a_i inside those cells (a
+    dynamic singularity) becomes a node itself, with a_i = 0 there, the MVC x* and the
+    profile's control from L'Hôpital (`singular_control`): at such a corner the node beside
+    s* lies above the profile through it, and the MVC's own control there (the other joint's
+    limit, a different one on each side of s*) is not the profile's, which would make the
+    trapezoidal steps ring around s*.
+    """
+    singular = {}
+    for attempt in range(2):
+        bounds = make_bounds(s, a, b, c, tmin, tmax, friction, fp)
+        bounds = _tighten(static_band(bounds, fp, band, friction), cuts)
+        x_mvc, u_mvc = bounds.mvc_and_control()
+        for j, u_star in singular.items():
+            if np.isfinite(x_mvc[j]):
+                u_mvc[j] = u_star
+        profile = optimal_profile(bounds, h, x_mvc, u_mvc, singular=singular.keys())
+        if not profile.touches or attempt:
+            return NISolution(s, h, fp, bounds, x_mvc, u_mvc, profile)
+        gap = 2.0 * COULOMB_GAP * grid.length  # the cells of the Coulomb pairs stay as they are
+        cells = np.array(sorted({k + d for k in profile.touches for d in (-2, -1, 0, 1)
+                                 if 0 <= k + d < len(h) and h[k + d] > gap}), int)
+        if len(cells) == 0:
+            return NISolution(s, h, fp, bounds, x_mvc, u_mvc, profile)
+        w = np.arange(1, REFINE) / REFINE
+        extra = (s[cells][:, None] + h[cells][:, None] * w).ravel()
+        z, joint, delta = _singular_zeros(grid, s, h, a, cells)
+        new = np.setdiff1d(z, s)  # a zero at a node already (or of both joints at once) is one node
+        near = np.abs(extra[:, None] - new).min(axis=1, initial=np.inf) < np.min(h[cells]) / (3 * REFINE)
+        extra = np.sort(np.concatenate([extra[~near], new]))
+        m = len(extra)
+        _, fp_e, _, a_e, b_e, c_e, _ = grid.evaluate(np.concatenate([extra, z - delta, z + delta]))
+        at = np.searchsorted(s, extra)
+        s = np.insert(s, at, extra)
+        fp, a, b, c = (np.insert(v, at, e[:m], axis=0) for v, e in ((fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
+        h = np.diff(s)
+        if len(z):
+            nodes = np.searchsorted(s, z)
+            a[nodes, joint] = 0.0
+            sides = [np.concatenate([e[m:], v[nodes]]) for e, v in ((fp_e, fp), (a_e, a), (b_e, b), (c_e, c))]
+            u_star = _singular_u(z, delta, joint, *sides, tmin, tmax, friction)
+            singular = dict(zip(nodes.tolist(), u_star.tolist()))
+
+
+def _singular_zeros(grid, s, h, a, cells):
+    """Zeros s* (k,) of the a_i (joints (k,)) on the grid's interpolant inside `cells` (sign
+    changes between the nodes, then a Newton step with the cell's mean slope), and δ (k,), half
+    a refined cell, for the slope there."""
+    k, i = np.nonzero((a[cells] * a[cells + 1] <= 0.0) & (a[cells] != a[cells + 1]))
+    if len(k) == 0:
+        return np.empty(0), np.empty(0, int), np.empty(0)
+    k = cells[k]
+    a0, a1 = a[k, i], a[k + 1, i]
+    slope = (a1 - a0) / h[k]
+    z = s[k] - a0 / slope
+    z = np.clip(z - grid.coefficients(z)[0][np.arange(len(z)), i] / slope, s[k], s[k + 1])
+    order = np.argsort(z)
+    return z[order], i[order], h[k][order] / (2 * REFINE)
+
+
+def _singular_u(z, delta, joint, fp, a, b, c, tmin, tmax, friction):
+    """The profile's control at the singular points z (k,) (`singular_control`); fp, a, b, c
+    (3k, n) at z - δ, z + δ and z (a_i = 0 there)."""
+    pts = np.concatenate([z - delta, z + delta, z])
+    bounds = make_bounds(pts, a, b, c, tmin, tmax, friction, fp)
+    x_star = bounds.mvc()[2 * len(z):]
+    return singular_control(bounds, joint, x_star)
