@@ -28,6 +28,21 @@ def test_plan_json(capsys, model):
     assert max(out["max_abs_torque_nm"]) <= 10.0 * 1.001
     assert all({"s", "kind"} <= set(p) for p in out["switching_points"])
     assert {p["kind"] for p in out["switching_points"]} <= {"tangent", "discontinuity", "singular"}
+    names = set(model.arm.joint_names)
+    assert {p["joint"] for p in out["switching_points"] if p["joint"] is not None} <= names
+
+
+def test_plan_csv_has_full_precision(capsys, tmp_path, model):
+    """The CSV's positions round-trip to the trajectory's floats (17 significant digits)."""
+    from toc_ros.core.planner import plan
+
+    run_json(capsys, ["plan", "--json", "--grid", "500", "--csv", str(tmp_path / "p.csv")])
+    with open(tmp_path / "p.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    name = model.arm.joint_names[0]
+    theta = [float(r[f"{name}_theta_rad"]) for r in rows]
+    ref = plan(model, grid_points=500).trajectory.theta[:, 0]
+    assert theta == ref.tolist()
 
 
 def test_plan_limits_method_and_csv(capsys, tmp_path):

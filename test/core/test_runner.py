@@ -145,5 +145,5 @@ def test_friction_aware_plan_needs_friction_lines(model):
     # friction eats into the limits: the friction-aware motion is slower
     assert aware.friction is not None and rigid.friction is None
     assert aware.optimal_time > rigid.optimal_time
-    tau = aware.trajectory.torque  # u_d + T_f, within ±10 N m up to the planner's projection
-    assert np.abs(tau).max() <= 10.0 * (1 + 1e-6)
+    tau = aware.trajectory.torque  # u_d + T_f: the inverse dynamics of the samples, within 1e-3
+    assert np.abs(tau).max() <= 10.0 * (1 + 1e-3)

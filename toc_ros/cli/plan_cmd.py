@@ -92,7 +92,7 @@ def summary(model, limits, friction, result) -> dict:
         "sample_period_s": traj.sample_period,
         "friction_aware": friction is not None,
         **usage,
-        "switching_points": [p.to_dict() for p in result.phase.switching_points],
+        "switching_points": [p.to_dict(traj.joint_names) for p in result.phase.switching_points],
         "switches": [{"s": s, "kind": k} for s, k in result.phase.switches],
     }
     if friction is not None:
@@ -117,7 +117,7 @@ def write_csv(traj, out: str) -> None:
     if traj.tip is not None:
         cols["tip_x_m"], cols["tip_y_m"] = traj.tip[:, 0], traj.tip[:, 1]
         cols["tip_speed_m_s"] = traj.tip_speed
-    write_columns(out, cols)
+    write_columns(out, cols, fmt=".17g")  # full precision: the positions can be differentiated
 
 
 def run(args) -> int:

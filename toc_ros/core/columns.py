@@ -5,10 +5,10 @@ from __future__ import annotations
 import csv
 
 
-def write_columns(path, columns: dict) -> None:
-    """Write equal-length columns {name: sequence} to `path`."""
+def write_columns(path, columns: dict, fmt: str = ".9g") -> None:
+    """Write equal-length columns {name: sequence} to `path` (each value formatted with `fmt`)."""
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(columns)
         for row in zip(*columns.values()):
-            w.writerow([f"{v:.9g}" for v in row])
+            w.writerow([format(v, fmt) for v in row])

@@ -77,6 +77,13 @@ class PlanResult:
     solve_time_s: float
     meta: dict = field(default_factory=dict)
 
+    def sample(self, model, sample_period: float) -> Trajectory:
+        """The plan's motion (`meta["motion"]`, the one s(t)) on the clock `sample_period` (s),
+        e.g. 1e-5 to look between the 1 kHz samples; `model` is the planned one."""
+        grid = path_grid(model, self.grid_points)
+        return sample_motion(model, grid, self.meta["motion"], sample_period, self.meta.get("friction"),
+                             dict(self.trajectory.meta))
+
 
 def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, friction=None,
          sample_period: float = 1e-3) -> PlanResult:
@@ -152,7 +159,8 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     phase = PhaseData(s_nodes, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,
                       tuple(sw), switches)
     solve = time.perf_counter() - t0
-    result_meta = {"grid_time_s": grid_time, "pieces": len(motion.s0), "motion": motion, **extra}
+    result_meta = {"grid_time_s": grid_time, "pieces": len(motion.s0), "motion": motion,
+                   "friction": friction, **extra}
     log.debug("plan %s N=%d: T=%.5f s in %.2f ms", method, grid_points, motion_time, solve * 1e3)
     return PlanResult(traj, motion_time, phase, method, int(grid_points), solve - grid_time, result_meta)
 

@@ -34,8 +34,12 @@ class SwitchingPoint:
     joint: int | None   # the joint whose a_i vanishes (singular) or whose f′ changes sign
     on_profile: bool    # the optimal profile touches the MVC here
 
-    def to_dict(self) -> dict:
-        return {"s": self.s, "s_dot": self.s_dot, "kind": self.kind, "joint": self.joint,
+    def to_dict(self, joint_names=None) -> dict:
+        """JSON form; `joint` is the joint's name from `joint_names` when given, else its index."""
+        joint = self.joint
+        if joint is not None and joint_names is not None:
+            joint = joint_names[joint]
+        return {"s": self.s, "s_dot": self.s_dot, "kind": self.kind, "joint": joint,
                 "on_profile": self.on_profile}
 
 
