@@ -129,12 +129,11 @@ def test_positions_keep_the_limits_default_path(model, friction, limit, aware):
     assert np.quantile(err, 0.99) < 1e-3
 
 
-# Paths 10 and 16 of the seed have two dynamic singularities a few mm apart (a_i = 0 twice
-# within four cells); there the motion between the nodes exceeds the limits by 3 % and 9 %
-# (at 1 kHz and at 100 kHz alike, so not a differencing artefact) while the planner's own
-# interior check, on the grid's interpolated coefficients, sees 1.0008 and 1.0001: open.
-KNOWN = {10: 1.04, 16: 1.09}
-FINE = (0, 2, 3, 5)  # the paths also checked at 100 kHz (the Lagrangian at 100 kHz costs ~2 s each)
+# the paths also checked at 100 kHz (the Lagrangian at 100 kHz costs ~2 s each): of the
+# seed's, 14 is the worst at 100 kHz (friction, near rest), 10 has a Coulomb jump next to
+# two dynamic singularities, 16 bends sharply in joint space between two singular points
+# (where the grid's interpolated coefficients drift from the dynamics of the interpolated θ)
+FINE = (10, 14, 16)
 
 
 def test_positions_keep_the_limits_random_paths(friction):
@@ -142,7 +141,7 @@ def test_positions_keep_the_limits_random_paths(friction):
         limit, fr = (10.0, 30.0)[i % 2], friction if i % 4 >= 2 else None
         lim = sym(m, limit)
         res = plan(m, limits=lim, friction=fr)
-        assert worst_ratio(m, res.trajectory, lim, 1e-3, fr) <= KNOWN.get(i, TOL), i
+        assert worst_ratio(m, res.trajectory, lim, 1e-3, fr) <= TOL, i
         if i in FINE:
             assert worst_ratio(m, res.sample(m, 1e-5), lim, 1e-5, fr) <= TOL, i
 

@@ -130,7 +130,7 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     tmin, tmax = limit_arrays(limits, grid.a.shape[1])
     hold_check(grid.s, grid.c, tmin, tmax)
     if method == "ni":
-        sol = solve_ni(grid, tmin, tmax, friction, sample_period)
+        sol = solve_ni(grid, tmin, tmax, friction, sample_period, model.arm)
         profile, s_nodes, bounds, x_mvc = sol.profile, sol.s, sol.bounds, sol.x_mvc
         motion = PathMotion.from_pieces(pieces(profile, s_nodes, sol.h), grid.length)
         x_nodes = profile.x
@@ -148,7 +148,7 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
         motion = PathMotion.from_pieces(cols, grid.length, linear=False)
         sw, switches, extra = [], (), {}
     motion_time = motion.duration
-    inside = interior_usage(motion, grid, tmin, tmax, friction)
+    inside = interior_usage(motion, grid, model.arm, tmin, tmax, friction)
     meta = {"method": method, "grid_points": grid_points, "grid_intervals": grid.n_intervals,
             "motion_time_s": motion_time,
             "torque_min": tmin.tolist(), "torque_max": tmax.tolist(),

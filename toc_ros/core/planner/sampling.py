@@ -20,7 +20,6 @@ import numpy as np
 
 from ..config import check_samples
 from ..trajectory import Trajectory
-from .bounds import make_bounds
 
 INTERIOR = np.array([0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875])  # fractions of each piece
 
@@ -58,24 +57,27 @@ def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None) -> Tr
                       tip_speed=sd.copy() if tip is not None else None, joint_names=names, meta=meta)
 
 
-def interior_torque(motion, grid, friction=None, w=INTERIOR):
+def interior_torque(motion, grid, arm, friction=None, w=INTERIOR):
     """Torque (P, k, n) inside each piece of `motion`, at the fractions w (k,) of its length.
 
-    τ = a u + b x + c (+ the friction at the state's own direction), with a, b, c from the
-    grid's interpolants (O(h⁴) from the path's) and (x, u) of the motion at those points.
+    The arm's inverse dynamics of the motion there, as the samples have it (θ from the
+    grid's quintic, θ̇ = θ′ṡ, θ̈ = θ′s̈ + θ″ṡ², plus the friction at θ̇): where the grid's
+    interpolated a, b, c drift from the dynamics of the interpolated θ (a path that bends
+    sharply in joint space between two nodes) this is what the samples will show.
     """
     s, x, u = motion.piece_states(w)
     P, k = s.shape
     s, x, u = s.ravel(), x.ravel(), u.ravel()
-    a, b, c = grid.coefficients(s)
-    fp = grid.position(s)[1]
-    zero = np.zeros(a.shape[1])
-    bounds = make_bounds(s, a, b, c, zero, zero, friction, fp, s_dot=np.sqrt(x))
-    tau = bounds.a * u[:, None] + bounds.b * x[:, None] + bounds.d * np.sqrt(x)[:, None] + bounds.c
+    theta, d1, d2, _ = grid.position(s)
+    y = np.sqrt(x)[:, None]
+    qd = d1 * y
+    tau = np.asarray(arm.inverse_dynamics(theta, qd, d1 * u[:, None] + d2 * x[:, None]), float)
+    if friction is not None:
+        tau = tau + friction.torque(qd)
     return tau.reshape(P, k, -1)
 
 
-def interior_usage(motion, grid, tmin, tmax, friction=None, w=INTERIOR):
+def interior_usage(motion, grid, arm, tmin, tmax, friction=None, w=INTERIOR):
     """Worst |τ|/limit (P,) inside each piece of `motion` (see `interior_torque`)."""
-    tau = interior_torque(motion, grid, friction, w)
+    tau = interior_torque(motion, grid, arm, friction, w)
     return np.maximum(tau / tmax, tau / tmin).max(axis=(1, 2))

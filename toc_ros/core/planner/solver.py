@@ -51,12 +51,14 @@ class NISolution:
     profile: Profile
 
 
-def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None) -> NISolution:
+def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None, arm=None) -> NISolution:
     """The time-optimal profile on the grid under the limits (see the module docstring).
 
     sample_period: s, the clock the motion is published on. With friction, the motion keeps
     the limits for both directions of a joint's friction for BAND_MARGIN x one period either
     side of each zero of that joint's velocity (`static_band`); None: no band.
+    arm: the arm's `inverse_dynamics`, for the torque inside the pieces (`_interior_excess`);
+    None: no tightening.
     """
     s, fp, a, b, c = grid.s, grid.dtheta, grid.a, grid.b, grid.c
     band = None
@@ -74,8 +76,8 @@ def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None) -> 
                                   for v, e in ((s, edges), (fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
     cuts = []
     sol = _sweeps(grid, s, np.diff(s), fp, a, b, c, tmin, tmax, friction, band)
-    for _ in range(TIGHTEN_ROUNDS):
-        cut = _interior_excess(sol, grid, tmin, tmax, friction)
+    for _ in range(TIGHTEN_ROUNDS if arm is not None else 0):
+        cut = _interior_excess(sol, grid, arm, tmin, tmax, friction)
         if cut is None:
             break
         cuts.append(cut)
@@ -83,12 +85,12 @@ def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None) -> 
     return sol
 
 
-def _interior_excess(sol, grid, tmin, tmax, friction):
+def _interior_excess(sol, grid, arm, tmin, tmax, friction):
     """The pieces of the profile whose torque inside (`sampling.interior_torque`) is beyond a
     limit by more than TIGHTEN_TOL: (lo, hi, up, down), their ends (k,) and the excess (k, n)
     above τ_max and below τ_min (N m, 0 where within); None if there are none."""
     motion = PathMotion.from_pieces(pieces(sol.profile, sol.s, sol.h), grid.length)
-    tau = interior_torque(motion, grid, friction)  # (P, k, n)
+    tau = interior_torque(motion, grid, arm, friction)  # (P, k, n)
     up = np.maximum(np.max(tau - tmax, axis=1), 0.0)
     down = np.maximum(np.max(tmin - tau, axis=1), 0.0)
     bad = np.nonzero(np.any((up > TIGHTEN_TOL * tmax) | (down > -TIGHTEN_TOL * tmin), axis=1))[0]
