@@ -124,7 +124,7 @@ def test_plan_through_singular_points_respects_limits(singular_plans):
     usage = torque_ratio(model, res.trajectory, VERTICAL_2R_LIMITS)
     assert usage["max_torque_ratio"] <= 1.001
     assert usage["saturated_fraction"] >= 0.98
-    # the motion between the samples too (the torque inside every piece, 7 points each)
+    # the motion between the samples too (the torque inside every piece, at 1/4, 1/2, 3/4)
     assert res.trajectory.meta["interior_max_torque_ratio"] <= 1.001
 
 

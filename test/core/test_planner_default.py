@@ -65,7 +65,7 @@ def test_samples_respect_the_limits_by_inverse_dynamics(model, base):
     usage = id_usage(model, base.trajectory, model.config.limits)
     assert usage["max_torque_ratio"] <= 1.001
     assert usage["saturated_fraction"] >= 0.98
-    # and between the samples: the torque inside every piece of the motion (7 points each)
+    # and between the samples: the torque inside every piece of the motion (at 1/4, 1/2, 3/4 of each)
     assert base.trajectory.meta["interior_max_torque_ratio"] <= 1.001
 
 

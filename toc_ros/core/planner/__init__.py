@@ -137,7 +137,9 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
         sw = switching_points(bounds, x_mvc, sol.u_mvc, x_nodes, friction, sol.dtheta,
                               np.searchsorted(s_nodes, grid.s[grid.piece_nodes[1:-1]]))
         switches = tuple(profile.switches)
-        extra = {"junctions": len(profile.junctions), "refined_touches": len(profile.touches)}
+        extra = {"junctions": len(profile.junctions), "refined_touches": len(profile.touches),
+                 "tightened_cells": sol.tightened_cells}
+        inside = sol.interior_max_torque_ratio
     else:
         from .toppra_backend import solve_toppra
 
@@ -147,13 +149,13 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
         x_nodes, cols = solve_toppra(model, grid, tmin, tmax, friction)
         motion = PathMotion.from_pieces(cols, grid.length, linear=False)
         sw, switches, extra = [], (), {}
+        inside = float(interior_usage(motion, grid, model.arm, tmin, tmax, friction).max())
     motion_time = motion.duration
-    inside = interior_usage(motion, grid, model.arm, tmin, tmax, friction)
     meta = {"method": method, "grid_points": grid_points, "grid_intervals": grid.n_intervals,
             "motion_time_s": motion_time,
             "torque_min": tmin.tolist(), "torque_max": tmax.tolist(),
             "friction_aware": friction is not None,
-            "interior_max_torque_ratio": float(inside.max())}
+            "interior_max_torque_ratio": inside}
     traj = sample_motion(model, grid, motion, sample_period, friction, meta)
     t_nodes = _node_times(motion, s_nodes)
     phase = PhaseData(s_nodes, np.sqrt(np.maximum(x_nodes, 0.0)), np.sqrt(x_mvc), t_nodes,

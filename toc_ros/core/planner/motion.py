@@ -111,13 +111,15 @@ class PathMotion:
         s[done], sd[done], sdd[done] = self.length, 0.0, 0.0
         return s, sd, sdd
 
-    def piece_states(self, w):
-        """(s, x, u) at the fractions w (k,) of every piece: arrays (P, k)."""
-        w = np.asarray(w, float)[None, :]
-        sig = self.ell[:, None] * w
-        du = (self.u_right - self.u_left)[:, None]
-        x = self.x0[:, None] + 2.0 * self.u_left[:, None] * sig + du * sig * w
-        return self.s0[:, None] + sig, np.maximum(x, 0.0), self.u_left[:, None] + du * w
+    def state_at(self, s):
+        """(x, u) = (ṡ², s̈) of the motion where it passes the arc lengths s (any shape)."""
+        s = np.asarray(s, float)
+        p = np.clip(np.searchsorted(self.s0, s, side="right") - 1, 0, len(self.s0) - 1)
+        sig = np.clip(s - self.s0[p], 0.0, self.ell[p])
+        du = (self.u_right - self.u_left)[p]
+        w = sig / self.ell[p]
+        x = self.x0[p] + 2.0 * self.u_left[p] * sig + du * sig * w
+        return np.maximum(x, 0.0), self.u_left[p] + du * w
 
 
 def _durations(s0, ell, x0, x1, uL, uR):

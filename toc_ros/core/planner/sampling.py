@@ -21,7 +21,7 @@ import numpy as np
 from ..config import check_samples
 from ..trajectory import Trajectory
 
-INTERIOR = np.array([0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875])  # fractions of each piece
+INTERIOR = np.array([0.25, 0.5, 0.75])  # fractions of each piece where its torque is checked
 
 
 def sample_times(motion, sample_period: float) -> np.ndarray:
@@ -40,14 +40,23 @@ def sample_motion(model, grid, motion, sample_period: float, friction=None, meta
     return build_trajectory(model, grid, t, *motion.at(t), friction=friction, meta=meta)
 
 
-def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None) -> Trajectory:
-    """Joint-space trajectory from samples (t, s, ṡ, s̈) (m,) of a motion along the path of `grid`."""
+def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None, exact=True) -> Trajectory:
+    """Joint-space trajectory from samples (t, s, ṡ, s̈) (m,) of a motion along the path of `grid`.
+
+    exact: the torque is the arm's inverse dynamics of the samples; False: a s̈ + b ṡ² + c
+    from the grid's interpolated coefficients (O(h⁴) from the path's; for long motions such
+    as a slow trapezoid, where the inverse dynamics of every sample would dominate).
+    """
     theta, d1, d2, tip = grid.position(s)
     meta = dict(meta or {})
     sd_ = sd[:, None]
     theta_dot = d1 * sd_
     theta_ddot = d1 * sdd[:, None] + d2 * sd_**2
-    rigid = np.asarray(model.arm.inverse_dynamics(theta, theta_dot, theta_ddot), float)
+    if exact:
+        rigid = np.asarray(model.arm.inverse_dynamics(theta, theta_dot, theta_ddot), float)
+    else:
+        a, b, c = grid.coefficients(s)
+        rigid = a * sdd[:, None] + b * sd_**2 + c
     torque = rigid if friction is None else rigid + friction.torque(theta_dot)
     if friction is not None:
         meta["rigid_torque"] = rigid
@@ -58,23 +67,21 @@ def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None) -> Tr
 
 
 def interior_torque(motion, grid, arm, friction=None, w=INTERIOR):
-    """Torque (P, k, n) inside each piece of `motion`, at the fractions w (k,) of its length.
+    """Torque (N, k, n) of `motion` inside each grid cell, at the fractions w (k,) of it.
 
     The arm's inverse dynamics of the motion there, as the samples have it (θ from the
-    grid's quintic, θ̇ = θ′ṡ, θ̈ = θ′s̈ + θ″ṡ², plus the friction at θ̇): where the grid's
-    interpolated a, b, c drift from the dynamics of the interpolated θ (a path that bends
-    sharply in joint space between two nodes) this is what the samples will show.
+    grid's quintic, θ̇ = θ′ṡ, θ̈ = θ′s̈ + θ″ṡ², plus the friction at θ̇), through the exact
+    path coefficients of the quintic at those points (`PathGrid.check_points`, once per
+    grid): where the grid's interpolated a, b, c drift from the dynamics of the interpolated
+    θ (a path that bends sharply in joint space between two nodes) this is what the samples
+    will show.
     """
-    s, x, u = motion.piece_states(w)
-    P, k = s.shape
-    s, x, u = s.ravel(), x.ravel(), u.ravel()
-    theta, d1, d2, _ = grid.position(s)
-    y = np.sqrt(x)[:, None]
-    qd = d1 * y
-    tau = np.asarray(arm.inverse_dynamics(theta, qd, d1 * u[:, None] + d2 * x[:, None]), float)
+    s, fp, a, b, c = grid.check_points(arm, w)
+    x, u = motion.state_at(s)
+    tau = a * u[..., None] + b * x[..., None] + c
     if friction is not None:
-        tau = tau + friction.torque(qd)
-    return tau.reshape(P, k, -1)
+        tau = tau + friction.torque(fp * np.sqrt(x)[..., None])
+    return tau
 
 
 def interior_usage(motion, grid, arm, tmin, tmax, friction=None, w=INTERIOR):

@@ -18,7 +18,7 @@ which `integrate.pieces` makes the pieces of the motion (`motion.PathMotion`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -31,16 +31,16 @@ from .sampling import interior_torque
 REFINE = 8  # sub-cells per cell around an MVC touch
 COULOMB_GAP = 2e-9  # m, relative to the path length: the cell around a Coulomb jump
 BAND_MARGIN = 1.05  # the band around a Coulomb jump, in sample periods at the profile's speed
-TIGHTEN_ROUNDS = 3  # re-solves with the limits moved in where a piece's inside exceeds them
-TIGHTEN_TOL = 1e-4  # relative excess inside a piece that is let stand
-TIGHTEN_GAIN = 1.5  # the limits at a piece's nodes move in by this times the excess inside it
+TIGHTEN_ROUNDS = 3  # re-solves with the limits moved in where a cell's inside exceeds them
+TIGHTEN_TOL = 1e-4  # relative excess inside a cell that is let stand
+TIGHTEN_GAIN = 1.5  # the limits at a cell's nodes move in by this times the excess inside it
 
 
 @dataclass(frozen=True)
 class NISolution:
     """The solver's nodes (m,) and what it found there: s, cell lengths h (m-1,), f′ (m, n)
     (the velocity's sign at the Coulomb pairs), the bounds, the MVC x_mvc and its control
-    u_mvc, and the profile."""
+    u_mvc, the profile, and the worst torque / limit inside its pieces."""
 
     s: np.ndarray
     h: np.ndarray
@@ -49,6 +49,10 @@ class NISolution:
     x_mvc: np.ndarray
     u_mvc: np.ndarray
     profile: Profile
+    coefficients: tuple = ()  # a, b, c at the nodes
+    singular: dict = field(default_factory=dict)  # singular node -> the profile's u* there
+    interior_max_torque_ratio: float | None = None  # inside the grid cells, after the tightening
+    tightened_cells: int = 0  # grid cells whose node limits were moved in (summed over rounds)
 
 
 def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None, arm=None) -> NISolution:
@@ -76,33 +80,38 @@ def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None, arm
                                   for v, e in ((s, edges), (fp, fp_e), (a, a_e), (b, b_e), (c, c_e)))
     cuts = []
     sol = _sweeps(grid, s, np.diff(s), fp, a, b, c, tmin, tmax, friction, band)
-    for _ in range(TIGHTEN_ROUNDS if arm is not None else 0):
-        cut = _interior_excess(sol, grid, arm, tmin, tmax, friction)
-        if cut is None:
+    if arm is None:
+        return sol
+    for attempt in range(TIGHTEN_ROUNDS + 1):
+        ratio, cut = _interior_check(sol, grid, arm, tmin, tmax, friction)
+        if cut is None or attempt == TIGHTEN_ROUNDS:
             break
-        cuts.append(cut)
-        sol = _sweeps(grid, s, np.diff(s), fp, a, b, c, tmin, tmax, friction, band, cuts)
-    return sol
+        cuts.append(cut)  # on the nodes of the first solve, refined around its MVC touches
+        sol = _sweeps(grid, sol.s, sol.h, sol.dtheta, *sol.coefficients, tmin, tmax, friction, band, cuts,
+                      singular=sol.singular)
+    return replace(sol, interior_max_torque_ratio=ratio, tightened_cells=sum(len(k[0]) for k in cuts))
 
 
-def _interior_excess(sol, grid, arm, tmin, tmax, friction):
-    """The pieces of the profile whose torque inside (`sampling.interior_torque`) is beyond a
-    limit by more than TIGHTEN_TOL: (lo, hi, up, down), their ends (k,) and the excess (k, n)
-    above τ_max and below τ_min (N m, 0 where within); None if there are none."""
+def _interior_check(sol, grid, arm, tmin, tmax, friction):
+    """The worst |τ|/limit of the profile's motion inside the grid cells
+    (`sampling.interior_torque`), and the cells beyond a limit by more than TIGHTEN_TOL:
+    (lo, hi, up, down), their ends (k,) and the excess (k, n) above τ_max and below τ_min
+    (N m, 0 where within); None if none."""
     motion = PathMotion.from_pieces(pieces(sol.profile, sol.s, sol.h), grid.length)
-    tau = interior_torque(motion, grid, arm, friction)  # (P, k, n)
+    tau = interior_torque(motion, grid, arm, friction)  # (N, k, n)
+    ratio = float(np.max(np.maximum(tau / tmax, tau / tmin)))
     up = np.maximum(np.max(tau - tmax, axis=1), 0.0)
     down = np.maximum(np.max(tmin - tau, axis=1), 0.0)
     bad = np.nonzero(np.any((up > TIGHTEN_TOL * tmax) | (down > -TIGHTEN_TOL * tmin), axis=1))[0]
     if len(bad) == 0:
-        return None
-    lo = motion.s0[bad]
-    return lo, lo + motion.ell[bad], up[bad], down[bad]
+        return ratio, None
+    return ratio, (grid.s[bad], grid.s[bad + 1], up[bad], down[bad])
 
 
 def _tighten(bounds, cuts):
-    """`bounds` with the limits at the nodes of each cut piece moved in by TIGHTEN_GAIN x the
-    excess inside it (the largest over the pieces a node belongs to, summed over rounds)."""
+    """`bounds` with the limits at the nodes of each cut cell (its ends and the refined or
+    Coulomb nodes inside it) moved in by TIGHTEN_GAIN x the excess inside it (the largest
+    over the cells a node belongs to, summed over rounds)."""
     if not cuts:
         return bounds
     tmin, tmax = np.array(bounds.tmin, float), np.array(bounds.tmax, float)
@@ -170,8 +179,10 @@ def _coulomb_nodes(grid):
     return (*out, z, i)
 
 
-def _sweeps(grid, s, h, fp, a, b, c, tmin, tmax, friction, band=None, cuts=()):
-    """Sweeps on the nodes s, then once more with the cells around MVC touches refined.
+def _sweeps(grid, s, h, fp, a, b, c, tmin, tmax, friction, band=None, cuts=(), singular=None):
+    """Sweeps on the nodes s, then once more with the cells around MVC touches refined
+    (`singular` given: the nodes are refined already, with these singular nodes -> u*; one
+    pass).
 
     Where the profile touches the MVC (α -> β at an MVC node) the touch is resolved to the
     node: at a corner of the MVC (the binding pair of joints changes, a spline knot, a
@@ -185,7 +196,8 @@ def _sweeps(grid, s, h, fp, a, b, c, tmin, tmax, friction, band=None, cuts=()):
     limit, a different one on each side of s*) is not the profile's, which would make the
     trapezoidal steps ring around s*.
     """
-    singular = {}
+    refined = singular is not None
+    singular = dict(singular or {})
     for attempt in range(2):
         bounds = make_bounds(s, a, b, c, tmin, tmax, friction, fp)
         bounds = _tighten(static_band(bounds, fp, band, friction), cuts)
@@ -194,13 +206,13 @@ def _sweeps(grid, s, h, fp, a, b, c, tmin, tmax, friction, band=None, cuts=()):
             if np.isfinite(x_mvc[j]):
                 u_mvc[j] = u_star
         profile = optimal_profile(bounds, h, x_mvc, u_mvc, singular=singular.keys())
-        if not profile.touches or attempt:
-            return NISolution(s, h, fp, bounds, x_mvc, u_mvc, profile)
+        if not profile.touches or attempt or refined:
+            return NISolution(s, h, fp, bounds, x_mvc, u_mvc, profile, (a, b, c), singular)
         gap = 2.0 * COULOMB_GAP * grid.length  # the cells of the Coulomb pairs stay as they are
         cells = np.array(sorted({k + d for k in profile.touches for d in (-2, -1, 0, 1)
                                  if 0 <= k + d < len(h) and h[k + d] > gap}), int)
         if len(cells) == 0:
-            return NISolution(s, h, fp, bounds, x_mvc, u_mvc, profile)
+            return NISolution(s, h, fp, bounds, x_mvc, u_mvc, profile, (a, b, c), singular)
         w = np.arange(1, REFINE) / REFINE
         extra = (s[cells][:, None] + h[cells][:, None] * w).ravel()
         z, joint, delta = _singular_zeros(grid, s, h, a, cells)
