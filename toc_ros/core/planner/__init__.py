@@ -1,10 +1,13 @@
 """Time-optimal motion along a specified path under box torque limits (paper §2, §6.3).
 
 `plan(model, ...)` returns a `PlanResult`: the rest-to-rest trajectory sampled at 1 kHz, the
-motion time and the phase-plane data. Two methods:
+motion time and the phase-plane data. Every column of the trajectory is a sample of one
+analytic s(t) (`motion.py`), and the limits hold for that motion between the samples too.
+Two methods:
 
-- ``"ni"``: phase-plane numerical integration (the paper's method; `integrate.py`), exact
-  at dynamic singularities and with the friction lines of eq. 19-20 inside the constraint;
+- ``"ni"``: phase-plane numerical integration (the paper's method; `solver.py` drives
+  `integrate.py`), exact at dynamic singularities and with the friction lines of eq. 19-20
+  inside the constraint;
 - ``"toppra"``: toppra's reachability analysis on the same grid, the cross-check
   (`toppra_backend.py`; it cannot take viscous friction).
 
@@ -49,7 +52,8 @@ METHODS = ("ni", "toppra")
 @dataclass(frozen=True)
 class PhaseData:
     """The phase plane of a plan at the integration nodes (the grid's N + 1 nodes, the graded
-    rest cells and any refinement around MVC touches; m nodes).
+    rest cells, any refinement around MVC touches and, with friction, the node pairs at the
+    Coulomb jumps and the edges of their bands; m nodes).
 
     s : (m,) m; s_dot : (m,) m/s, the optimal ṡ(s); s_dot_mvc : (m,) m/s, the velocity limit
     curve (inf where nothing limits ṡ); t : (m,) s, the time law at the nodes;
@@ -67,7 +71,11 @@ class PhaseData:
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A time-optimal plan: the sampled trajectory plus how it was obtained."""
+    """A time-optimal plan: the sampled trajectory plus how it was obtained.
+
+    meta: grid_time_s, pieces, motion (the `PathMotion` the trajectory samples), friction
+    (the lines planned with, or None) and for "ni" junctions, refined_touches and
+    tightened_cells (grid cells whose limits were moved in, `solver.py`)."""
 
     trajectory: Trajectory
     motion_time: float

@@ -40,23 +40,15 @@ def sample_motion(model, grid, motion, sample_period: float, friction=None, meta
     return build_trajectory(model, grid, t, *motion.at(t), friction=friction, meta=meta)
 
 
-def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None, exact=True) -> Trajectory:
-    """Joint-space trajectory from samples (t, s, ṡ, s̈) (m,) of a motion along the path of `grid`.
-
-    exact: the torque is the arm's inverse dynamics of the samples; False: a s̈ + b ṡ² + c
-    from the grid's interpolated coefficients (O(h⁴) from the path's; for long motions such
-    as a slow trapezoid, where the inverse dynamics of every sample would dominate).
-    """
+def build_trajectory(model, grid, t, s, sd, sdd, friction=None, meta=None) -> Trajectory:
+    """Joint-space trajectory from samples (t, s, ṡ, s̈) (m,) of a motion along the path of `grid`;
+    the torque is the arm's inverse dynamics of the samples (plus the friction at θ̇)."""
     theta, d1, d2, tip = grid.position(s)
     meta = dict(meta or {})
     sd_ = sd[:, None]
     theta_dot = d1 * sd_
     theta_ddot = d1 * sdd[:, None] + d2 * sd_**2
-    if exact:
-        rigid = np.asarray(model.arm.inverse_dynamics(theta, theta_dot, theta_ddot), float)
-    else:
-        a, b, c = grid.coefficients(s)
-        rigid = a * sdd[:, None] + b * sd_**2 + c
+    rigid = np.asarray(model.arm.inverse_dynamics(theta, theta_dot, theta_ddot), float)
     torque = rigid if friction is None else rigid + friction.torque(theta_dot)
     if friction is not None:
         meta["rigid_torque"] = rigid

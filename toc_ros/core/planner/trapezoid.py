@@ -5,8 +5,7 @@ rest: with path length L the motion time is T = L/v + v/A (v <= √(A L); above 
 profile is a triangle with T = 2√(L/A)). Given T instead, v = (A T - √(A²T² - 4 A L))/2,
 which needs T >= 2√(L/A). The "equivalent trapezoid" has the optimal motion time.
 
-The torques are those of the resulting motion (from the grid's interpolated path
-coefficients, O(h⁴) from the inverse dynamics); `vlc_crossings` counts how
+The torques are the inverse dynamics of the resulting motion; `vlc_crossings` counts how
 often ṡ crosses the velocity limit curve of the given limits (the paper's trapezoid at
 1.17 s crosses it twice and needs a peak torque above 90 N m where the plan uses 10).
 """
@@ -89,7 +88,7 @@ def trapezoid(model, max_speed: float | None = None, motion_time: float | None =
     s, sd, sdd = np.clip(s, 0.0, L), np.maximum(sd, 0.0), sdd
     s[done], sd[done], sdd[done] = L, 0.0, 0.0
     grid = path_grid(model, grid_points)
-    traj = build_trajectory(model, grid, t, s, sd, sdd, meta={"method": "trapezoid"}, exact=False)
+    traj = build_trajectory(model, grid, t, s, sd, sdd, meta={"method": "trapezoid"})
     info = _assess(model, grid, traj, limits, v, A, T)
     traj.meta["trapezoid"] = info.to_dict()
     traj.meta["motion_time_s"] = T
