@@ -1,6 +1,7 @@
 """The phase-plane solver behind `plan(method="ni")`: the nodes, the sweeps, the refinements.
 
-`solve_ni(grid, tmin, tmax, friction)` follows the limits from the grid to the profile:
+`solve_ni(grid, tmin, tmax, friction, sample_period, arm)` follows the limits from the grid
+to the profile:
 
 1. the nodes: the grid's, and with friction a pair of nodes COULOMB_GAP apart at each zero
    of a joint's velocity θ′_i(s) (where the Coulomb term of eq. 19-20 jumps, a
@@ -10,7 +11,15 @@
 3. the sweeps (`integrate.optimal_profile`);
 4. around the MVC touches of that profile, the cells refined REFINE x (dynamic
    singularities inside them made nodes, with the L'Hôpital control `singular_control`),
-   and the sweeps again.
+   and the sweeps again;
+5. with friction, a band of BAND_MARGIN sample periods either side of each Coulomb jump
+   where the joint keeps the limits for both directions of its friction (`static_band`;
+   its width from a first solve, its edges made nodes);
+6. the torque of the motion inside every grid cell (`sampling.interior_torque`: the
+   exact path coefficients of the interpolated θ at 1/4, 1/2, 3/4 of the cell); where it
+   exceeds a limit by more than TIGHTEN_TOL, the limits at that cell's nodes moved in by
+   TIGHTEN_GAIN x the excess and the sweeps run again on the same nodes (`_tighten`, at
+   most TIGHTEN_ROUNDS rounds).
 
 The result is an `NISolution`: the nodes with their bounds, the MVC and the profile, from
 which `integrate.pieces` makes the pieces of the motion (`motion.PathMotion`).
@@ -40,7 +49,7 @@ TIGHTEN_GAIN = 1.5  # the limits at a cell's nodes move in by this times the exc
 class NISolution:
     """The solver's nodes (m,) and what it found there: s, cell lengths h (m-1,), f′ (m, n)
     (the velocity's sign at the Coulomb pairs), the bounds, the MVC x_mvc and its control
-    u_mvc, the profile, and the worst torque / limit inside its pieces."""
+    u_mvc, the profile, and the worst torque / limit inside the grid cells."""
 
     s: np.ndarray
     h: np.ndarray
@@ -61,8 +70,8 @@ def solve_ni(grid, tmin, tmax, friction, sample_period: float | None = None, arm
     sample_period: s, the clock the motion is published on. With friction, the motion keeps
     the limits for both directions of a joint's friction for BAND_MARGIN x one period either
     side of each zero of that joint's velocity (`static_band`); None: no band.
-    arm: the arm's `inverse_dynamics`, for the torque inside the pieces (`_interior_excess`);
-    None: no tightening.
+    arm: the arm (its `path_coefficients`), for the torque inside the cells
+    (`_interior_check`); None: no tightening.
     """
     s, fp, a, b, c = grid.s, grid.dtheta, grid.a, grid.b, grid.c
     band = None
