@@ -267,7 +267,9 @@ ROWS: tuple[Row, ...] = (
         ("learning",), lambda r: max(r.learning["learning"]["summary"]["torque_to_reference"]), 1.0,
         "goal ≤ preshape-friction's", BELOW, "largest |motor torque| over all repetitions, encoder-count "
         "spikes through the PD's derivative included (per repetition in results.json, `learning`)",
-        "{learn_why}"),
+        "the peaks are the encoder's counts differentiated by the PD: preshape-friction's own largest "
+        "motor torque ranges over {pf_peak_lo:.1f}-{pf_peak_hi:.1f} N m from one repetition to the next "
+        "(larger joint), wider than the difference"),
     Row("learn_payload", "learning: repetitions after the payload +20 % until the mean tracking error is "
         "≤ 0.03 mm", "", ("learning",), _learn_summary("learning, payload +20 %",
                                                        "repetitions_to_bound_after_change"),
@@ -370,6 +372,8 @@ def facts(results: Results, model) -> dict:
         pf_rows = lr["preshape-friction"]["rows"]
         out["pf_rep_track"] = float(np.mean([r["mean_tracking_error_mm"] for r in pf_rows]))
         out["learn_n"] = len(lr["learning"]["rows"])
+        peaks = np.max([r["max_abs_torque_nm"] for r in pf_rows], axis=1)
+        out["pf_peak_lo"], out["pf_peak_hi"] = float(peaks.min()), float(peaks.max())
         out["learn_geom_max"] = lr["learning"]["summary"]["max_mean_geometric_error_from_5_mm"]
         out["learn_why"] = ("the trial-to-trial friction drift (plant.friction_structure.drift, correlated "
                             "by drift_correlation between repetitions) and the encoder's counts set the "
