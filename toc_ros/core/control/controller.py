@@ -20,10 +20,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..config import DRIVE_MODES, check_choice
 from ..errors import ConfigError, InputError
+from .first_order import lfilter  # scipy.signal.lfilter, bit for bit, without its 0.8 s import
 
 
 @dataclass(frozen=True)

@@ -29,13 +29,13 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..config import DRIVE_MODES, check_choice
 from ..errors import ConfigError, InputError
 from ..model.friction import LinearFriction
 from ..trajectory import Trajectory
 from .controller import PDGains, invert_pd
+from .first_order import lfilter  # scipy.signal.lfilter, bit for bit, without its 0.8 s import
 
 log = logging.getLogger(__name__)
 
