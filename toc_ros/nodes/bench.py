@@ -30,7 +30,7 @@ import tempfile
 import time
 
 from ..core.config import PLANT_LEVELS
-from .graph import DomainClaim, NodeGraph, isolated_env
+from .graph import RUN_ENV, DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
 
 
@@ -103,7 +103,7 @@ def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000, reader: str 
     env = isolated_env(domain_id, TOC_ROS_READER=kind)
     pong = subprocess.Popen([sys.executable, "-m", "toc_ros.nodes.bench", "--pong",
                              "bytes" if as_bytes else "messages"], env=env, start_new_session=True)
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    os.environ.update({k: env[k] for k in RUN_ENV})
     rclpy.init()
     try:
         node, sub, pub, reader, make = _endpoint("bench_ping", topics.JOINT_COMMANDS, topics.JOINT_STATES,
@@ -186,8 +186,7 @@ def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction"
     from . import topics
     from .wire import decode_joint_state
 
-    os.environ.update({k: v for k, v in isolated_env(domain_id).items()
-                       if k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    os.environ.update({k: v for k, v in isolated_env(domain_id).items() if k in RUN_ENV})
     rclpy.init()
     first = []
     try:

@@ -2,7 +2,8 @@
 
 Each node runs `python -m toc_ros.nodes.<name>_node` (the working tree's code when run from
 it) in its own process group, with the environment of one isolated run: a ROS_DOMAIN_ID of
-its own and discovery limited to this machine. `NodeGraph` is a context manager: leaving it
+its own, discovery limited to this machine, and the DDS discovery timing of `DDS_PROFILE`.
+`NodeGraph` is a context manager: leaving it
 stops every node it started (SIGTERM to the group, SIGKILL after a grace period), also when
 the body raised.
 """
@@ -10,6 +11,7 @@ the body raised.
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import os
 import signal
@@ -58,11 +60,53 @@ class DomainClaim:
         return False
 
 
+# Fast DDS (rmw_fastrtps_cpp, the default RMW) announces a participant 5 times 0.1 s apart and
+# then every 3 s. Six node processes starting on two cores are seconds apart in their start-up,
+# so a node often heard of another only at its next 3 s announcement, and a latched plan or
+# reference waited for it. Here: 10 initial announcements 50 ms apart, then one every 0.2 s
+# (six participants on one host: a few small packets a second).
+DDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="toc_ros_discovery" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <initialAnnouncements>
+            <count>10</count>
+            <period><nanosec>50000000</nanosec></period>
+          </initialAnnouncements>
+          <leaseAnnouncement><nanosec>200000000</nanosec></leaseAnnouncement>
+          <leaseDuration><sec>10</sec></leaseDuration>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
+"""
+DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # (Fast DDS 2.x)
+# the variables that make a process one of an isolated run's (a probe in this process copies them)
+RUN_ENV = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", DDS_PROFILE_ENV)
+
+
+def dds_profile_file() -> str:
+    """The path of a file holding `DDS_PROFILE` (written once per content, in the temp dir)."""
+    digest = hashlib.sha256(DDS_PROFILE.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"toc_ros_fastdds_{digest}.xml"
+    if not path.exists() or path.read_text() != DDS_PROFILE:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(DDS_PROFILE)
+        os.replace(tmp, path)
+    return str(path)
+
+
 def isolated_env(domain_id: int, **extra) -> dict:
-    """Environment for one isolated run of the graph."""
+    """Environment for one isolated run of the graph (a profiles file the environment already
+    names in FASTRTPS_DEFAULT_PROFILES_FILE is kept)."""
     env = dict(os.environ)
     env.update({"ROS_DOMAIN_ID": str(domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
                 "PYTHONUNBUFFERED": "1", "RCUTILS_LOGGING_BUFFERED_STREAM": "0"})
+    if DDS_PROFILE_ENV not in env:
+        env[DDS_PROFILE_ENV] = dds_profile_file()
     env.update({k: str(v) for k, v in extra.items()})
     return env
 
