@@ -6,6 +6,7 @@ messages to arrays and back and call the core (`toc_ros.core`). Shared node plum
 metadata), `runtime` (main(), the executor thread, waiting on a hot topic directly).
 """
 
+import gc as _gc
 import os as _os
 import signal as _signal
 import sys as _sys
@@ -20,9 +21,13 @@ def _quiet_exit(signum, frame):
 
 # A node process (`toc-ros-<node>`, `python -m toc_ros.nodes.<node>_node`) interrupted while its
 # modules load (numpy, scipy, rclpy: a second or more) ends quietly; `runtime.main` takes the
-# signals over before rclpy.init. Other programs importing this package keep their handlers.
+# signals over before rclpy.init. Its cyclic garbage collector is off until the node is built
+# (`runtime.main` turns it on): its passes over the growing heap of imported modules cost some
+# 10 % of the imports' CPU time, and six processes start on two cores. Other programs importing
+# this package keep their handlers and their collector.
 _argv = getattr(_sys, "orig_argv", [])[1:3]
 if any(_os.path.basename(a).startswith("toc-ros-") or (a.startswith("toc_ros.nodes.") and a.endswith("_node"))
        for a in _argv):
     for _sig in (_signal.SIGINT, _signal.SIGTERM):
         _signal.signal(_sig, _quiet_exit)
+    _gc.disable()

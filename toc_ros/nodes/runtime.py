@@ -368,6 +368,7 @@ def main(node_cls, args=None) -> int:
             print(refused, file=sys.stderr, flush=True)
             return 2
         node = node_cls()
+        gc.enable()  # (off while a node process loads and builds: toc_ros/nodes/__init__.py)
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
