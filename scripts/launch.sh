@@ -59,6 +59,13 @@ out=$(cd "$out" && pwd)
 rm -f "$out/summary.json"
 
 args=(params --mode "$mode" --timing "$timing" --out "$out")
+# Fast DDS discovery timing of toc_ros.nodes.graph.DDS_PROFILE (participants announced every
+# 0.2 s: nodes that start seconds apart on a busy host find each other at once), unless the
+# environment names a profiles file of its own
+if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]; then
+  args+=(--dds-profile "$out/fastdds.xml")
+  export FASTRTPS_DEFAULT_PROFILES_FILE="$out/fastdds.xml"
+fi
 [ -n "$torque" ] && args+=(--torque-limit "$torque")
 [ -n "$plant" ] && args+=(--plant "$plant")
 setsid -w python -m toc_ros.nodes.launch_tools "${args[@]}" > "$out/params.yaml"

@@ -1,29 +1,48 @@
 """Helpers of scripts/launch.sh: the run's params file, and the summary table.
 
     python -m toc_ros.nodes.launch_tools params --mode MODE [--torque-limit NM] [--plant LEVEL]
-        [--timing lockstep|realtime] [--out DIR]          > params.yaml
+        [--timing lockstep|realtime] [--out DIR] [--dds-profile FILE]   > params.yaml
+        (--dds-profile: also write `graph.DDS_PROFILE`, the Fast DDS discovery timing, to FILE)
     python -m toc_ros.nodes.launch_tools summary FILE     (prints the table)
     python -m toc_ros.nodes.launch_tools params-doc       (the parameter tables of docs/ros.md)
 
 The params file has one `/**` section that every node reads (a node ignores the names it
 does not declare); the mode's preshaper stages come from `core.sim.runner.MODES`, the same
-table `toc-ros simulate --mode` uses.
+table `toc-ros simulate --mode` uses, read from runner.py's source (`modes`): importing the
+simulator loads numba, scipy and the plant (about a second of CPU), and launch.sh starts no
+node before the params file is written.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import importlib
 import json
 import sys
+from pathlib import Path
 
 import yaml
 
 from ..core.config import PLANT_LEVELS, load_config, to_dict
-from ..core.sim.runner import MODES
-from .params import get_path, is_read_only, node_leaves
 
 REALTIME_PRIORITY = 50
+RUNNER = Path(__file__).resolve().parents[1] / "core" / "sim" / "runner.py"
+
+
+def modes(path: Path = RUNNER) -> dict:
+    """`core.sim.runner.MODES` (mode -> preshaper stages) from the source of runner.py, without
+    importing it: the value of its `MODES = {...}` assignment, dict(...) calls of constants only."""
+    tree = ast.parse(path.read_text(), str(path))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "MODES"
+                                                for t in node.targets):
+            return eval(compile(ast.Expression(node.value), str(path), "eval"),  # noqa: S307
+                        {"__builtins__": {}, "dict": dict})
+    raise RuntimeError(f"no MODES = ... assignment in {path}")
+
+
+MODES = modes()
 
 
 def params(mode: str, torque_limit: float | None, plant: str | None, timing: str, out_dir: str) -> dict:
@@ -70,6 +89,8 @@ def summary_table(s: dict) -> str:
 
 def params_doc() -> str:
     """Markdown tables of every node's parameters, from the same metadata the nodes declare."""
+    from .params import get_path, is_read_only, node_leaves
+
     config = to_dict(load_config())
     out = []
     for node in ("planner", "preshaper", "controller", "plant", "evaluator"):
@@ -120,6 +141,7 @@ def main(argv=None) -> int:
     p.add_argument("--plant", choices=PLANT_LEVELS, default=None)
     p.add_argument("--timing", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--out", default="")
+    p.add_argument("--dds-profile", default=None, metavar="FILE")
     s = sub.add_parser("summary")
     s.add_argument("file")
     sub.add_parser("params-doc")
@@ -132,6 +154,10 @@ def main(argv=None) -> int:
             print(f"launch: --torque-limit: expected a positive torque in N m, got {args.torque_limit}",
                   file=sys.stderr)
             return 2
+        if args.dds_profile:
+            from .graph import DDS_PROFILE
+
+            Path(args.dds_profile).write_text(DDS_PROFILE)
         yaml.safe_dump(params(args.mode, args.torque_limit, args.plant, args.timing, args.out), sys.stdout,
                        sort_keys=False)
         line = start_line(args.mode, args.torque_limit, args.plant, args.timing)
