@@ -29,7 +29,10 @@ TARGETS = {
             "serializer, bare rclpy round trip per reader (private wait set, public executors), lock-step "
             "loop per plant level with the five nodes in separate processes (private and public reader), "
             "start-up to the first step, peak RSS per node, real-time jitter"),
-    "all": (__name__, "bench_all", "every other target in turn, in this one process"),
+    "realtime": ("toc_ros.nodes.bench", "bench_realtime", "--runs consecutive default real-time runs of "
+                 "the node graph (a launch each; with --background one CPU-bound process beside them): the "
+                 "controller's period error p50/p99/max, overruns and safe stops per run and over all"),
+    "all": (__name__, "bench_all", "every other target in turn but realtime, in this one process"),
 }
 
 
@@ -43,12 +46,27 @@ def register(sub):
                    "warm-up run (default: %(default)s; the median is reported)")
     p.add_argument("--grids", default="250,500,1000,2000", metavar="N,N,...",
                    help="planner: grid sizes (default: %(default)s)")
+    p.add_argument("--runs", type=int, default=None, metavar="N",
+                   help=f"realtime: consecutive runs (default: {REALTIME_RUNS})")
+    p.add_argument("--background", action="store_true",
+                   help="realtime: one CPU-bound process runs beside the runs (killed at the end)")
     p.set_defaults(func=run)
+
+
+REALTIME_RUNS = 20
 
 
 def run(args) -> int:
     if args.repeats < 1:
         raise InputError(f"--repeats: expected a positive integer, got {args.repeats}")
+    if args.target != "realtime":
+        for flag, given in (("--runs", args.runs is not None), ("--background", args.background)):
+            if given:
+                raise InputError(f"{flag}: only for the realtime target, not {args.target}")
+    if args.runs is None:
+        args.runs = REALTIME_RUNS
+    if args.runs < 1:
+        raise InputError(f"--runs: expected a positive integer, got {args.runs}")
     module, func, _ = TARGETS[args.target]
     fn = getattr(importlib.import_module(module), func)
 
@@ -68,7 +86,7 @@ def bench_all(args, progress) -> dict:
     """Every other target in registry order; rows tagged with their target, tables concatenated."""
     results, rows, table = {}, [], []
     for name, (module, func, _) in TARGETS.items():
-        if name == "all":
+        if name in ("all", "realtime"):  # (realtime: minutes of runs of its own)
             continue
         res = getattr(importlib.import_module(module), func)(args, lambda m, n=name: progress(f"{n}: {m}"))
         results[name] = res

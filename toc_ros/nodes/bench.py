@@ -16,6 +16,11 @@
    report them on /diagnostics (the evaluator puts them in its summary).
 
 Prints a table, or one JSON object with --json. Also `toc-ros bench ros`.
+
+`realtime_runs` (`toc-ros bench realtime [--runs N] [--background]`): N consecutive default
+real-time runs (full plant, preshape-friction, as `scripts/launch.sh --real-time`), each a fresh
+launch of the graph, optionally with one CPU-bound process running beside them; per run and
+over all runs the controller's period error (p50, p99, max), overruns and safe stops.
 """
 
 from __future__ import annotations
@@ -329,6 +334,139 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
                            "safe_stops": s.get("controller_safe_stops")}
     out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
     return out
+
+
+P99_BOUND_US = 200.0  # the real-time bound: controller period error p99, every run
+BUSY_LOOP = "while True: pass"
+
+
+class BackgroundLoad:
+    """`count` CPU-bound processes (`python -c 'while True: pass'`) for as long as the context
+    lasts; each is killed on exit, also when the body raised."""
+
+    def __init__(self, count: int = 1):
+        self.count = count
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self):
+        for _ in range(self.count):
+            self.procs.append(subprocess.Popen([sys.executable, "-c", BUSY_LOOP], stdin=subprocess.DEVNULL,
+                                               start_new_session=True))
+        return self
+
+    def __exit__(self, *exc):
+        for p in self.procs:
+            p.kill()
+        for p in self.procs:
+            p.wait(timeout=10)
+        self.procs = []
+        return False
+
+
+def _run_figures(summary: dict) -> dict:
+    """The real-time figures of one run's summary."""
+    c = summary.get("controller_jitter") or {}
+    pl = summary.get("plant_jitter") or {}
+    return {"p50_us": c.get("median_period_error_us"), "p99_us": c.get("p99_period_error_us"),
+            "max_us": c.get("max_period_error_us"), "overruns": c.get("overruns"), "ticks": c.get("ticks"),
+            "safe_stops": summary.get("controller_safe_stops", 0),
+            "plant_p99_us": pl.get("p99_period_error_us"), "plant_overruns": pl.get("overruns"),
+            "mean_tracking_error_mm": summary.get("mean_tracking_error_mm")}
+
+
+def _aggregate(runs: list[dict]) -> dict:
+    """Over the runs that gave a summary: the median and the worst of the per-run figures, the
+    sums of the counts; `within_bound`: every run has a summary, p99 <= P99_BOUND_US, no safe stop."""
+    done = [r for r in runs if r.get("p99_us") is not None]
+    agg = {"runs": len(runs), "runs_with_summary": len(done),
+           "runs_with_safe_stop": sum(1 for r in runs if r.get("safe_stops") or r.get("error")),
+           "p99_bound_us": P99_BOUND_US}
+    if done:
+        agg.update({
+            "p50_us_median": statistics.median(r["p50_us"] for r in done),
+            "p99_us_median": statistics.median(r["p99_us"] for r in done),
+            "p99_us_worst": max(r["p99_us"] for r in done),
+            "max_us_worst": max(r["max_us"] for r in done),
+            "overruns": sum(r["overruns"] or 0 for r in done), "ticks": sum(r["ticks"] or 0 for r in done),
+            "runs_with_overrun": sum(1 for r in done if r["overruns"]),
+            "safe_stops": sum(r["safe_stops"] or 0 for r in done)})
+    agg["within_bound"] = bool(done) and len(done) == len(runs) and agg["runs_with_safe_stop"] == 0 \
+        and agg["p99_us_worst"] <= P99_BOUND_US
+    return agg
+
+
+def realtime_runs(runs: int = 20, background: bool = False, level: str = "full",
+                  mode: str = "preshape-friction", domain_id: int | None = None, timeout: float = 120.0,
+                  progress=lambda msg: None) -> dict:
+    """`runs` consecutive real-time runs of the graph (`graph_run`, one launch each), with one
+    CPU-bound background process when `background`; the figures per run and over them all.
+    A run that gives no summary (a node ended, a timeout) is counted and the next one starts."""
+    claim = None
+    if domain_id is None:
+        claim = DomainClaim()
+        domain_id = claim.id
+    out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2), "plant": level,
+           "mode": mode, "background_processes": 1 if background else 0, "per_run": []}
+    rss_max: dict = {}
+    t0 = time.monotonic()
+    try:
+        with BackgroundLoad(1 if background else 0):
+            for i in range(runs):
+                rss = {}
+                try:
+                    r = _run_figures(graph_run(domain_id, level, "realtime", mode, timeout=timeout, rss=rss))
+                except RuntimeError as exc:
+                    r = {"error": str(exc).splitlines()[0][:300]}
+                for k, v in rss.items():
+                    if v is not None:
+                        rss_max[k] = max(v, rss_max.get(k, 0.0))
+                r["run"] = i + 1
+                out["per_run"].append(r)
+                progress(f"run {i + 1} of {runs}: " + (
+                    f"error: {r['error']}" if "error" in r else
+                    f"controller period error p50 {r['p50_us']:.0f} us, p99 {r['p99_us']:.0f} us, max "
+                    f"{r['max_us']:.0f} us, overruns {r['overruns']} of {r['ticks']} ticks, safe stops "
+                    f"{r['safe_stops']}" if r["p99_us"] is not None else f"no jitter report: {r}"))
+    finally:
+        if claim is not None:
+            claim.release()
+    out["aggregate"] = _aggregate(out["per_run"])
+    out["peak_rss_mb"] = rss_max
+    out["wall_s"] = round(time.monotonic() - t0, 1)
+    out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
+    return out
+
+
+def realtime_table(out: dict) -> list[str]:
+    a = out["aggregate"]
+    lines = [f"machine: {out['cpus']} CPUs, load average {out['load_average_1min']} before, "
+             f"{out['load_average_1min_after']} after; {out['background_processes']} CPU-bound background "
+             f"process(es); {out['plant']} plant, {out['mode']}, real time",
+             f"{'run':>4}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'overruns':>10}{'ticks':>7}"
+             f"{'safe stops':>12}"]
+    for r in out["per_run"]:
+        if "error" in r:
+            lines.append(f"{r['run']:>4}  no summary: {r['error']}")
+        else:
+            lines.append(f"{r['run']:>4}{r['p50_us']:>9.0f}{r['p99_us']:>9.0f}{r['max_us']:>9.0f}"
+                         f"{r['overruns']:>10}{r['ticks']:>7}{r['safe_stops']:>12}")
+    if a["runs_with_summary"]:
+        lines.append(f"over {a['runs']} runs: p50 median {a['p50_us_median']:.0f} us, p99 median "
+                     f"{a['p99_us_median']:.0f} us, worst {a['p99_us_worst']:.0f} us "
+                     f"(bound {a['p99_bound_us']:.0f}), max {a['max_us_worst']:.0f} us; overruns "
+                     f"{a['overruns']} of {a['ticks']} ticks ({a['runs_with_overrun']} runs); safe stops "
+                     f"{a['safe_stops']}; runs without a summary {a['runs'] - a['runs_with_summary']}")
+    lines.append(f"within the bound (every run: p99 <= {a['p99_bound_us']:.0f} us, no safe stop): "
+                 f"{'yes' if a['within_bound'] else 'no'}")
+    if out.get("peak_rss_mb"):
+        lines.append("peak RSS, MB  " + ", ".join(f"{k} {v}" for k, v in out["peak_rss_mb"].items()))
+    return lines
+
+
+def bench_realtime(args, progress) -> dict:
+    """`toc-ros bench realtime`: `realtime_runs` as the bench command's rows and table."""
+    out = realtime_runs(args.runs, args.background, progress=progress)
+    return {"rows": out["per_run"], "table": realtime_table(out), **out}
 
 
 def table(out: dict) -> list[str]:
