@@ -28,11 +28,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from ..core.config import PLANT_LEVELS
 from .graph import RUN_ENV, DomainClaim, NodeGraph, isolated_env
@@ -178,11 +180,74 @@ def steps_per_s(summary: dict) -> float:
 
 
 def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction", timeout: float = 120.0,
-            record: bool = True) -> dict:
+            record: bool = True, env: dict | None = None) -> dict:
     """Seconds from starting the graph as scripts/launch.sh does (recorder, evaluator, plant,
     controller, preshaper, planner at once, the plant and controller gated on the recorder)
     to the first lock-step step: the first joint_states stamped after t = 0, seen by a probe
-    in this process. Also each node's peak RSS in MB, read once the motion is complete."""
+    in this process. Also each node's peak RSS in MB, read once the motion is complete.
+    `env`: extra environment of the nodes (NUMBA_CACHE_DIR=<empty dir>: a cold kernel cache)."""
+    with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
+        with NodeGraph(tmp, domain_id, env) as g:
+            p = g.write_params(launch_params(mode, None, level, "lockstep", tmp)["/**"]["ros__parameters"])
+            gate = ["-p", "wait_for_subscribers:=2"] if record else []
+
+            def start():
+                if record:
+                    g.start("recorder", p, ["-p", f"output:={tmp}/run.mcap"])
+                for node in ("evaluator", "plant", "controller", "preshaper", "planner"):
+                    g.start(node, p, gate if node in ("plant", "controller") else ())
+
+            def dead():
+                gone = [k for k in g.procs if not g.alive(k)]
+                return f"node {gone[0]} ended during start-up:\n{g.log(gone[0])[-2000:]}" if gone else None
+
+            seconds = _first_step(domain_id, start, dead, timeout)
+            g.summary(timeout)
+            rss = {k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()}
+    return {"startup_s": seconds, "peak_rss_mb": rss}
+
+
+LAUNCH_SH = Path(__file__).resolve().parents[2] / "scripts" / "launch.sh"
+
+
+def startup_launch_sh(domain_id: int, timeout: float = 120.0) -> float | None:
+    """Seconds from running scripts/launch.sh (default lock-step run, its set-up skipped:
+    TOC_ROS_SKIP_SETUP=1) to the first lock-step step, seen by a probe in this process. Its
+    nodes import this copy of toc_ros (PYTHONPATH), whichever console scripts launch.sh finds.
+    None where this copy has no scripts/launch.sh (an installed package)."""
+    if not LAUNCH_SH.is_file():
+        return None
+    root = str(LAUNCH_SH.parents[1])
+    env = isolated_env(domain_id, TOC_ROS_SKIP_SETUP=1, PYTHONPATH=os.pathsep.join(
+        [root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
+        box = {}
+
+        def start():
+            cmd = ["bash", str(LAUNCH_SH), "--out", tmp, "--timeout", str(int(timeout))]
+            box["p"] = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                        start_new_session=True)
+
+        def dead():
+            p = box["p"]
+            return None if p.poll() is None else f"launch.sh ended with {p.returncode}: " \
+                f"{p.stderr.read().decode(errors='replace')[-2000:]}"
+
+        try:
+            seconds = _first_step(domain_id, start, dead, timeout)
+            box["p"].wait(timeout=timeout)  # (it stops its nodes once the summary is in)
+        finally:
+            if box["p"].poll() is None:
+                os.killpg(box["p"].pid, signal.SIGTERM)
+                box["p"].wait(timeout=10)
+            box["p"].stderr.close()
+    return seconds
+
+
+def _first_step(domain_id: int, start, dead, timeout: float) -> float:
+    """Seconds from `start()` to the first joint_states stamped after t = 0 on `domain_id`, seen
+    by a probe node in this process (up before `start`); `dead()`: a reason to give up, or None."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -204,28 +269,16 @@ def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction"
                 first.append(time.monotonic())
 
         probe.create_subscription(JointState, topics.JOINT_STATES, on_state, topics.LOOP, raw=True)
-        with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
-            with NodeGraph(tmp, domain_id) as g:
-                p = g.write_params(launch_params(mode, None, level, "lockstep", tmp)["/**"][
-                    "ros__parameters"])
-                gate = ["-p", "wait_for_subscribers:=2"] if record else []
-                t0 = time.monotonic()
-                if record:
-                    g.start("recorder", p, ["-p", f"output:={tmp}/run.mcap"])
-                for node in ("evaluator", "plant", "controller", "preshaper", "planner"):
-                    g.start(node, p, gate if node in ("plant", "controller") else ())
-                end = t0 + timeout
-                while not first and time.monotonic() < end:
-                    ex.spin_once(timeout_sec=0.05)
-                    dead = [k for k in g.procs if not g.alive(k)]
-                    if dead:
-                        raise RuntimeError(f"bench: node {dead[0]} ended during start-up:\n"
-                                           f"{g.log(dead[0])[-2000:]}")
-                if not first:
-                    raise RuntimeError(f"bench: no lock-step step within {timeout} s of the start")
-                g.summary(timeout)
-                rss = {k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()}
-        return {"startup_s": round(first[0] - t0, 3), "peak_rss_mb": rss}
+        t0 = time.monotonic()
+        start()
+        while not first and time.monotonic() < t0 + timeout:
+            ex.spin_once(timeout_sec=0.05)
+            why = dead()
+            if why:
+                raise RuntimeError(f"bench: {why}")
+        if not first:
+            raise RuntimeError(f"bench: no lock-step step within {timeout} s of the start")
+        return round(first[0] - t0, 3)
     finally:
         rclpy.try_shutdown()
 
@@ -326,6 +379,12 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
                                    for kind, nodes in rss_runs.items()}
     progress("start-up as scripts/launch.sh starts the graph, to the first lock-step step")
     out.update(startup(domain))
+    progress("start-up with a cold numba cache (NUMBA_CACHE_DIR: an empty directory)")
+    with tempfile.TemporaryDirectory(prefix="toc_ros_numba_") as cold:
+        cold_run = startup(domain, env={"NUMBA_CACHE_DIR": cold})
+    out["startup_cold_s"] = cold_run["startup_s"]
+    progress("start-up of scripts/launch.sh itself, to the first lock-step step")
+    out["startup_launch_sh_s"] = startup_launch_sh(domain)
     if realtime:
         progress("real time, full plant")
         s = graph_run(domain, "full", "realtime")
@@ -496,7 +555,9 @@ def table(out: dict) -> list[str]:
         if level in out.get("loop_to_round_trip", {}):
             lines.append(f"  ... loop / round trip {out['loop_to_round_trip'][level]}")
     if "startup_s" in out:
-        lines.append(f"start-up (launch.sh order) to the first lock-step step  {out['startup_s']} s")
+        lines.append(f"start-up (launch.sh order) to the first lock-step step  {out['startup_s']} s "
+                     f"(numba cache cold: {out.get('startup_cold_s')} s); scripts/launch.sh itself "
+                     f"{out.get('startup_launch_sh_s')} s")
         lines.append("peak RSS, MB  " + ", ".join(f"{k} {v}" for k, v in out["peak_rss_mb"].items()))
     if "realtime" in out:
         r = out["realtime"]
