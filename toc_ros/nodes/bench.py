@@ -474,8 +474,8 @@ def realtime_runs(runs: int = 20, background: bool = False, level: str = "full",
                 rss = {}
                 try:
                     r = _run_figures(graph_run(domain_id, level, "realtime", mode, timeout=timeout, rss=rss))
-                except RuntimeError as exc:
-                    r = {"error": str(exc).splitlines()[0][:300]}
+                except RuntimeError as exc:  # (the message ends with the nodes' log tails)
+                    r = {"error": str(exc).splitlines()[0][:300], "error_detail": str(exc)[-4000:]}
                 for k, v in rss.items():
                     if v is not None:
                         rss_max[k] = max(v, rss_max.get(k, 0.0))
