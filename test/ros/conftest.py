@@ -25,10 +25,14 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
-from toc_ros.nodes.graph import DomainClaim, NodeGraph  # noqa: E402
+from toc_ros.nodes.graph import DDS_PROFILE_ENV, DomainClaim, NodeGraph, dds_profile_file  # noqa: E402
 from toc_ros.nodes.service_call import call_until_answered  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
+# the probes announce themselves as the nodes do (`graph.DDS_PROFILE`; Fast DDS reads it once per
+# process, at its first participant): with the 3 s default a node graph can be through a
+# motion before its plant has heard of a probe created earlier
+os.environ.setdefault(DDS_PROFILE_ENV, dds_profile_file())
 _domains = itertools.count()
 
 
