@@ -16,6 +16,11 @@
    report them on /diagnostics (the evaluator puts them in its summary).
 
 Prints a table, or one JSON object with --json. Also `toc-ros bench ros`.
+
+`realtime_runs` (`toc-ros bench realtime [--runs N] [--background]`): N consecutive default
+real-time runs (full plant, preshape-friction, as `scripts/launch.sh --real-time`), each a fresh
+launch of the graph, optionally with one CPU-bound process running beside them; per run and
+over all runs the controller's period error (p50, p99, max), overruns and safe stops.
 """
 
 from __future__ import annotations
@@ -23,14 +28,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from ..core.config import PLANT_LEVELS
-from .graph import DomainClaim, NodeGraph, isolated_env
+from .graph import RUN_ENV, DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
 
 
@@ -103,7 +110,7 @@ def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000, reader: str 
     env = isolated_env(domain_id, TOC_ROS_READER=kind)
     pong = subprocess.Popen([sys.executable, "-m", "toc_ros.nodes.bench", "--pong",
                              "bytes" if as_bytes else "messages"], env=env, start_new_session=True)
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    os.environ.update({k: env[k] for k in RUN_ENV})
     rclpy.init()
     try:
         node, sub, pub, reader, make = _endpoint("bench_ping", topics.JOINT_COMMANDS, topics.JOINT_STATES,
@@ -173,11 +180,74 @@ def steps_per_s(summary: dict) -> float:
 
 
 def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction", timeout: float = 120.0,
-            record: bool = True) -> dict:
+            record: bool = True, env: dict | None = None) -> dict:
     """Seconds from starting the graph as scripts/launch.sh does (recorder, evaluator, plant,
     controller, preshaper, planner at once, the plant and controller gated on the recorder)
     to the first lock-step step: the first joint_states stamped after t = 0, seen by a probe
-    in this process. Also each node's peak RSS in MB, read once the motion is complete."""
+    in this process. Also each node's peak RSS in MB, read once the motion is complete.
+    `env`: extra environment of the nodes (NUMBA_CACHE_DIR=<empty dir>: a cold kernel cache)."""
+    with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
+        with NodeGraph(tmp, domain_id, env) as g:
+            p = g.write_params(launch_params(mode, None, level, "lockstep", tmp)["/**"]["ros__parameters"])
+            gate = ["-p", "wait_for_subscribers:=2"] if record else []
+
+            def start():
+                if record:
+                    g.start("recorder", p, ["-p", f"output:={tmp}/run.mcap"])
+                for node in ("evaluator", "plant", "controller", "preshaper", "planner"):
+                    g.start(node, p, gate if node in ("plant", "controller") else ())
+
+            def dead():
+                gone = [k for k in g.procs if not g.alive(k)]
+                return f"node {gone[0]} ended during start-up:\n{g.log(gone[0])[-2000:]}" if gone else None
+
+            seconds = _first_step(domain_id, start, dead, timeout)
+            g.summary(timeout)
+            rss = {k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()}
+    return {"startup_s": seconds, "peak_rss_mb": rss}
+
+
+LAUNCH_SH = Path(__file__).resolve().parents[2] / "scripts" / "launch.sh"
+
+
+def startup_launch_sh(domain_id: int, timeout: float = 120.0) -> float | None:
+    """Seconds from running scripts/launch.sh (default lock-step run, its set-up skipped:
+    TOC_ROS_SKIP_SETUP=1) to the first lock-step step, seen by a probe in this process. Its
+    nodes import this copy of toc_ros (PYTHONPATH), whichever console scripts launch.sh finds.
+    None where this copy has no scripts/launch.sh (an installed package)."""
+    if not LAUNCH_SH.is_file():
+        return None
+    root = str(LAUNCH_SH.parents[1])
+    env = isolated_env(domain_id, TOC_ROS_SKIP_SETUP=1, PYTHONPATH=os.pathsep.join(
+        [root] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
+        box = {}
+
+        def start():
+            cmd = ["bash", str(LAUNCH_SH), "--out", tmp, "--timeout", str(int(timeout))]
+            box["p"] = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                        start_new_session=True)
+
+        def dead():
+            p = box["p"]
+            return None if p.poll() is None else f"launch.sh ended with {p.returncode}: " \
+                f"{p.stderr.read().decode(errors='replace')[-2000:]}"
+
+        try:
+            seconds = _first_step(domain_id, start, dead, timeout)
+            box["p"].wait(timeout=timeout)  # (it stops its nodes once the summary is in)
+        finally:
+            if box["p"].poll() is None:
+                os.killpg(box["p"].pid, signal.SIGTERM)
+                box["p"].wait(timeout=10)
+            box["p"].stderr.close()
+    return seconds
+
+
+def _first_step(domain_id: int, start, dead, timeout: float) -> float:
+    """Seconds from `start()` to the first joint_states stamped after t = 0 on `domain_id`, seen
+    by a probe node in this process (up before `start`); `dead()`: a reason to give up, or None."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -186,8 +256,7 @@ def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction"
     from . import topics
     from .wire import decode_joint_state
 
-    os.environ.update({k: v for k, v in isolated_env(domain_id).items()
-                       if k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    os.environ.update({k: v for k, v in isolated_env(domain_id).items() if k in RUN_ENV})
     rclpy.init()
     first = []
     try:
@@ -200,28 +269,16 @@ def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction"
                 first.append(time.monotonic())
 
         probe.create_subscription(JointState, topics.JOINT_STATES, on_state, topics.LOOP, raw=True)
-        with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
-            with NodeGraph(tmp, domain_id) as g:
-                p = g.write_params(launch_params(mode, None, level, "lockstep", tmp)["/**"][
-                    "ros__parameters"])
-                gate = ["-p", "wait_for_subscribers:=2"] if record else []
-                t0 = time.monotonic()
-                if record:
-                    g.start("recorder", p, ["-p", f"output:={tmp}/run.mcap"])
-                for node in ("evaluator", "plant", "controller", "preshaper", "planner"):
-                    g.start(node, p, gate if node in ("plant", "controller") else ())
-                end = t0 + timeout
-                while not first and time.monotonic() < end:
-                    ex.spin_once(timeout_sec=0.05)
-                    dead = [k for k in g.procs if not g.alive(k)]
-                    if dead:
-                        raise RuntimeError(f"bench: node {dead[0]} ended during start-up:\n"
-                                           f"{g.log(dead[0])[-2000:]}")
-                if not first:
-                    raise RuntimeError(f"bench: no lock-step step within {timeout} s of the start")
-                g.summary(timeout)
-                rss = {k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()}
-        return {"startup_s": round(first[0] - t0, 3), "peak_rss_mb": rss}
+        t0 = time.monotonic()
+        start()
+        while not first and time.monotonic() < t0 + timeout:
+            ex.spin_once(timeout_sec=0.05)
+            why = dead()
+            if why:
+                raise RuntimeError(f"bench: {why}")
+        if not first:
+            raise RuntimeError(f"bench: no lock-step step within {timeout} s of the start")
+        return round(first[0] - t0, 3)
     finally:
         rclpy.try_shutdown()
 
@@ -322,6 +379,12 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
                                    for kind, nodes in rss_runs.items()}
     progress("start-up as scripts/launch.sh starts the graph, to the first lock-step step")
     out.update(startup(domain))
+    progress("start-up with a cold numba cache (NUMBA_CACHE_DIR: an empty directory)")
+    with tempfile.TemporaryDirectory(prefix="toc_ros_numba_") as cold:
+        cold_run = startup(domain, env={"NUMBA_CACHE_DIR": cold})
+    out["startup_cold_s"] = cold_run["startup_s"]
+    progress("start-up of scripts/launch.sh itself, to the first lock-step step")
+    out["startup_launch_sh_s"] = startup_launch_sh(domain)
     if realtime:
         progress("real time, full plant")
         s = graph_run(domain, "full", "realtime")
@@ -330,6 +393,139 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
                            "safe_stops": s.get("controller_safe_stops")}
     out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
     return out
+
+
+P99_BOUND_US = 200.0  # the real-time bound: controller period error p99, every run
+BUSY_LOOP = "while True: pass"
+
+
+class BackgroundLoad:
+    """`count` CPU-bound processes (`python -c 'while True: pass'`) for as long as the context
+    lasts; each is killed on exit, also when the body raised."""
+
+    def __init__(self, count: int = 1):
+        self.count = count
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self):
+        for _ in range(self.count):
+            self.procs.append(subprocess.Popen([sys.executable, "-c", BUSY_LOOP], stdin=subprocess.DEVNULL,
+                                               start_new_session=True))
+        return self
+
+    def __exit__(self, *exc):
+        for p in self.procs:
+            p.kill()
+        for p in self.procs:
+            p.wait(timeout=10)
+        self.procs = []
+        return False
+
+
+def _run_figures(summary: dict) -> dict:
+    """The real-time figures of one run's summary."""
+    c = summary.get("controller_jitter") or {}
+    pl = summary.get("plant_jitter") or {}
+    return {"p50_us": c.get("median_period_error_us"), "p99_us": c.get("p99_period_error_us"),
+            "max_us": c.get("max_period_error_us"), "overruns": c.get("overruns"), "ticks": c.get("ticks"),
+            "safe_stops": summary.get("controller_safe_stops", 0),
+            "plant_p99_us": pl.get("p99_period_error_us"), "plant_overruns": pl.get("overruns"),
+            "mean_tracking_error_mm": summary.get("mean_tracking_error_mm")}
+
+
+def _aggregate(runs: list[dict]) -> dict:
+    """Over the runs that gave a summary: the median and the worst of the per-run figures, the
+    sums of the counts; `within_bound`: every run has a summary, p99 <= P99_BOUND_US, no safe stop."""
+    done = [r for r in runs if r.get("p99_us") is not None]
+    agg = {"runs": len(runs), "runs_with_summary": len(done),
+           "runs_with_safe_stop": sum(1 for r in runs if r.get("safe_stops") or r.get("error")),
+           "p99_bound_us": P99_BOUND_US}
+    if done:
+        agg.update({
+            "p50_us_median": statistics.median(r["p50_us"] for r in done),
+            "p99_us_median": statistics.median(r["p99_us"] for r in done),
+            "p99_us_worst": max(r["p99_us"] for r in done),
+            "max_us_worst": max(r["max_us"] for r in done),
+            "overruns": sum(r["overruns"] or 0 for r in done), "ticks": sum(r["ticks"] or 0 for r in done),
+            "runs_with_overrun": sum(1 for r in done if r["overruns"]),
+            "safe_stops": sum(r["safe_stops"] or 0 for r in done)})
+    agg["within_bound"] = bool(done) and len(done) == len(runs) and agg["runs_with_safe_stop"] == 0 \
+        and agg["p99_us_worst"] <= P99_BOUND_US
+    return agg
+
+
+def realtime_runs(runs: int = 20, background: bool = False, level: str = "full",
+                  mode: str = "preshape-friction", domain_id: int | None = None, timeout: float = 120.0,
+                  progress=lambda msg: None) -> dict:
+    """`runs` consecutive real-time runs of the graph (`graph_run`, one launch each), with one
+    CPU-bound background process when `background`; the figures per run and over them all.
+    A run that gives no summary (a node ended, a timeout) is counted and the next one starts."""
+    claim = None
+    if domain_id is None:
+        claim = DomainClaim()
+        domain_id = claim.id
+    out = {"cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2), "plant": level,
+           "mode": mode, "background_processes": 1 if background else 0, "per_run": []}
+    rss_max: dict = {}
+    t0 = time.monotonic()
+    try:
+        with BackgroundLoad(1 if background else 0):
+            for i in range(runs):
+                rss = {}
+                try:
+                    r = _run_figures(graph_run(domain_id, level, "realtime", mode, timeout=timeout, rss=rss))
+                except RuntimeError as exc:  # (the message ends with the nodes' log tails)
+                    r = {"error": str(exc).splitlines()[0][:300], "error_detail": str(exc)[-4000:]}
+                for k, v in rss.items():
+                    if v is not None:
+                        rss_max[k] = max(v, rss_max.get(k, 0.0))
+                r["run"] = i + 1
+                out["per_run"].append(r)
+                progress(f"run {i + 1} of {runs}: " + (
+                    f"error: {r['error']}" if "error" in r else
+                    f"controller period error p50 {r['p50_us']:.0f} us, p99 {r['p99_us']:.0f} us, max "
+                    f"{r['max_us']:.0f} us, overruns {r['overruns']} of {r['ticks']} ticks, safe stops "
+                    f"{r['safe_stops']}" if r["p99_us"] is not None else f"no jitter report: {r}"))
+    finally:
+        if claim is not None:
+            claim.release()
+    out["aggregate"] = _aggregate(out["per_run"])
+    out["peak_rss_mb"] = rss_max
+    out["wall_s"] = round(time.monotonic() - t0, 1)
+    out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
+    return out
+
+
+def realtime_table(out: dict) -> list[str]:
+    a = out["aggregate"]
+    lines = [f"machine: {out['cpus']} CPUs, load average {out['load_average_1min']} before, "
+             f"{out['load_average_1min_after']} after; {out['background_processes']} CPU-bound background "
+             f"process(es); {out['plant']} plant, {out['mode']}, real time",
+             f"{'run':>4}{'p50 us':>9}{'p99 us':>9}{'max us':>9}{'overruns':>10}{'ticks':>7}"
+             f"{'safe stops':>12}"]
+    for r in out["per_run"]:
+        if "error" in r:
+            lines.append(f"{r['run']:>4}  no summary: {r['error']}")
+        else:
+            lines.append(f"{r['run']:>4}{r['p50_us']:>9.0f}{r['p99_us']:>9.0f}{r['max_us']:>9.0f}"
+                         f"{r['overruns']:>10}{r['ticks']:>7}{r['safe_stops']:>12}")
+    if a["runs_with_summary"]:
+        lines.append(f"over {a['runs']} runs: p50 median {a['p50_us_median']:.0f} us, p99 median "
+                     f"{a['p99_us_median']:.0f} us, worst {a['p99_us_worst']:.0f} us "
+                     f"(bound {a['p99_bound_us']:.0f}), max {a['max_us_worst']:.0f} us; overruns "
+                     f"{a['overruns']} of {a['ticks']} ticks ({a['runs_with_overrun']} runs); safe stops "
+                     f"{a['safe_stops']}; runs without a summary {a['runs'] - a['runs_with_summary']}")
+    lines.append(f"within the bound (every run: p99 <= {a['p99_bound_us']:.0f} us, no safe stop): "
+                 f"{'yes' if a['within_bound'] else 'no'}")
+    if out.get("peak_rss_mb"):
+        lines.append("peak RSS, MB  " + ", ".join(f"{k} {v}" for k, v in out["peak_rss_mb"].items()))
+    return lines
+
+
+def bench_realtime(args, progress) -> dict:
+    """`toc-ros bench realtime`: `realtime_runs` as the bench command's rows and table."""
+    out = realtime_runs(args.runs, args.background, progress=progress)
+    return {"rows": out["per_run"], "table": realtime_table(out), **out}
 
 
 def table(out: dict) -> list[str]:
@@ -359,7 +555,9 @@ def table(out: dict) -> list[str]:
         if level in out.get("loop_to_round_trip", {}):
             lines.append(f"  ... loop / round trip {out['loop_to_round_trip'][level]}")
     if "startup_s" in out:
-        lines.append(f"start-up (launch.sh order) to the first lock-step step  {out['startup_s']} s")
+        lines.append(f"start-up (launch.sh order) to the first lock-step step  {out['startup_s']} s "
+                     f"(numba cache cold: {out.get('startup_cold_s')} s); scripts/launch.sh itself "
+                     f"{out.get('startup_launch_sh_s')} s")
         lines.append("peak RSS, MB  " + ", ".join(f"{k} {v}" for k, v in out["peak_rss_mb"].items()))
     if "realtime" in out:
         r = out["realtime"]
