@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Run the ROS 2 node graph once: start planner, preshaper, controller, plant and evaluator,
-# wait until the evaluator reports the motion complete, print its summary, stop every node.
+# wait until the evaluator reports the motion complete (with --repeat N: N motions), print its
+# summary, stop every node.
 # Ctrl-C at any moment stops all nodes within 2 s and exits 0.
 set -euo pipefail
 
@@ -8,7 +9,7 @@ usage() {
   cat <<'EOF'
 usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--torque-limit NM]
                          [--plant ideal|friction|full] [--real-time] [--out DIR]
-                         [--summary FILE] [--timeout S]
+                         [--summary FILE] [--timeout S] [--repeat N] [--no-record]
 
   --mode          preshaper stages / profile, as `toc-ros simulate --mode` (default preshape-friction)
   --torque-limit  planning limits +-NM (default: the config's +-10 N m)
@@ -18,11 +19,14 @@ usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--tor
   --summary FILE  also write the end-of-motion summary there (JSON, `toc-ros simulate --json` keys)
   --timeout S     give up when no summary comes within S seconds (default 120)
   --no-record     do not record the run's topics to DIR/run.mcap (the recorder node costs loop speed)
+  --repeat N      run the motion N times, each after its return along the reversed path, the
+                  preshaper learning its reference from every repetition; one line per repetition,
+                  then their table (--timeout then counts per repetition)
 EOF
 }
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
-mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120 record=1
+mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120 record=1 repeat=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode=${2:?--mode needs a value}; shift 2 ;;
@@ -33,6 +37,7 @@ while [ $# -gt 0 ]; do
     --summary) summary=${2:?--summary needs a value}; shift 2 ;;
     --timeout) timeout=${2:?--timeout needs a value}; shift 2 ;;
     --no-record) record=0; shift ;;
+    --repeat) repeat=${2:?--repeat needs a value}; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -56,9 +61,9 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 out=${out:-$repo/out/launch}
 mkdir -p "$out/logs"
 out=$(cd "$out" && pwd)
-rm -f "$out/summary.json"
+rm -f "$out/summary.json" "$out/summaries.jsonl"
 
-args=(params --mode "$mode" --timing "$timing" --out "$out")
+args=(params --mode "$mode" --timing "$timing" --out "$out" --repeat "$repeat")
 # Fast DDS discovery timing of toc_ros.nodes.graph.DDS_PROFILE (participants announced every
 # 0.2 s: nodes that start seconds apart on a busy host find each other at once), unless the
 # environment names a profiles file of its own
@@ -130,7 +135,16 @@ start planner
 
 code=0
 start_s=$SECONDS
-while [ ! -f "$out/summary.json" ]; do
+shown=0  # repetitions printed
+scored() { [ -f "$out/summaries.jsonl" ] && wc -l < "$out/summaries.jsonl" || echo 0; }
+while [ "$(scored)" -lt "$repeat" ]; do
+  if [ "$repeat" -gt 1 ]; then
+    while [ "$shown" -lt "$(scored)" ]; do
+      shown=$((shown + 1))
+      setsid -w python -m toc_ros.nodes.launch_tools repetition "$out/summaries.jsonl" "$shown"
+      start_s=$SECONDS  # the timeout counts per repetition
+    done
+  fi
   if [ $interrupted = 1 ]; then
     echo "[launch] interrupted: stopping the nodes" >&2
     stop_all
@@ -153,6 +167,14 @@ while [ ! -f "$out/summary.json" ]; do
 done
 
 if [ $code = 0 ]; then
+  if [ "$repeat" -gt 1 ]; then
+    while [ "$shown" -lt "$repeat" ]; do
+      shown=$((shown + 1))
+      setsid -w python -m toc_ros.nodes.launch_tools repetition "$out/summaries.jsonl" "$shown"
+    done
+    setsid -w python -m toc_ros.nodes.launch_tools repetitions "$out/summaries.jsonl"
+    echo "[launch] the last repetition:" >&2
+  fi
   setsid -w python -m toc_ros.nodes.launch_tools summary "$out/summary.json"
   [ -n "$summary" ] && cp "$out/summary.json" "$summary"
 fi

@@ -75,6 +75,21 @@ def test_launch_runs_the_motion_and_prints_the_summary(launch_env, out, tmp_path
     assert not leftovers(str(out / "params.yaml"))
 
 
+def test_launch_repeat_prints_a_line_per_repetition_and_the_table(launch_env, out):
+    p = subprocess.run(["bash", str(REPO / "scripts/launch.sh"), "--repeat", "2", "--no-record",
+                        "--out", str(out), "--timeout", "90"], env=launch_env, capture_output=True, text=True,
+                       timeout=240)
+    assert p.returncode == 0, p.stdout + p.stderr
+    lines = [x for x in p.stdout.splitlines() if x.startswith("repetition ")]
+    assert [x.split(":")[0].split()[-1] for x in lines] == ["1", "2"]
+    rows = [json.loads(x) for x in (out / "summaries.jsonl").read_text().splitlines()]
+    assert [r["repetition"] for r in rows] == [1, 2]
+    assert "| 2 | " in p.stdout  # the table
+    # the preshaper learned from the first repetition: the second tracks about half as far off
+    assert rows[1]["mean_tracking_error_mm"] < 0.7 * rows[0]["mean_tracking_error_mm"]
+    assert not leftovers(str(out / "params.yaml"))
+
+
 @pytest.mark.parametrize("when", ["starting", "running"])
 def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
     p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",

@@ -1,4 +1,4 @@
-"""launch.sh's helpers: the modes table read from runner.py's source, the Fast DDS profile."""
+"""launch.sh's helpers: the params file without the simulator, the Fast DDS profile."""
 
 import subprocess
 import sys
@@ -10,11 +10,6 @@ from toc_ros.core.sim.runner import MODES
 from toc_ros.nodes import graph, launch_tools
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def test_modes_read_from_the_source_are_the_runners():
-    assert launch_tools.modes() == MODES
-    assert launch_tools.MODES == MODES
 
 
 def test_params_writes_the_dds_profile_without_importing_the_simulator(tmp_path):
@@ -37,3 +32,15 @@ def test_isolated_env_names_the_profile_unless_one_is_set(monkeypatch):
     assert Path(path).read_text() == graph.DDS_PROFILE
     monkeypatch.setenv(graph.DDS_PROFILE_ENV, "/elsewhere/profiles.xml")
     assert graph.isolated_env(7)[graph.DDS_PROFILE_ENV] == "/elsewhere/profiles.xml"
+
+
+def test_repeat_params_turn_on_the_repetitions_and_the_learning():
+    one = launch_tools.params("preshape-friction", None, None, "lockstep", "")["/**"]["ros__parameters"]
+    three = launch_tools.params("preshape-friction", None, None, "lockstep", "", 3)["/**"]["ros__parameters"]
+    assert "repetitions" not in one and "learn" not in one
+    assert (three["repetitions"], three["learn"], three["state_publish_period"]) == (3, True, 0.0)
+    row = {"repetition": 2, "mean_tracking_error_mm": 0.13186, "max_tracking_error_mm": 0.4,
+           "mean_geometric_error_mm": 0.08, "max_abs_motor_torque_nm": [25.7, 24.0]}
+    assert launch_tools.repetition_line(row).startswith("repetition   2: mean tracking error 0.1319 mm")
+    last = launch_tools.repetitions_table([row]).splitlines()[-1]
+    assert last == "| 2 | 0.1319 | 0.4000 | 0.0800 | 25.70 / 24.00 |"

@@ -1,22 +1,23 @@
 """Helpers of scripts/launch.sh: the run's params file, and the summary table.
 
     python -m toc_ros.nodes.launch_tools params --mode MODE [--torque-limit NM] [--plant LEVEL]
-        [--timing lockstep|realtime] [--out DIR] [--dds-profile FILE]   > params.yaml
+        [--timing lockstep|realtime] [--out DIR] [--dds-profile FILE] [--repeat N]   > params.yaml
         (--dds-profile: also write `graph.DDS_PROFILE`, the Fast DDS discovery timing, to FILE)
     python -m toc_ros.nodes.launch_tools summary FILE     (prints the table)
+    python -m toc_ros.nodes.launch_tools repetition FILE K | repetitions FILE
+        (one line of the K-th repetition of the evaluator's summaries.jsonl | their table)
     python -m toc_ros.nodes.launch_tools params-doc       (the parameter tables of docs/ros.md)
 
 The params file has one `/**` section that every node reads (a node ignores the names it
-does not declare); the mode's preshaper stages come from `core.sim.runner.MODES`, the same
-table `toc-ros simulate --mode` uses, read from runner.py's source (`modes`): importing the
-simulator loads numba, scipy and the plant (about a second of CPU), and launch.sh starts no
-node before the params file is written.
+does not declare); the mode's preshaper stages come from `core.sim.modes.MODES`, the table
+`toc-ros simulate --mode` uses, a module that imports nothing (the simulator loads numba, scipy
+and the plant, about a second of CPU, and launch.sh starts no node before the params file is
+written).
 """
 
 from __future__ import annotations
 
 import argparse
-import ast
 import importlib
 import json
 import sys
@@ -25,27 +26,13 @@ from pathlib import Path
 import yaml
 
 from ..core.config import PLANT_LEVELS, load_config, to_dict
+from ..core.sim.modes import MODES
 
 REALTIME_PRIORITY = 50
-RUNNER = Path(__file__).resolve().parents[1] / "core" / "sim" / "runner.py"
 
 
-def modes(path: Path = RUNNER) -> dict:
-    """`core.sim.runner.MODES` (mode -> preshaper stages) from the source of runner.py, without
-    importing it: the value of its `MODES = {...}` assignment, dict(...) calls of constants only."""
-    tree = ast.parse(path.read_text(), str(path))
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "MODES"
-                                                for t in node.targets):
-            return eval(compile(ast.Expression(node.value), str(path), "eval"),  # noqa: S307
-                        {"__builtins__": {}, "dict": dict})
-    raise RuntimeError(f"no MODES = ... assignment in {path}")
-
-
-MODES = modes()
-
-
-def params(mode: str, torque_limit: float | None, plant: str | None, timing: str, out_dir: str) -> dict:
+def params(mode: str, torque_limit: float | None, plant: str | None, timing: str, out_dir: str,
+           repetitions: int = 1) -> dict:
     p = {f"preshaper.{k}": v for k, v in MODES[mode].items()}
     p.update({"profile": "trapezoid" if mode == "trapezoid" else "optimal", "timing": timing,
               "mode_label": mode, "output_dir": out_dir})
@@ -56,7 +43,28 @@ def params(mode: str, torque_limit: float | None, plant: str | None, timing: str
         p["limits.torque_min"] = [-float(torque_limit)] * 2
     if plant is not None:
         p["plant.level"] = plant
+    if repetitions > 1:  # the planner runs them; the preshaper learns from every tick's encoder
+        p.update({"repetitions": repetitions, "learn": True, "state_publish_period": 0.0})
     return {"/**": {"ros__parameters": p}}
+
+
+def repetition_line(s: dict) -> str:
+    """One line of a repetition's summary (a line of the evaluator's summaries.jsonl)."""
+    torque = " / ".join(f"{x:.2f}" for x in s["max_abs_motor_torque_nm"])
+    return (f"repetition {s.get('repetition', '?'):>3}: mean tracking error "
+            f"{s['mean_tracking_error_mm']:.4f} mm, mean geometric error "
+            f"{s['mean_geometric_error_mm']:.4f} mm, max |motor torque| {torque} N m")
+
+
+def repetitions_table(rows: list[dict]) -> str:
+    """The repetitions as a markdown table."""
+    lines = ["| repetition | mean tracking mm | max tracking mm | mean geometric mm | max motor torque N m |",
+             "|---|---|---|---|---|"]
+    for s in rows:
+        lines.append(f"| {s.get('repetition', '?')} | {s['mean_tracking_error_mm']:.4f} | "
+                     f"{s['max_tracking_error_mm']:.4f} | {s['mean_geometric_error_mm']:.4f} | "
+                     + " / ".join(f"{x:.2f}" for x in s["max_abs_motor_torque_nm"]) + " |")
+    return "\n".join(lines)
 
 
 def summary_table(s: dict) -> str:
@@ -142,8 +150,14 @@ def main(argv=None) -> int:
     p.add_argument("--timing", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--out", default="")
     p.add_argument("--dds-profile", default=None, metavar="FILE")
+    p.add_argument("--repeat", type=int, default=1, metavar="N")
     s = sub.add_parser("summary")
     s.add_argument("file")
+    r = sub.add_parser("repetition")
+    r.add_argument("file")
+    r.add_argument("index", type=int)
+    r = sub.add_parser("repetitions")
+    r.add_argument("file")
     sub.add_parser("params-doc")
     args = ap.parse_args(argv)
     if args.cmd == "params-doc":
@@ -154,14 +168,22 @@ def main(argv=None) -> int:
             print(f"launch: --torque-limit: expected a positive torque in N m, got {args.torque_limit}",
                   file=sys.stderr)
             return 2
+        if args.repeat < 1:
+            print(f"launch: --repeat: expected a whole number >= 1, got {args.repeat}", file=sys.stderr)
+            return 2
         if args.dds_profile:
             from .graph import DDS_PROFILE
 
             Path(args.dds_profile).write_text(DDS_PROFILE)
-        yaml.safe_dump(params(args.mode, args.torque_limit, args.plant, args.timing, args.out), sys.stdout,
-                       sort_keys=False)
+        yaml.safe_dump(params(args.mode, args.torque_limit, args.plant, args.timing, args.out, args.repeat),
+                       sys.stdout, sort_keys=False)
         line = start_line(args.mode, args.torque_limit, args.plant, args.timing)
         print(f"[launch] {line}", file=sys.stderr)
+        return 0
+    if args.cmd in ("repetition", "repetitions"):
+        with open(args.file) as fh:
+            rows = [json.loads(line) for line in fh if line.strip()]
+        print(repetition_line(rows[args.index - 1]) if args.cmd == "repetition" else repetitions_table(rows))
         return 0
     with open(args.file) as fh:
         print(summary_table(json.load(fh)))

@@ -29,18 +29,10 @@ from ..model.friction import LinearFriction
 from ..planner import PlanResult, equivalent_trapezoid, plan
 from ..plant.plant import Plant
 from ..trajectory import Trajectory
+from .modes import MODES
 from .result import RunResult
 
 log = logging.getLogger(__name__)
-
-# simulate modes: which preshaper stages each one runs (paper §6.1, §6.2, §6.3)
-MODES = {
-    "pd": dict(friction_compensation=False, feedforward=False, invert_controller=False),
-    "preshape": dict(friction_compensation=False, feedforward=True, invert_controller=True),
-    "preshape-friction": dict(friction_compensation=True, feedforward=True, invert_controller=True),
-    "trapezoid": dict(friction_compensation=False, feedforward=False, invert_controller=False),
-}
-
 
 def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, plant, controller,
                     settle_time: float = 0.0, start=None) -> RunResult:
