@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from body_poses import body_poses
 from scipy.integrate import solve_ivp
 
 from toc_ros.core.config import config_from_dict, load_config, to_dict
@@ -87,17 +88,6 @@ def test_mass_matrix_symmetric_positive_definite(arm, tips):
 # ---- an independent Lagrangian: kinetic energy from link velocities by finite differences
 
 
-def _body_poses(arm, theta):
-    """COM positions (..., 5, 2) and link angles (..., 4), from the kinematics alone."""
-    st = arm.state(theta)
-    u = lambda a: np.stack([np.cos(a), np.sin(a)], axis=-1)  # noqa: E731
-    lc = arm.lc
-    com = np.stack([arm.base1 + lc[0] * u(theta[..., 0]), arm.base2 + lc[1] * u(theta[..., 1]),
-                    st.elbow1 + lc[2] * u(st.phi1), st.elbow2 + lc[3] * u(st.phi2), st.tip], axis=-2)
-    ang = np.stack([theta[..., 0], theta[..., 1], st.phi1, st.phi2], axis=-1)
-    return com, ang
-
-
 _D1 = (np.array([1.0, -8.0, 8.0, -1.0]), np.array([-2, -1, 1, 2]), 12.0)  # 4th-order stencil
 
 
@@ -108,8 +98,8 @@ def _ddt(f, h):
 
 def kinetic_energy_fd(arm, theta, qd):
     """Σ ½ m |v|² + ½ I ω² + rotors, velocities by differencing poses along θ + qd t."""
-    vel = _ddt(lambda t: _body_poses(arm, theta + qd * t)[0], 1e-3)
-    omega = _ddt(lambda t: np.unwrap(_body_poses(arm, theta + qd * t)[1]), 1e-3)
+    vel = _ddt(lambda t: body_poses(arm, theta + qd * t)[0], 1e-3)
+    omega = _ddt(lambda t: np.unwrap(body_poses(arm, theta + qd * t)[1]), 1e-3)
     m = np.concatenate([arm.mass, [arm.payload]])
     return (0.5 * np.sum(m * np.sum(vel**2, axis=-1)) + 0.5 * np.sum(arm.inertia * omega**2)
             + 0.5 * np.sum(arm.rotor_inertia * qd**2))

@@ -16,6 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from body_poses import body_poses
 
 from toc_ros.core.errors import PathError
 from toc_ros.core.model.friction import LinearFriction
@@ -31,13 +32,8 @@ def sym(model, v):
 
 
 def _poses(arm, theta):
-    """COM positions (m, 5, 2) and link angles (m, 4) of the five-bar at θ (m, 2)."""
-    st = arm.state(theta)
-    u = lambda a: np.stack([np.cos(a), np.sin(a)], axis=-1)  # noqa: E731
-    lc = arm.lc
-    com = np.stack([arm.base1 + lc[0] * u(theta[..., 0]), arm.base2 + lc[1] * u(theta[..., 1]),
-                    st.elbow1 + lc[2] * u(st.phi1), st.elbow2 + lc[3] * u(st.phi2), st.tip], axis=-2)
-    ang = np.stack([theta[..., 0], theta[..., 1], st.phi1, st.phi2], axis=-1)
+    """COM positions (m, 5, 2) and unwrapped link angles (m, 4) of the five-bar at θ (m, 2)."""
+    com, ang = body_poses(arm, theta)
     return com, np.unwrap(ang, axis=0)
 
 

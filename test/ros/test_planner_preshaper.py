@@ -177,3 +177,22 @@ def test_a_learned_correction_file_is_in_the_published_reference(probe, planner,
     r = pre.set_parameters([Parameter("correction_file", value=str(short))])[0]
     assert not r.successful and "short.csv" in r.reason and "samples" in r.reason
     assert pre.get_parameter("correction_file").value == str(good)
+
+
+def test_learning_without_every_tick_gives_up_and_shapes_the_next_motion(probe, model):
+    """`learn` with controller_state missing: a second motion plan waits `learn_wait` s for the
+    ticks, then is shaped with the correction learned so far (none) and published."""
+    pre = PreshaperNode(context=probe.context, parameter_overrides=[Parameter("learn", value=True),
+                                                                     Parameter("learn_wait", value=0.5)])
+    probe.add(pre)
+    refs = probe.listen(JointTrajectory, topics.REFERENCE, topics.LATCHED)
+    plans = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    motion = convert.trajectory_to_msg(plan(model).trajectory)
+    plans.publish(motion)
+    probe.spin_until(lambda: refs, 30, "the first reference")
+    plans.publish(motion)  # no controller_state came: the preshaper waits, then gives up
+    probe.spin_for(0.2)
+    assert len(refs) == 1
+    probe.spin_until(lambda: len(refs) >= 2, 10, "the second motion's reference")
+    first, second = (convert.read_trajectory(m, NAMES, "reference_trajectory") for m in refs[:2])
+    assert np.array_equal(first.positions, second.positions)  # nothing learned: the same reference

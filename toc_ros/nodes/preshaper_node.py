@@ -46,6 +46,9 @@ class PreshaperSettings:
                                 "(`toc-ros learn --out FILE`; '' = none)")
     learn: bool = spec(False, doc="learn the motion's correction from each repetition's encoder "
                        "positions on controller_state (needs the controller's state_publish_period 0)")
+    learn_wait: float = spec(10.0, doc="learning: how long a motion plan waits for the last motion's "
+                             "ticks on controller_state before it is shaped without them", unit="s",
+                             lo=0.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -137,7 +140,23 @@ class PreshaperNode(runtime.GraphNode):
             self._deferred = traj
             self.get_logger().info("motion plan received while the last motion's controller_state is still "
                                    "being read: shaped once the correction is learned")
+            self._give_up = self.create_timer(self.params.settings.learn_wait, self._learning_incomplete)
             return
+        self._take_plan(traj)
+
+    def _learning_incomplete(self) -> None:
+        """The last motion's ticks did not all come (controller_state published every tick?):
+        the waiting plan is shaped with the correction learned so far."""
+        self.destroy_timer(self._give_up)
+        if self._running is None or self._deferred is None:
+            return
+        ref, _, count = self._running
+        wait = self.params.settings.learn_wait
+        self.get_logger().error(f"learning skipped: {count} of {len(ref.y)} ticks of the last motion on "
+                                f"controller_state after {wait:g} s (learning needs the controller's "
+                                "state_publish_period 0); shaping with the correction learned so far")
+        self._running = None
+        traj, self._deferred = self._deferred, None
         self._take_plan(traj)
 
     def _take_plan(self, traj) -> None:
@@ -184,6 +203,7 @@ class PreshaperNode(runtime.GraphNode):
         self.get_logger().info(f"learned from the motion: mean encoder error {error:.4f} mrad; the next "
                                "motion's reference carries the new correction")
         if self._deferred is not None:
+            self.destroy_timer(self._give_up)
             traj, self._deferred = self._deferred, None
             self._take_plan(traj)
 
