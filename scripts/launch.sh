@@ -136,10 +136,16 @@ start planner
 code=0
 start_s=$SECONDS
 shown=0  # repetitions printed
-scored() { [ -f "$out/summaries.jsonl" ] && wc -l < "$out/summaries.jsonl" || echo 0; }
-while [ "$(scored)" -lt "$repeat" ]; do
+count_scored() {  # motions scored so far, into $scored (in this shell: no subshell that a Ctrl-C could kill)
+  local _
+  scored=0
+  if [ -f "$out/summaries.jsonl" ]; then
+    while IFS= read -r _; do scored=$((scored + 1)); done < "$out/summaries.jsonl"
+  fi
+}
+while count_scored; [ "$scored" -lt "$repeat" ]; do
   if [ "$repeat" -gt 1 ]; then
-    while [ "$shown" -lt "$(scored)" ]; do
+    while [ "$shown" -lt "$scored" ]; do
       shown=$((shown + 1))
       setsid -w python -m toc_ros.nodes.launch_tools repetition "$out/summaries.jsonl" "$shown"
       start_s=$SECONDS  # the timeout counts per repetition
