@@ -228,6 +228,7 @@ def test_lockstep_holds_the_final_state_after_the_end():
     assert all(len(o.commands) == 1 for o in outs)
     assert texts(outs[-1]) == ["reference done after 5 ticks; holding the final state "
                                "(lock-step: simulated time stops)"]
+    assert [o.completed for o in outs] == [False] * 4 + [True]  # the controller reports it
     assert sup.counts["completed"] == 1 and sup.state == "idle"
     assert sup.on_state(ns(5), y[4], REST, 0.01).commands == []  # no answer: the arm stays put
 
@@ -247,9 +248,14 @@ def test_realtime_follows_the_stamps_and_holds_the_last_sample():
     # past the end: the last sample is held
     p = y[-1] + [0.0, 0.003]
     sup.on_state(ns(30), p, REST, 0.030)
-    (c,) = sup.tick(0.0301, ns(30) + 100_000).commands
+    out = sup.tick(0.0301, ns(30) + 100_000)
+    (c,) = out.commands
     np.testing.assert_allclose(c.value, KP * (y[-1] - p), rtol=1e-12)  # [0, -0.06] rad/s
     assert sup.state == "holding"
+    # the end is counted once, at the first tick past it
+    assert out.completed and sup.counts["completed"] == 1
+    sup.on_state(ns(31), p, REST, 0.031)
+    assert not sup.tick(0.0311, ns(31) + 100_000).completed and sup.counts["completed"] == 1
 
 
 def test_realtime_sends_zero_while_idle_and_starts_only_on_a_fresh_state():

@@ -9,7 +9,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
+from rclpy.time import Time
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -196,3 +198,49 @@ def test_learning_without_every_tick_gives_up_and_shapes_the_next_motion(probe, 
     probe.spin_until(lambda: len(refs) >= 2, 10, "the second motion's reference")
     first, second = (convert.read_trajectory(m, NAMES, "reference_trajectory") for m in refs[:2])
     assert np.array_equal(first.positions, second.positions)  # nothing learned: the same reference
+
+
+def controller_completed(count: int):
+    """The controller's /diagnostics report after `count` completed references."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    return convert.diagnostics(Time().to_msg(), "toc_ros/controller", DiagnosticStatus.OK, "holding",
+                               {"state": "idle", "completed": str(count)})
+
+
+def test_repetitions_alternate_motion_and_return_on_the_controllers_completions(probe, model):
+    """repetitions 2: motion; after a completion the return (from the path's end back to its
+    start); after the next the motion; then nothing until ~/repeat, which runs return and motion
+    again. A report that repeats the count (the controller's periodic one) moves nothing."""
+    node = PlannerNode(context=probe.context, parameter_overrides=[Parameter("repetitions", value=2)])
+    probe.add(node)
+    plans = probe.listen(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    diags = probe.publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
+    probe.spin_until(lambda: plans, 20, "the motion")
+    start, end = model.path.joint([0.0, model.path.length])
+
+    def first(i):
+        return convert.msg_to_trajectory(plans[i], NAMES).theta[0]
+
+    def completed(count, expect):
+        diags.publish(controller_completed(count))
+        if expect is None:
+            probe.spin_for(0.5)
+            return
+        probe.spin_until(lambda: len(plans) >= expect, 10, f"plan {expect}")
+
+    assert np.abs(first(0) - start).max() < 1e-9
+    completed(1, 2)
+    assert np.abs(first(1) - end).max() < 1e-9  # the return
+    completed(1, None)  # the same count again: nothing new
+    assert len(plans) == 2
+    completed(2, 3)
+    assert np.abs(first(2) - start).max() < 1e-9  # the second motion
+    completed(3, None)
+    assert len(plans) == 3  # two motions done
+    answer = probe.call(Trigger, "/planner/repeat", Trigger.Request())
+    assert answer.success
+    probe.spin_until(lambda: len(plans) >= 4, 10, "the return after ~/repeat")
+    assert np.abs(first(3) - end).max() < 1e-9
+    completed(4, 5)
+    assert np.abs(first(4) - start).max() < 1e-9
