@@ -80,6 +80,8 @@ def test_non_finite_and_stale_commands_are_refused_counted_and_logged(graph, pro
         assert rec[k][10:12].tolist() == [0.1, -0.1] and int(rec[k][1]) == (k - 1) * 1_000_000
     assert rec[n_bad + 2][10:12].tolist() == [0.0, 0.0]
 
+    # the log lines reach the file after the counts reach /diagnostics on a loaded machine
+    graph.wait_for_log("plant", f"({LOG_FIRST} stale commands so far)", timeout=10)
     log = graph.log("plant")
     for field in ("effort", "position", "velocity"):
         assert f"refused joint_commands: {field}: non-finite value" in log
