@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -68,3 +69,25 @@ def test_sigterm_while_the_preshaper_shapes_a_long_plan_ends_it(graph, probe):
     assert "published reference_trajectory" not in log, "the shaping ended before the signal: " + log
     assert code is not None and elapsed < STOP_LIMIT + STOP_MARGIN, (elapsed, log[-2000:])
     assert code == 0 and "Traceback" not in log, log[-3000:]
+
+
+def test_after_a_signal_an_object_left_half_built_does_not_print_a_traceback():
+    """An executor interrupted in its constructor raises from its __del__ later; once a signal
+    ends the node, such noise is dropped (and before it, it is not)."""
+    code = (
+        "import os, signal\n"
+        "from toc_ros.nodes.runtime import SignalExit\n"
+        "class Half:\n"
+        "    def __del__(self):\n"
+        "        raise AttributeError('half-built')\n"
+        "Half()\n"  # before any signal: reported as usual
+        "s = SignalExit()\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "except KeyboardInterrupt:\n"
+        "    pass\n"
+        "Half()\n"  # after it: dropped
+        "print('end')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout.strip() == "end", p.stderr
+    assert p.stderr.count("half-built") == 1

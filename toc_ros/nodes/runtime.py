@@ -293,6 +293,10 @@ class GraphNode(Node):
             self._executor.shutdown(timeout_sec=0)
 
 
+def _ignore_unraisable(unraisable) -> None:
+    """sys.unraisablehook once a signal ends the node: nothing to report."""
+
+
 class SignalExit:
     """SIGINT and SIGTERM as KeyboardInterrupt on the main thread, from `rclpy.init` to the
     node's clean-up.
@@ -316,6 +320,9 @@ class SignalExit:
     def _handle(self, signum, frame) -> None:
         if self.received is None:
             self.received = signum
+            # the process ends: an object the interrupt left half-built (an executor stopped in
+            # its constructor) complains from its __del__ ("Exception ignored ..."), not a fault
+            sys.unraisablehook = _ignore_unraisable
         if self.armed:
             self.armed = False
             raise KeyboardInterrupt
