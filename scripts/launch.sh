@@ -143,14 +143,16 @@ count_scored() {  # motions scored so far, into $scored (in this shell: no subsh
     while IFS= read -r _; do scored=$((scored + 1)); done < "$out/summaries.jsonl"
   fi
 }
+show_scored() {  # print the repetitions scored since the last call (with --repeat)
+  [ "$repeat" -gt 1 ] || return 0
+  while [ "$shown" -lt "$scored" ]; do
+    shown=$((shown + 1))
+    setsid -w python -m toc_ros.nodes.launch_tools repetition "$out/summaries.jsonl" "$shown"
+    start_s=$SECONDS  # the timeout counts per repetition
+  done
+}
 while count_scored; [ "$scored" -lt "$repeat" ]; do
-  if [ "$repeat" -gt 1 ]; then
-    while [ "$shown" -lt "$scored" ]; do
-      shown=$((shown + 1))
-      setsid -w python -m toc_ros.nodes.launch_tools repetition "$out/summaries.jsonl" "$shown"
-      start_s=$SECONDS  # the timeout counts per repetition
-    done
-  fi
+  show_scored
   if [ $interrupted = 1 ]; then
     echo "[launch] interrupted: stopping the nodes" >&2
     stop_all
@@ -174,10 +176,7 @@ done
 
 if [ $code = 0 ]; then
   if [ "$repeat" -gt 1 ]; then
-    while [ "$shown" -lt "$repeat" ]; do
-      shown=$((shown + 1))
-      setsid -w python -m toc_ros.nodes.launch_tools repetition "$out/summaries.jsonl" "$shown"
-    done
+    show_scored
     setsid -w python -m toc_ros.nodes.launch_tools repetitions "$out/summaries.jsonl"
     echo "[launch] the last repetition:" >&2
   fi

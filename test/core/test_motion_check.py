@@ -202,3 +202,11 @@ def test_the_preshaper_refuses_a_plan_too_large_to_preshape_without_warnings(mod
         with pytest.raises(InputError, match=r"^preshaper: reference positions y at sample 5, joint 1: "
                            r"non-finite value inf"):
             make_preshaper(model, mode).shape(bad, model.config.runner.settle_time)
+
+
+def test_starts_at_tells_a_plan_from_the_path_start_to_rounding():
+    from toc_ros.core.model.motion_check import starts_at
+
+    p = np.array([2.9, 1.4])
+    assert starts_at(p + 1e-12, p) and not starts_at(p + [0.0, 1e-6], p)
+    assert not starts_at([2.9], p)  # another joint count

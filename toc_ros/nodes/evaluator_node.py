@@ -45,6 +45,7 @@ from ..core.config import spec
 from ..core.control.controller import PDGains
 from ..core.errors import TocError
 from ..core.model.model import build_model
+from ..core.model.motion_check import starts_at
 from ..core.sim import metrics, report
 from ..core.sim.recorder import RunRecorder
 from . import convert, runtime, topics
@@ -186,7 +187,7 @@ class EvaluatorNode(runtime.GraphNode):
             return False
         n = len(plan.t)
         k, y = self.start_sample
-        return (bool(np.max(np.abs(plan.theta[0] - self.start_theta)) <= 1e-9) and len(ref.velocities) >= n
+        return (starts_at(plan.theta[0], self.start_theta) and len(ref.velocities) >= n
                 and np.array_equal(ref.velocities[:n], plan.theta_dot)
                 and k < len(ref.positions) and np.array_equal(ref.positions[k], y))
 

@@ -48,6 +48,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ..core.config import spec
 from ..core.errors import InputError
 from ..core.model.model import build_model
+from ..core.model.motion_check import starts_at
 from ..core.plant.plant import Plant
 from ..core.sim.timing import PeriodStats
 from . import convert, runtime, topics
@@ -263,7 +264,7 @@ class PlantNode(runtime.GraphNode):
             first = np.array(msg.points[0].positions, float) if msg.points else None
         except (TypeError, ValueError):
             first = None
-        if first is None or first.shape != self.theta0.shape or np.max(np.abs(first - self.theta0)) > 1e-9:
+        if first is None or not starts_at(first, self.theta0):
             return
         if self.motions > 0:
             self.trials.put(self.motions)

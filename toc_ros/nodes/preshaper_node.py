@@ -32,7 +32,7 @@ from ..core.control.preshaper import DriverGains, Preshaper, extend_at_rest
 from ..core.errors import TocError
 from ..core.model.arm import FiveBarArm
 from ..core.model.friction import LinearFriction
-from ..core.model.motion_check import check_motion
+from ..core.model.motion_check import check_motion, starts_at
 from . import runtime, topics
 from .convert import msg_to_trajectory, read_controller_state, reference_to_msg, rejected
 from .params import NodeParameters
@@ -96,7 +96,7 @@ class PreshaperNode(runtime.GraphNode):
         super().__init__("preshaper", **kwargs)
         self._plan = None
         self._learned = None  # the motion's learned correction (n, 2), rad
-        self._running = None  # learning: [the motion's Reference, encoder positions (n, 2), count]
+        self._running = None  # learning: (the motion's Reference, encoder positions (n, 2), NaN until read)
         self._deferred = None  # a motion plan waiting for the last motion's correction
         self.params = NodeParameters(self, **PARAMETERS, check=self._check)
         cfg = self.params.config
@@ -112,7 +112,7 @@ class PreshaperNode(runtime.GraphNode):
 
     def _is_motion(self, traj) -> bool:
         """A plan from the path's start (a return along the reversed path starts at its end)."""
-        return bool(np.max(np.abs(traj.theta[0] - self.start)) <= 1e-9)
+        return starts_at(traj.theta[0], self.start)
 
     def _shape(self, config, settings, traj) -> Shaped:
         if not self._is_motion(traj):
@@ -150,7 +150,8 @@ class PreshaperNode(runtime.GraphNode):
         self.destroy_timer(self._give_up)
         if self._running is None or self._deferred is None:
             return
-        ref, _, count = self._running
+        ref, positions = self._running
+        count = int(np.count_nonzero(~np.isnan(positions[:, 0])))
         wait = self.params.settings.learn_wait
         self.get_logger().error(f"learning skipped: {count} of {len(ref.y)} ticks of the last motion on "
                                 f"controller_state after {wait:g} s (learning needs the controller's "
@@ -175,14 +176,14 @@ class PreshaperNode(runtime.GraphNode):
         self.get_logger().info(f"published reference_trajectory: {shaped.summary}")
         if self.params.settings.learn and self._is_motion(self._plan):
             ref = shaped.reference
-            self._running = [ref, np.full_like(ref.y, np.nan), 0]
+            self._running = (ref, np.full_like(ref.y, np.nan))
 
     def _on_state(self, msg: JointTrajectory) -> None:
         """Learning: the encoder position of each tick of the motion's reference; when all are
         in, the correction for the next motion (`core.control.learning.LearningLaw`)."""
         if self._running is None:
             return
-        ref, positions, count = self._running
+        ref, positions = self._running
         try:
             since_ns, _, y, position, *_ = read_controller_state(msg)
         except (TypeError, ValueError, IndexError):
@@ -192,8 +193,7 @@ class PreshaperNode(runtime.GraphNode):
         if not (0 <= k < len(ref.y)) or not np.array_equal(y, ref.y[k]) or not np.isnan(positions[k, 0]):
             return  # another reference's tick (the return), or a repeat
         positions[k] = position
-        self._running[2] = count = count + 1
-        if count < len(ref.y):
+        if np.isnan(positions[:, 0]).any():
             return
         cfg = self.params.config
         law = LearningLaw.for_reference(cfg.learning, make_preshaper(cfg), self.arm, ref)

@@ -129,6 +129,17 @@ def check_motion(limits_or_config, t, positions, velocities, where: str, columns
                          f"assembled workspace ({reason})")
 
 
+START_TOLERANCE = 1e-9  # rad: a plan's first point rounded off the path's start
+
+
+def starts_at(first, point) -> bool:
+    """True when a plan's first point `first` (n,) is `point` (n,) to rounding: the test by
+    which the nodes tell a motion (from the path's start) from the return along the reversed
+    path between repetitions."""
+    first, point = np.asarray(first, float), np.asarray(point, float)
+    return first.shape == point.shape and bool(np.max(np.abs(first - point)) <= START_TOLERANCE)
+
+
 def _first(bad: np.ndarray) -> tuple[int, int]:
     """(point, joint) of the first True of a (n, joints) mask, point-major."""
     k = int(np.argmax(bad.any(axis=1)))
