@@ -250,22 +250,22 @@ ROWS: tuple[Row, ...] = (
         "adequate at these speeds", NONE),
     # ---------------------------------------------------------------- repetition and learning
     Row("learn_track5", "learning: mean tracking error of the 5th repetition, ±10 N m", "mm", ("learning",),
-        _learn("learning", 4, "mean_tracking_error_mm"), 0.03, "0.30 fixed preshaper; goal 0.30 / 10",
+        _learn("learning", 4, "mean_tracking_error_mm"), 0.03, "0.30 fixed preshaper; bound 0.30 / 10",
         BELOW, "the reference's correction learned from the encoder errors of each repetition "
         "(docs/control.md); preshape-friction's own: {pf_rep_track:.3f} mm on every repetition",
         "{learn_why}"),
     Row("learn_geom5", "learning: mean geometric error of the 5th repetition", "mm", ("learning",),
-        _learn("learning", 4, "mean_geometric_error_mm"), 0.015, "0.13 fixed preshaper; goal 0.015", BELOW,
+        _learn("learning", 4, "mean_geometric_error_mm"), 0.015, "0.13 fixed preshaper; bound 0.015", BELOW,
         "", "{learn_why}"),
     Row("learn_growth", "learning: largest growth of the tracking error from one repetition to the next",
         "×", ("learning",), _learn_summary("learning", "largest_growth"), 1.10,
-        "goal < 1.10", BELOW, "over all {learn_n} repetitions; the floor left is the trial-to-trial friction "
-        "drift and the encoder's counts; "
+        "bound < 1.10", BELOW, "over all {learn_n} repetitions; the floor left is the trial-to-trial "
+        "friction drift and the encoder's counts; "
         "largest mean geometric error from the 5th repetition on {learn_geom_max:.4f} mm",
         "{learn_why}"),
     Row("learn_torque", "learning: largest motor torque against preshape-friction's (larger joint)", "×",
         ("learning",), lambda r: max(r.learning["learning"]["summary"]["torque_to_reference"]), 1.0,
-        "goal ≤ preshape-friction's", BELOW, "largest |motor torque| over all repetitions, encoder-count "
+        "bound ≤ preshape-friction's", BELOW, "largest |motor torque| over all repetitions, encoder-count "
         "spikes through the PD's derivative included (per repetition in results.json, `learning`)",
         "the peaks are the encoder's counts differentiated by the PD: preshape-friction's own largest "
         "motor torque ranges over {pf_peak_lo:.1f}-{pf_peak_hi:.1f} N m from one repetition to the next "
@@ -273,7 +273,7 @@ ROWS: tuple[Row, ...] = (
     Row("learn_payload", "learning: repetitions after the payload +20 % until the mean tracking error is "
         "≤ 0.03 mm", "", ("learning",), _learn_summary("learning, payload +20 %",
                                                        "repetitions_to_bound_after_change"),
-        6, "goal ≤ 5", BELOW, "counting the first repetition with the heavier payload; the model keeps "
+        6, "bound ≤ 5", BELOW, "counting the first repetition with the heavier payload; the model keeps "
         "the nominal payload", "{learn_why}"),
     # ---------------------------------------------------------------- friction identification
     *(Row(f"friction_m{j + 1}_{d}_{part}",

@@ -10,7 +10,7 @@ METRICS = (("mean_tracking_error_mm", "mean tracking error [mm]"),
 
 def plot_repetitions(cases: dict, out: str, bounds: dict | None = None, marks: dict | None = None,
                      title: str | None = None) -> None:
-    """`cases` {label: rows of `repetition_rows`}; `bounds` {metric: a horizontal goal line, mm};
+    """`cases` {label: rows of `repetition_rows`}; `bounds` {metric: a horizontal bound line, mm};
     `marks` {label: repetition}: a vertical line (e.g. a payload change). Saved as PNG `out`."""
     fig, axes = plt.subplots(1, len(METRICS), figsize=(11, 4.2))
     for ax, (key, label) in zip(axes, METRICS):

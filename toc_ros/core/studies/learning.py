@@ -3,7 +3,7 @@
 `repetition_rows` turns a `RepeatedMotion` into the JSON rows `toc-ros learn` prints;
 `LEARNING_CASES` is the comparison of the experiments report (pd, preshape-friction, and
 preshape-friction with learning, also through a payload change), `case_rows` runs one and
-`case_summary` gives the figures the goals are judged on.
+`case_summary` gives the figures the learning is judged by.
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def case_rows(model, name: str, repetitions: int, progress=None) -> list[dict]:
 
 def case_summary(rows: list[dict], reference_rows: list[dict], bound_mm: float,
                  payload_at: int | None = None) -> dict:
-    """What the goals are judged on, from one case's rows: repetitions until the mean tracking
+    """What the learning is judged by, from one case's rows: repetitions until the mean tracking
     error is at most `bound_mm`, the largest growth from one repetition to the next (over all
     and from the fifth on), the last errors, and the largest motor torque per joint against
     the `reference_rows` case's (preshape-friction without learning). With `payload_at`: the
