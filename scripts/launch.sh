@@ -9,7 +9,7 @@ usage() {
   cat <<'EOF'
 usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--torque-limit NM]
                          [--plant ideal|friction|full] [--real-time] [--out DIR]
-                         [--summary FILE] [--timeout S] [--repeat N] [--no-record]
+                         [--summary FILE] [--timeout S] [--repeat N] [--no-record] [--robot NAME]
 
   --mode          preshaper stages / profile, as `toc-ros simulate --mode` (default preshape-friction)
   --torque-limit  planning limits +-NM (default: the config's +-10 N m)
@@ -19,6 +19,10 @@ usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--tor
   --summary FILE  also write the end-of-motion summary there (JSON, `toc-ros simulate --json` keys)
   --timeout S     give up when no summary comes within S seconds (default 120)
   --no-record     do not record the run's topics to DIR/run.mcap (the recorder node costs loop speed)
+  --robot NAME    a serial arm instead of the five-bar: its packaged config/NAME.yaml (ur5, panda)
+                  as every node's config_file; modes pd, preshape, preshape-friction, plant ideal
+                  or friction (default: the config's, friction), one motion; the summary in joint
+                  space (rad)
   --repeat N      run the motion N times, each after its return along the reversed path, the
                   preshaper learning its reference from every repetition; one line per repetition,
                   then their table (--timeout then counts per repetition)
@@ -26,7 +30,7 @@ EOF
 }
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
-mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120 record=1 repeat=1
+mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120 record=1 repeat=1 robot=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode=${2:?--mode needs a value}; shift 2 ;;
@@ -38,6 +42,7 @@ while [ $# -gt 0 ]; do
     --timeout) timeout=${2:?--timeout needs a value}; shift 2 ;;
     --no-record) record=0; shift ;;
     --repeat) repeat=${2:?--repeat needs a value}; shift 2 ;;
+    --robot) robot=${2:?--robot needs a value}; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -73,6 +78,7 @@ if [ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]; then
 fi
 [ -n "$torque" ] && args+=(--torque-limit "$torque")
 [ -n "$plant" ] && args+=(--plant "$plant")
+[ -n "$robot" ] && args+=(--robot "$robot")
 setsid -w python -m toc_ros.nodes.launch_tools "${args[@]}" > "$out/params.yaml"
 quit_if_interrupted
 

@@ -29,12 +29,13 @@ if [ "$(cat "$pkg_stamp" 2>/dev/null)" != "$pkg_want" ] || [ ! -x "$venv/bin/toc
   (cd "$repo" && "$venv/bin/pip" install -q --disable-pip-version-check --no-deps \
      --no-build-isolation --force-reinstall . >/dev/null)
   rm -rf "$repo/build" "$repo"/*.egg-info
-  # the plant's numba kernels compile into the installed package's cache once, here, so that
+  # the numba kernels (plant, planner) compile into the installed package's cache once, here, so that
   # the nodes start in seconds (run from / so that the installed package is the one imported)
-  echo "[setup] compiling the plant's kernels (numba cache, about 15 s once per install)" >&2
+  echo "[setup] compiling the plant's and the planner's kernels (numba cache, about 20 s once per install)" >&2
   (cd / && "$venv/bin/python" -c "from toc_ros.core.model.model import load_model
 from toc_ros.core.plant.plant import Plant
-m = load_model(); p = Plant(m); p.reset(m.path.joint([0.0])[0]); p.step((0.0, 0.0))")
+from toc_ros.core.planner import plan
+m = load_model(); p = Plant(m); p.reset(m.path.joint([0.0])[0]); p.step((0.0, 0.0)); plan(m)")
   echo "$pkg_want" > "$pkg_stamp"
 else
   echo "[setup] toc_ros in $venv is current" >&2

@@ -100,5 +100,5 @@ def test_bad_inputs_name_the_field():
     c = PDController(gains(), T)
     with pytest.raises(InputError, match="non-finite"):
         c.update([np.nan, 0.0], [0.0, 0.0])
-    with pytest.raises(InputError, match="two positions"):
+    with pytest.raises(InputError, match="expected 2 positions each"):
         c.update([0.0], [0.0, 0.0])

@@ -9,33 +9,13 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
+from arm2_urdf import ARM2, I1, I2, L1, LC1, LC2, M1, M2  # noqa: E402
+
 from toc_ros.core.errors import ConfigError, PathError  # noqa: E402
 from toc_ros.core.model.joint_path import JointPath  # noqa: E402
 from toc_ros.core.model.serial_arm import SerialArm, robot_urdf  # noqa: E402
 
-L1, LC1, LC2 = 0.5, 0.3, 0.25
-M1, M2 = 2.0, 1.5
-I1, I2 = 0.04, 0.03  # about the centre of mass, around the joint axis (y)
 G = 9.81
-
-PENDULUM = f"""<?xml version="1.0"?>
-<robot name="pendulum">
-  <link name="base"/>
-  <link name="link1">
-    <inertial><origin xyz="0 0 -{LC1}"/><mass value="{M1}"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="{I1}" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <link name="link2">
-    <inertial><origin xyz="0 0 -{LC2}"/><mass value="{M2}"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="{I2}" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <joint name="shoulder" type="revolute"><parent link="base"/><child link="link1"/>
-    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="40" velocity="5"/></joint>
-  <joint name="elbow" type="revolute"><parent link="link1"/><child link="link2"/>
-    <origin xyz="0 0 -{L1}"/><axis xyz="0 1 0"/>
-    <limit lower="-2.5" upper="2.5" effort="20" velocity="6"/></joint>
-</robot>
-"""
 
 
 def textbook(q, qd, qdd):
@@ -55,7 +35,7 @@ def textbook(q, qd, qdd):
 @pytest.fixture(scope="module")
 def pendulum(tmp_path_factory):
     path = tmp_path_factory.mktemp("urdf") / "pendulum.urdf"
-    path.write_text(PENDULUM)
+    path.write_text(ARM2)
     return SerialArm.from_urdf(path)
 
 

@@ -44,3 +44,31 @@ def test_repeat_params_turn_on_the_repetitions_and_the_learning():
     assert launch_tools.repetition_line(row).startswith("repetition   2: mean tracking error 0.1319 mm")
     last = launch_tools.repetitions_table([row]).splitlines()[-1]
     assert last == "| 2 | 0.1319 | 0.4000 | 0.0800 | 25.70 / 24.00 |"
+
+
+def test_robot_params_name_its_packaged_config_and_refuse_the_five_bars_options(capsys):
+    p = launch_tools.params("pd", None, None, "lockstep", "", robot="ur5")["/**"]["ros__parameters"]
+    assert Path(p["config_file"]) == REPO / "config" / "ur5.yaml" and p["mode_label"] == "pd"
+    for extra, reason in ((["--mode", "trapezoid"], "--mode trapezoid: a serial arm runs pd"),
+                          (["--plant", "full"], "--plant full: the five-bar's level"),
+                          (["--torque-limit", "5"], "--torque-limit: a serial arm's torque limits"),
+                          (["--repeat", "2"], "--repeat: the repetitions learn the five-bar's"),
+                          (["--robot", "dda"], "config/dda.yaml is the five-bar's config"),
+                          (["--robot", "nosuch"], "no packaged config config/nosuch.yaml")):
+        argv = ["params", "--robot", "ur5", *extra] if extra[0] != "--robot" else ["params", *extra]
+        assert launch_tools.main(argv) == 2
+        err = capsys.readouterr()
+        assert reason in err.err and not err.out, (extra, err.err)
+    assert {"ur5", "panda"} <= set(launch_tools.packaged_robots())
+
+
+def test_summary_table_of_a_serial_arm_is_in_joint_space():
+    s = {"robot": "ur5", "joints": ["a", "b"], "mode": "pd", "plant": "friction", "drive": "torque",
+         "timing": "lockstep", "motion_time_s": 0.5, "mean_tracking_error_rad": 2e-5,
+         "max_tracking_error_rad": 9e-5, "mean_joint_error_rad": [1e-6, 3e-6],
+         "max_joint_error_rad": [4e-5, 5e-5], "final_tracking_error_rad": 5e-6,
+         "max_abs_torque_nm": [150.0, 20.5], "saturated_fraction": 0.0}
+    rows = dict(line.split("  ", 1) for line in launch_tools.summary_table(s).splitlines())
+    assert rows["tracking error"].strip() == "mean 0.0200 mrad, max 0.0900 mrad (joint-space distance)"
+    assert rows["joint error, max"].strip() == "0.0400 / 0.0500 mrad"
+    assert "geometric error" not in rows

@@ -14,10 +14,9 @@ import time
 
 from ..core.config import PlannerConfig, check_field
 from ..core.errors import InputError
-from ..core.model.model import load_model
 from ..core.planner import METHODS, plan
 from ..core.planner.grid import path_grid
-from .main import add_common, print_json
+from .main import add_common, print_json, refuse_serial_config
 
 TARGETS = {
     "planner": (__name__, "bench_planner", "ni vs toppra: limits -> sampled 1 kHz trajectory"),
@@ -40,7 +39,7 @@ def register(sub):
     p = sub.add_parser("bench", help="speed benchmarks (" + ", ".join(TARGETS) + ")",
                        description="Run a benchmark target and print its figures. " + " ".join(
                            f"{k}: {v[2]}." for k, v in TARGETS.items()))
-    add_common(p)
+    add_common(p, robots=True)
     p.add_argument("target", choices=sorted(TARGETS), help="what to measure")
     p.add_argument("--repeats", type=int, default=15, metavar="R", help="timed runs per case after one "
                    "warm-up run (default: %(default)s; the median is reported)")
@@ -63,6 +62,16 @@ def run(args) -> int:
         for flag, given in (("--runs", args.runs is not None), ("--background", args.background)):
             if given:
                 raise InputError(f"{flag}: only for the realtime target, not {args.target}")
+    if args.target not in ("planner", "loop", "ros"):
+        for flag in ("robot", "urdf"):
+            if getattr(args, flag, None) is not None:
+                raise InputError(f"--{flag}: only for the planner, loop and ros targets (the other targets "
+                                 f"run the five-bar's plant), not {args.target}")
+    if args.target == "ros" and getattr(args, "urdf", None) is not None:
+        raise InputError("--urdf: the ros target runs a packaged robot's graph; give --robot NAME")
+    if args.target != "planner":
+        args.five_bar_only = True
+        refuse_serial_config(args)
     if args.runs is None:
         args.runs = REALTIME_RUNS
     if args.runs < 1:
@@ -95,55 +104,71 @@ def bench_all(args, progress) -> dict:
     return {"rows": rows, "targets": results, "table": table}
 
 
-def _timed(fn, repeats: int):
-    """One warm-up call, then `repeats` timed calls; returns (last result, wall times in s)."""
-    out, times = fn(), []
-    for _ in range(max(repeats, 1)):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return out, times
-
-
 def bench_planner(args, progress) -> dict:
     """ni and toppra on the same model, path, limits and grid, in this process.
 
-    Both start from the cached grid geometry (θ, f′, f″ at the nodes, evaluated once per
-    grid: `grid_time_s`); ni also reuses the limit-independent a, b, c there, while toppra's
-    constraint evaluates the inverse dynamics on the grid itself, as toppra does. Each
-    timing covers limits -> sampled 1 kHz trajectory (toppra: build + parameterisation +
-    the same sampling).
+    "cached": both start from the cached grid geometry (θ, f′, f″ at the nodes, evaluated once
+    per grid: `grid_time_s`); ni also reuses the limit-independent a, b, c there and at its
+    inner check points, while toppra's constraint evaluates the inverse dynamics on the grid
+    itself, as toppra does. For a serial arm also "fresh": each run plans a path of its own
+    (a copy of the same waypoints), so that every evaluation of the path's dynamics is
+    counted in both methods. Each timing covers limits -> sampled 1 kHz trajectory.
     """
-    model = load_model(args.config)
+    from ..core.model.serial_model import SerialModel
+    from ..core.studies.scaling import fresh
+    from .main import model_from_args
+
+    model = model_from_args(args)
+    serial = isinstance(model, SerialModel)
+    limits = model.config.limits
     try:
         grids = [int(g) for g in str(args.grids).split(",") if g.strip()]
     except ValueError:
         raise InputError(f"--grids: expected comma-separated integers, got {args.grids!r}") from None
     grids = [check_field(PlannerConfig, "grid_points", n, f"--grids {n}") for n in grids]
+    modes = ("cached", "fresh") if serial else ("cached",)
+    if serial:
+        from types import SimpleNamespace
+
+        base = SimpleNamespace(config=None, arm=model.arm, path=model.path, limits=limits)
     rows = []
     for n in grids:
         t0 = time.perf_counter()
         path_grid(model, n)
         grid_time = time.perf_counter() - t0
-        for method in METHODS:
-            progress(f"{method} N={n}: warm-up and {args.repeats} repeats")
-            res, wall = _timed(lambda m=method, n=n: plan(model, method=m, grid_points=n), args.repeats)
-            rows.append({"method": method, "grid_points": n,
-                         "solve_time_s": statistics.median(wall), "solve_time_min_s": min(wall),
-                         "motion_time_s": res.motion_time, "repeats": len(wall),
-                         "grid_time_s": grid_time})
-    speedup = {}
-    for n in grids:
-        ni = next(r for r in rows if r["method"] == "ni" and r["grid_points"] == n)
-        tp = next(r for r in rows if r["method"] == "toppra" and r["grid_points"] == n)
-        speedup[str(n)] = tp["solve_time_s"] / ni["solve_time_s"]
-    table = [f"{'method':<8}{'N':>6}{'median ms':>11}{'min ms':>9}{'T s':>11}{'grid ms':>9}"]
+        for mode in modes:
+            progress(f"N={n} ({mode}): warm-up and {args.repeats} repeats of each method in turn")
+            target = model if mode == "cached" else None
+            runs = {m: (lambda m=m, n=n, target=target:
+                        plan(target or fresh(base), limits, method=m, grid_points=n)) for m in METHODS}
+            results = {m: fn() for m, fn in runs.items()}  # warm-up
+            wall = {m: [] for m in METHODS}
+            for _ in range(max(args.repeats, 1)):  # in turn: a change of the load hits both alike
+                for m, fn in runs.items():
+                    t0 = time.perf_counter()
+                    results[m] = fn()
+                    wall[m].append(time.perf_counter() - t0)
+            for m in METHODS:
+                rows.append({"method": m, "grid_points": n, "mode": mode,
+                             "solve_time_s": statistics.median(wall[m]), "solve_time_min_s": min(wall[m]),
+                             "motion_time_s": results[m].motion_time, "repeats": len(wall[m]),
+                             "grid_time_s": grid_time})
+    speedup = {mode: {} for mode in modes}
     for r in rows:
-        table.append(f"{r['method']:<8}{r['grid_points']:>6}{r['solve_time_s'] * 1e3:>11.2f}"
+        if r["method"] == "ni":
+            tp = next(q for q in rows if q["method"] == "toppra" and q["grid_points"] == r["grid_points"]
+                      and q["mode"] == r["mode"])
+            speedup[r["mode"]][str(r["grid_points"])] = tp["solve_time_s"] / r["solve_time_s"]
+    table = [f"{'method':<8}{'mode':>7}{'N':>6}{'median ms':>11}{'min ms':>9}{'T s':>11}{'grid ms':>9}"]
+    for r in rows:
+        table.append(f"{r['method']:<8}{r['mode']:>7}{r['grid_points']:>6}{r['solve_time_s'] * 1e3:>11.2f}"
                      f"{r['solve_time_min_s'] * 1e3:>9.2f}{r['motion_time_s']:>11.6f}"
                      f"{r['grid_time_s'] * 1e3:>9.1f}")
-    table.append("toppra / ni: " + ", ".join(f"N={k}: {v:.1f}x" for k, v in speedup.items()))
-    return {"rows": rows, "speedup_toppra_over_ni": speedup, "table": table,
+    for mode, sp in speedup.items():
+        table.append(f"toppra / ni ({mode}): " + ", ".join(f"N={k}: {v:.1f}x" for k, v in sp.items()))
+    return {"rows": rows, "speedup_toppra_over_ni": speedup["cached"],
+            "speedup_toppra_over_ni_fresh": speedup.get("fresh"), "table": table,
             "note": "solve_time_s: median wall time of plan() from the limits to the sampled 1 kHz "
-                    "trajectory, grid geometry cached; grid_time_s: the one-off evaluation of the path "
-                    "and its dynamics on the grid"}
+                    "trajectory, the methods timed in turn; cached: grid geometry cached; fresh (serial "
+                    "arms): a path of its own each run, every evaluation of the dynamics counted; "
+                    "grid_time_s: the one-off evaluation of the path and its dynamics on the grid"}

@@ -21,15 +21,51 @@ from ..core.errors import TocError
 
 # subcommand modules, in the order `--help` lists them
 SUBCOMMANDS = ["path_cmd", "simulate_cmd", "tune_cmd", "plan_cmd", "trapezoid_cmd", "identify_cmd",
-               "openloop_cmd", "learn_cmd", "experiments_cmd", "bench_cmd"]
+               "openloop_cmd", "learn_cmd", "experiments_cmd", "bench_cmd", "robustness_cmd"]
 
 
-def add_common(parser: argparse.ArgumentParser, json_flag: bool = True) -> None:
-    """Options every subcommand takes."""
-    parser.add_argument("--config", metavar="FILE", default=None,
-                        help="YAML config (default: the installed config/dda.yaml)")
+def add_common(parser: argparse.ArgumentParser, json_flag: bool = True, robots: bool = False) -> None:
+    """Options every subcommand takes; `robots`: also --robot and --urdf (a serial arm from its
+    URDF, for the subcommands that take one: plan, simulate, bench). Without them the subcommand
+    refuses a serial-arm config (`five_bar_only`: what it runs models the five-bar only)."""
+    group = parser.add_mutually_exclusive_group() if robots else parser
+    group.add_argument("--config", metavar="FILE", default=None,
+                       help="YAML config (default: the installed config/dda.yaml)"
+                       + ("; a serial-arm config has arm.urdf (docs/robots.md)" if robots else ""))
+    if robots:
+        group.add_argument("--robot", metavar="NAME", default=None,
+                           help="serial arm by name: the packaged config/NAME.yaml (ur5, panda, "
+                           "double_pendulum), else example-robot-data's robot NAME with the URDF's "
+                           "limits and a default path")
+        group.add_argument("--urdf", metavar="FILE", default=None,
+                           help="serial arm from a URDF file, with its limits and a default path")
+    else:
+        parser.set_defaults(five_bar_only=True)
     if json_flag:
         parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def model_from_args(args):
+    """The model the options --config, --robot and --urdf ask for (`load_model`): the five-bar's
+    `Model` by default, a serial arm's `SerialModel` for --robot, --urdf or a serial-arm config."""
+    from ..core.model.model import load_model
+
+    return load_model(getattr(args, "config", None), robot=getattr(args, "robot", None),
+                      urdf=getattr(args, "urdf", None))
+
+
+def refuse_serial_config(args) -> None:
+    """ConfigError when a subcommand that needs the five-bar's plant model gets a serial-arm config."""
+    from ..core.config import read_config_file
+    from ..core.errors import ConfigError
+    from ..core.robot_config import is_robot_data
+
+    if getattr(args, "five_bar_only", False) and getattr(args, "config", None) is not None:
+        if is_robot_data(read_config_file(args.config)):
+            raise ConfigError(f"--config {args.config}: a serial-arm config (arm.urdf); `{args.command}` "
+                              "needs a five-bar config (only the five-bar has a plant model and a tip "
+                              "path); a serial arm is planned with toc-ros plan and simulated with "
+                              "toc-ros simulate")
 
 
 def add_seed(parser: argparse.ArgumentParser) -> None:
@@ -95,6 +131,7 @@ def _run(argv) -> int:
         parser.print_help()
         return 2
     try:
+        refuse_serial_config(args)
         return int(args.func(args) or 0)
     except TocError as exc:
         print(f"toc-ros {args.command}: error: {exc}", file=sys.stderr)

@@ -661,23 +661,34 @@ class Config:
 # loading
 
 
-def default_config_path() -> Path:
-    """The packaged default config (`config/dda.yaml`), installed or in the source tree."""
+def packaged_config_path(file_name: str) -> Path | None:
+    """The packaged config `config/<file_name>`, installed or in the source tree (None: absent)."""
     here = Path(__file__).resolve().parent
     candidates = [
-        here.parent.parent / "config" / "dda.yaml",  # source tree
-        Path(sys.prefix) / "share" / "toc_ros" / "config" / "dda.yaml",  # installed (ament share)
+        here.parent.parent / "config" / file_name,  # source tree
+        Path(sys.prefix) / "share" / "toc_ros" / "config" / file_name,  # installed (ament share)
     ]
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise ConfigError("default config: config/dda.yaml not found in the source tree or the "
-                      "ament share directory")
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def default_config_path() -> Path:
+    """The packaged default config (`config/dda.yaml`), installed or in the source tree."""
+    path = packaged_config_path("dda.yaml")
+    if path is None:
+        raise ConfigError("default config: config/dda.yaml not found in the source tree or the "
+                          "ament share directory")
+    return path
 
 
 def load_config(path: str | Path | None = None) -> Config:
     """Load and validate a YAML config file (default: the packaged `config/dda.yaml`)."""
     path = Path(path) if path is not None else default_config_path()
+    return config_from_dict(read_config_file(path))
+
+
+def read_config_file(path: str | Path):
+    """The plain data of a YAML config file; ConfigError naming the file when it cannot be read."""
+    path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -686,10 +697,9 @@ def load_config(path: str | Path | None = None) -> Config:
         raise ConfigError(f"config file {str(path)!r}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} "
                           f"at offset {exc.start})") from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"config file {str(path)!r}: {yaml_error(exc)}") from None
-    return config_from_dict(data)
 
 
 def yaml_error(exc: yaml.YAMLError) -> str:

@@ -17,6 +17,11 @@
 
 Prints a table, or one JSON object with --json. Also `toc-ros bench ros`.
 
+`robot_runs` (`--robot NAME [--repeats N]`): the lock-step graph of a serial arm's packaged config
+(`scripts/launch.sh --robot NAME`, preshape-friction, friction plant) beside the five-bar's
+(friction plant) and the bare round trip (the default reader, 2-joint messages), taking turns N
+times; the medians of steps per second and of their ratio to the round trip.
+
 `realtime_runs` (`toc-ros bench realtime [--runs N] [--background]`): N consecutive default
 real-time runs (full plant, preshape-friction, as `scripts/launch.sh --real-time`), each a fresh
 launch of the graph, optionally with one CPU-bound process running beside them; per run and
@@ -154,15 +159,17 @@ def _peak_rss_mb(pid: int) -> float | None:
 
 def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = "preshape-friction",
               timeout: float = 120.0, settle: float = 3.0, reader: str | None = None,
-              rss: dict | None = None) -> dict:
+              rss: dict | None = None, robot: str | None = None) -> dict:
     """One launch of the five nodes; the evaluator's summary. The planner starts last, once
     the others have settled, so that no node's start-up competes with the motion. The nodes
     read with `reader` (TOC_ROS_READER; None: the default); `rss`, when given, gets the peak
-    RSS in MB of each node process, read at the end of the motion."""
+    RSS in MB of each node process, read at the end of the motion; `robot`: the packaged
+    config of that serial arm (`launch_tools.params`), else the five-bar."""
     env = {"TOC_ROS_READER": reader} if reader else {}
     with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
         with NodeGraph(tmp, domain_id, env) as g:
-            p = g.write_params(launch_params(mode, None, level, timing, tmp)["/**"]["ros__parameters"])
+            p = g.write_params(launch_params(mode, None, level, timing, tmp, robot=robot)["/**"]
+                               ["ros__parameters"])
             g.start_all(p, nodes=("evaluator", "plant", "controller", "preshaper"))
             g.wait_for_log("plant", "arm at the path start", timeout)
             time.sleep(settle)
@@ -171,6 +178,31 @@ def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = 
             if rss is not None:
                 rss.update({k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()})
             return summary
+
+
+def robot_runs(robot: str, repeats: int = 3, domain_id: int | None = None, progress=lambda m: None) -> dict:
+    """Lock-step steps per second of `robot`'s graph and of the five-bar's (friction plant both),
+    and the bare round trips per second, taking turns `repeats` times (module docstring)."""
+    claim = DomainClaim() if domain_id is None else None
+    domain = claim.id if claim is not None else domain_id
+    out = {"robot": robot, "cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
+    runs = {"round_trip": [], robot: [], "five_bar": []}
+    try:
+        for i in range(repeats):
+            progress(f"round trip, {robot} and five-bar lock-step: round {i + 1} of {repeats}")
+            runs["round_trip"].append(roundtrip(domain)["round_trips_per_s"])
+            runs[robot].append(steps_per_s(graph_run(domain, "friction", robot=robot)))
+            runs["five_bar"].append(steps_per_s(graph_run(domain, "friction")))
+    finally:
+        if claim is not None:
+            claim.release()
+    ratio = lambda k: [s / r for s, r in zip(runs[k], runs["round_trip"])]  # noqa: E731
+    out.update({"round_trips_per_s": round(statistics.median(runs["round_trip"])),
+                "steps_per_s": {k: round(statistics.median(runs[k])) for k in (robot, "five_bar")},
+                "loop_to_round_trip": {k: round(statistics.median(ratio(k)), 3) for k in (robot, "five_bar")},
+                "runs": {k: [round(v) for v in vs] for k, vs in runs.items()}})
+    out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
+    return out
 
 
 def steps_per_s(summary: dict) -> float:
@@ -572,8 +604,19 @@ def table(out: dict) -> list[str]:
 
 
 def bench_ros(args, progress) -> dict:
-    """`toc-ros bench ros`: the figures above, as the bench command's rows and table."""
-    out = measure(repeats=max(1, min(int(getattr(args, "repeats", 3)), 3)), progress=progress)
+    """`toc-ros bench ros`: the figures above, as the bench command's rows and table; with
+    --robot NAME the lock-step graph of that serial arm (`robot_runs`)."""
+    repeats = max(1, min(int(getattr(args, "repeats", 3)), 3))
+    if getattr(args, "robot", None):
+        out = robot_runs(args.robot, repeats, progress=progress)
+        ratio = out["loop_to_round_trip"]
+        rows = [{"case": f"lockstep-{k}", "steps_per_s": v, "loop_to_round_trip": ratio[k]}
+                for k, v in out["steps_per_s"].items()]
+        lines = [f"round trip {out['round_trips_per_s']:>8} per s"]
+        lines += [f"{r['case']:<20}{r['steps_per_s']:>8} steps/s, loop / round trip "
+                  f"{r['loop_to_round_trip']:.3f}" for r in rows]
+        return {"rows": rows, "table": lines, **out}
+    out = measure(repeats=repeats, progress=progress)
     rows = [{"case": f"lockstep-{k}", "x_real_time": v["x_real_time"],
              "steps_per_s": out["lockstep_steps_per_s"][k]} for k, v in out["lockstep"].items()]
     rows.insert(0, {"case": "roundtrip", "x_real_time": out["roundtrip"]["bound_x_real_time"]})
@@ -588,10 +631,18 @@ def main(argv=None) -> int:
     ap.add_argument("--no-realtime", action="store_true")
     ap.add_argument("--domain", type=int, default=None)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--robot", default=None, metavar="NAME",
+                    help="only the lock-step graph of this packaged serial arm (e.g. ur5) beside the "
+                    "five-bar's and the bare round trip")
     ap.add_argument("--pong", choices=["bytes", "messages"], help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.pong:
         return _pong(args.pong == "bytes")
+    if args.robot:
+        out = robot_runs(args.robot, args.repeats, args.domain,
+                         lambda m: print(f"bench: {m}", file=sys.stderr, flush=True))
+        print(json.dumps(out, indent=2))
+        return 0
     out = measure(args.levels, args.repeats, not args.no_realtime, args.domain,
                   lambda m: print(f"bench: {m}", file=sys.stderr, flush=True))
     if args.json:

@@ -22,6 +22,11 @@ Timing (`timing`, read-only):
   sends a command (zero while idle), and its period jitter and overruns since the current
   reference started go to /diagnostics.
 
+A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) runs the torque-mode
+PD on its n joints, built by `core.sim.serial_runner.make_serial_controller` as the offline loop
+builds it; its messages carry the URDF's joint names. Its `controller.mode` is torque only (the
+geared servo has no velocity loop: velocity is refused with that reason).
+
 Watchdog: while a reference runs, joint_states silent for `state_timeout_periods` control
 periods (real time) or `lockstep_timeout` s of wall time (lock-step) is a safe stop: a zero
 command (velocity mode: the driver's velocity servo brakes to rest; torque mode: no torque),
@@ -41,16 +46,17 @@ from trajectory_msgs.msg import JointTrajectory
 from ..core.control.controller import PDController
 from ..core.control.supervisor import Actions, ControllerSettings, ControlSupervisor, check_sample_times
 from ..core.errors import InputError, TocError
+from ..core.model.motion_check import MotionLimits
 from ..core.sim.timing import PeriodStats
 from . import convert, runtime, topics
 from .convert import ControllerStateWriter, read_joint_state, read_trajectory
-from .params import NodeParameters
+from .params import NodeParameters, serial_model
 from .wire import JointStateDecoder, JointStateEncoder
 
 # the command limits are the driver's rating (the evaluator reads the same values)
 PARAMETERS = dict(sections=("controller",), settings=ControllerSettings,
                   read_only=("controller.mode", "controller.period", "timing", "controller.command_limit",
-                             "controller.torque_limit"))
+                             "controller.torque_limit"), serial_configs=True)
 
 
 class ControllerNode(runtime.GraphNode):
@@ -58,17 +64,22 @@ class ControllerNode(runtime.GraphNode):
         super().__init__("controller", **kwargs)
         self.params = NodeParameters(self, **PARAMETERS)
         cfg, s = self.params.config, self.params.settings
-        self.names = list(cfg.arm.joint_names)
+        self.model = serial_model(cfg)  # None for the five-bar
+        self.serial = self.model is not None
+        cfg = self.model.config if self.serial else cfg
+        self.names = list(self.model.arm.joint_names if self.serial else cfg.arm.joint_names)
+        self.limits = MotionLimits.from_serial_model(self.model) if self.serial else None
         self.mode = cfg.controller.mode
         self.period = cfg.controller.period
         self.lockstep = s.timing == "lockstep"
-        self.sup = ControlSupervisor(s, self.period, self._make_controller, self._may_start)
+        self.sup = ControlSupervisor(s, self.period, self._make_controller, self._may_start,
+                                     joints=len(self.names))
         self.params.on_change(lambda names: setattr(self.sup, "settings", self.params.settings))
         self.stats = PeriodStats(self.period)
         self.events = queue.SimpleQueue()  # from the executor thread: calls of self.sup, given the time
 
         self.encode_command = JointStateEncoder(self.names)
-        self.decode_state = JointStateDecoder(self.names)
+        self.decode_state = JointStateDecoder(self.names, (len(self.names),) * 3)
         self.state_msg = ControllerStateWriter(self.names, self.mode)
         self.cmd_pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
         self.state_pub = self.create_publisher(JointTrajectory, topics.CONTROLLER_STATE, topics.RECORD)
@@ -80,7 +91,16 @@ class ControllerNode(runtime.GraphNode):
         self.reader = runtime.DirectReader(self, [self.state_sub])
 
     def _make_controller(self) -> PDController:
+        if self.serial:  # current gains, the torque limits filled in from the URDF
+            from ..core.model.serial_model import with_config
+            from ..core.sim.serial_runner import make_serial_controller
+
+            return make_serial_controller(with_config(self.model, self.params.config))
         return PDController.from_config(self.params.config.controller, self.mode)  # current gains
+
+    def _limits(self):
+        """What a trajectory is checked against: the five-bar's config, a serial arm's limits."""
+        return self.limits if self.serial else self.params.config
 
     def _may_start(self) -> bool:
         need = self.params.settings.wait_for_subscribers
@@ -90,7 +110,7 @@ class ControllerNode(runtime.GraphNode):
 
     def _on_reference(self, msg: JointTrajectory) -> None:
         try:
-            a = read_trajectory(msg, self.names, "reference_trajectory", self.params.config)
+            a = read_trajectory(msg, self.names, "reference_trajectory", self._limits())
             check_sample_times(a.t, self.period)
         except TocError as exc:
             reason = str(exc)
@@ -101,7 +121,7 @@ class ControllerNode(runtime.GraphNode):
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:
-            a = read_trajectory(msg, self.names, "planned_trajectory", self.params.config)
+            a = read_trajectory(msg, self.names, "planned_trajectory", self._limits())
         except TocError:
             return  # only used to time a rejoin; the preshaper reports a bad plan
         self.events.put(lambda now: self.sup.on_plan(a.positions, a.velocities, now))

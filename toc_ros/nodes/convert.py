@@ -32,6 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ..core.config import MAX_SAMPLES
 from ..core.errors import InputError
 from ..core.model.motion_check import check_motion, check_point_count, motion_limits
 from ..core.trajectory import Trajectory
@@ -157,6 +158,31 @@ def read_trajectory(msg: JointTrajectory, joint_names, where: str, limits=None) 
         check_motion(limits, t, cols["positions"], cols["velocities"], where, columns=order)
     return TrajectoryArrays(t, cols["positions"], cols["velocities"], cols["accelerations"],
                             cols["effort"], to_ns(msg.header.stamp))
+
+
+def read_path(msg: JointTrajectory, joint_names, where: str = "path") -> np.ndarray:
+    """The waypoints (k, n) rad of a geometric path: the positions of a JointTrajectory's points
+    in the configured joint order (the other fields and the times are not read). Raises
+    InputError naming `where` and the field: joint names other than the configured ones, fewer
+    than 2 points (or more than MAX_SAMPLES), a point without one position per joint, a
+    non-finite position."""
+    order = _joint_order(list(msg.joint_names), list(joint_names), f"{where}: joint_names")
+    points = msg.points
+    if not 2 <= len(points) <= MAX_SAMPLES:
+        raise InputError(f"{where}: points: expected 2 to {MAX_SAMPLES} waypoints, got {len(points)}")
+    n_j = len(joint_names)
+    q = np.empty((len(points), n_j))
+    for k, p in enumerate(points):
+        v = p.positions
+        if len(v) != n_j:
+            raise InputError(f"{where}: points[{k}].positions: expected {n_j} values (one per joint), "
+                             f"got {len(v)}")
+        q[k] = v
+    bad = ~np.isfinite(q)
+    if bad.any():
+        k, j = np.argwhere(bad)[0]
+        raise InputError(f"{where}: points[{k}].positions[{j}]: non-finite value {float(q[k, j])!r}")
+    return q[:, order]
 
 
 def msg_to_trajectory(msg: JointTrajectory, joint_names, where: str = "planned_trajectory",

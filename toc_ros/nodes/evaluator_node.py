@@ -17,6 +17,11 @@ Only motions are scored: a plan that does not start at the path's start (the ret
 reversed path between repetitions) is not, and a motion is scored against its own reference
 (the reference's velocities are the plan's). The summaries are numbered by `repetition`.
 
+A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) is scored in joint
+space (`core.sim.report.serial_summary`, `metrics.joint_metrics`: per joint and as the
+joint-space distance, rad) on its n joints; it has no tip path, so no tracking_error messages
+and no run.csv (summary.json and summaries.jsonl are written).
+
 Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
 error, both m; z = time since the start, s) every `live_period` s of simulated time. At the
 end of each motion: the summary on /diagnostics (key-values), one JSON line in the log, and
@@ -50,7 +55,7 @@ from ..core.sim import metrics, report
 from ..core.sim.recorder import RunRecorder
 from . import convert, runtime, topics
 from .convert import msg_to_trajectory, read_record, read_trajectory, rejected, stamp
-from .params import NodeParameters
+from .params import NodeParameters, serial_model
 from .wire import trajectory_head
 
 NS = 1_000_000_000
@@ -73,7 +78,7 @@ class EvaluatorSettings:
 PARAMETERS = dict(sections=("limits", "plant", "controller"), settings=EvaluatorSettings,
                   read_only=("controller.*", "timing"),
                   include=("limits.*", "plant.level", "controller.mode", "controller.period",
-                           "controller.command_limit", "controller.torque_limit"))
+                           "controller.command_limit", "controller.torque_limit"), serial_configs=True)
 
 
 class EvaluatorNode(runtime.GraphNode):
@@ -81,12 +86,26 @@ class EvaluatorNode(runtime.GraphNode):
         super().__init__("evaluator", **kwargs)
         self.params = NodeParameters(self, **PARAMETERS)
         cfg = self.params.config
-        self.model = build_model(cfg)
-        self.names = list(cfg.arm.joint_names)
+        self.model = serial_model(cfg)
+        self.serial = self.model is not None
+        if self.serial:
+            from ..core.model.motion_check import MotionLimits
+
+            self.names = list(self.model.arm.joint_names)
+            self.limits = MotionLimits.from_serial_model(self.model)
+            self.limit = PDGains.from_config(self.model.config.controller, "torque").limit
+        else:
+            self.model = build_model(cfg)
+            self.names = list(cfg.arm.joint_names)
+            self.limits = cfg
+            self.limit = PDGains.from_config(cfg.controller).limit
+        n = self.n = len(self.names)
+        # plant_state columns (convert.record_columns): stamps, then n each of theta, theta_dot,
+        # torque, driver_limit, command
+        self.cols = [slice(2 + k * n, 2 + (k + 1) * n) for k in range(5)]
         self.start_theta = self.model.path.joint([0.0])[0]
         self.period = cfg.controller.period
         self.period_ns = int(round(self.period * NS))
-        self.limit = PDGains.from_config(cfg.controller).limit
         self.plan = None          # Trajectory
         self.reference = None     # TrajectoryArrays
         self.recorder = None
@@ -122,14 +141,14 @@ class EvaluatorNode(runtime.GraphNode):
     def _on_plan(self, msg) -> None:
         try:
             self.events.put(("plan", msg_to_trajectory(msg, self.names, "planned_trajectory",
-                                                             self.params.config)))
+                                                             self.limits)))
         except TocError as exc:
             self.get_logger().error(rejected("planned_trajectory", exc, "keeping the last plan"))
 
     def _on_reference(self, msg) -> None:
         try:
             self.events.put(("reference", read_trajectory(msg, self.names, "reference_trajectory",
-                                                                self.params.config)))
+                                                                self.limits)))
         except TocError as exc:
             self.get_logger().error(rejected("reference_trajectory", exc, "keeping the last one"))
 
@@ -238,14 +257,14 @@ class EvaluatorNode(runtime.GraphNode):
         """One plant_state row (list of floats): the sample, and the tick whose command led to it."""
         rec = self.recorder
         ns, cmd_ns = int(row[0]), int(row[1])
-        theta, u = row[2:4], row[10:12]
-        rec.add_sample(ns, theta, row[4:6], row[6:8], (row[8] > 0.5, row[9] > 0.5))
+        c_theta, c_dot, c_torque, c_limit, c_cmd = self.cols
+        theta, u = row[c_theta], row[c_cmd]
+        rec.add_sample(ns, theta, row[c_dot], row[c_torque], tuple(x > 0.5 for x in row[c_limit]))
         if cmd_ns >= rec.start_ns:
             index = (cmd_ns - rec.start_ns) // self.period_ns
             y = self.scored[1].positions[min(index, rec.n - 1)]
-            lim = self.limit
-            rec.add_tick(index, cmd_ns, y, u, (abs(u[0]) >= lim[0], abs(u[1]) >= lim[1]))
-        if ns >= self.next_live and ns >= rec.start_ns:
+            rec.add_tick(index, cmd_ns, y, u, tuple(abs(v) >= lim for v, lim in zip(u, self.limit)))
+        if not self.serial and ns >= self.next_live and ns >= rec.start_ns:
             t = (ns - rec.start_ns) / NS
             theta = np.array(theta)
             track, geom = metrics.tip_errors(self.model, theta[None], metrics.nominal_at(self.scored[0], [t]))
@@ -270,10 +289,14 @@ class EvaluatorNode(runtime.GraphNode):
         cfg = self.params.config
         try:
             run = rec.result(self.model, plan.duration, lockstep=s.timing == "lockstep")
-            out = report.summary(self.model, plan, run, reference.effort, mode=s.mode_label or None,
-                                 plant=cfg.plant.level, torque_limit=max(cfg.limits.torque_max),
-                                 drive=cfg.controller.mode, quantisation=True, loop_wall_time=wall,
-                                 timing=s.timing)
+            if self.serial:
+                out = report.serial_summary(self.model, plan, run, mode=s.mode_label or None,
+                                            plant=cfg.plant.level, loop_wall_time=wall, timing=s.timing)
+            else:
+                out = report.summary(self.model, plan, run, reference.effort, mode=s.mode_label or None,
+                                     plant=cfg.plant.level, torque_limit=max(cfg.limits.torque_max),
+                                     drive=cfg.controller.mode, quantisation=True, loop_wall_time=wall,
+                                     timing=s.timing)
         except TocError as exc:
             self.get_logger().error(f"motion not scored: {exc}")
             return
@@ -305,7 +328,8 @@ class EvaluatorNode(runtime.GraphNode):
         try:
             out_dir.mkdir(parents=True, exist_ok=True)
             # the records carry no encoder readings: the run's positions are the true state
-            report.write_run_csv(out_dir / "run.csv", self.model, plan, run, target, encoder=False)
+            if not self.serial:  # (its columns are the five-bar's tip errors)
+                report.write_run_csv(out_dir / "run.csv", self.model, plan, run, target, encoder=False)
             with open(out_dir / "summaries.jsonl", "a") as fh:
                 fh.write(json.dumps(summary, allow_nan=False) + "\n")
             tmp = out_dir / ".summary.json.tmp"

@@ -1,7 +1,9 @@
 """Helpers of scripts/launch.sh: the run's params file, and the summary table.
 
     python -m toc_ros.nodes.launch_tools params --mode MODE [--torque-limit NM] [--plant LEVEL]
-        [--timing lockstep|realtime] [--out DIR] [--dds-profile FILE] [--repeat N]   > params.yaml
+        [--timing lockstep|realtime] [--out DIR] [--dds-profile FILE] [--repeat N] [--robot NAME]
+        > params.yaml
+        (--robot: the packaged config/NAME.yaml of a serial arm, e.g. ur5, as every node's config_file)
         (--dds-profile: also write `graph.DDS_PROFILE`, the Fast DDS discovery timing, to FILE)
     python -m toc_ros.nodes.launch_tools summary FILE     (prints the table)
     python -m toc_ros.nodes.launch_tools repetition FILE K | repetitions FILE
@@ -32,8 +34,9 @@ REALTIME_PRIORITY = 50
 
 
 def params(mode: str, torque_limit: float | None, plant: str | None, timing: str, out_dir: str,
-           repetitions: int = 1) -> dict:
-    p = {f"preshaper.{k}": v for k, v in MODES[mode].items()}
+           repetitions: int = 1, robot: str | None = None) -> dict:
+    p = {} if robot is None else {"config_file": str(robot_config_file(robot))}
+    p.update({f"preshaper.{k}": v for k, v in MODES[mode].items()})
     p.update({"profile": "trapezoid" if mode == "trapezoid" else "optimal", "timing": timing,
               "mode_label": mode, "output_dir": out_dir})
     if timing == "realtime":
@@ -46,6 +49,58 @@ def params(mode: str, torque_limit: float | None, plant: str | None, timing: str
     if repetitions > 1:  # the planner runs them; the preshaper learns from every tick's encoder
         p.update({"repetitions": repetitions, "learn": True, "state_publish_period": 0.0})
     return {"/**": {"ros__parameters": p}}
+
+
+# what the graph runs for a serial arm (`core.sim.serial_runner.SERIAL_MODES`, its plant levels)
+SERIAL_MODES = ("pd", "preshape", "preshape-friction")
+
+
+def robot_config_file(name: str) -> Path:
+    """The packaged config of robot `name` (config/<name>.yaml, a serial arm's); ConfigError
+    naming --robot when there is none."""
+    from ..core.errors import ConfigError
+    from ..core.robot_config import is_robot_data, robot_config_path
+
+    path = robot_config_path(name)
+    if path is None:
+        raise ConfigError(f"--robot: no packaged config config/{name}.yaml (the packaged serial arms: "
+                          f"{', '.join(packaged_robots()) or 'none'})")
+    from ..core.config import read_config_file
+
+    if not is_robot_data(read_config_file(path)):
+        raise ConfigError(f"--robot: {path} is the five-bar's config (run without --robot)")
+    return path
+
+
+def packaged_robots() -> list[str]:
+    """Names of the packaged serial-arm configs (config/<name>.yaml whose arm has urdf)."""
+    from ..core.config import default_config_path, read_config_file
+    from ..core.robot_config import is_robot_data
+
+    out = []
+    for f in sorted(default_config_path().parent.glob("*.yaml")):
+        try:
+            if is_robot_data(read_config_file(f)):
+                out.append(f.stem)
+        except Exception:  # (a file that does not load is no robot to offer)
+            continue
+    return out
+
+
+def check_robot_run(robot: str, mode: str, torque_limit, plant, repetitions: int) -> str | None:
+    """The reason a launch of serial arm `robot` cannot run with these options, else None."""
+    if mode not in SERIAL_MODES:
+        return f"--mode {mode}: a serial arm runs {', '.join(SERIAL_MODES)} (the trapezoid is a tip-speed " \
+               "profile of the five-bar)"
+    if torque_limit is not None:
+        return ("--torque-limit: a serial arm's torque limits are per joint, from its config "
+                "(limits.torque_max)")
+    if plant == "full":
+        return ("--plant full: the five-bar's level (its motors and driver); a serial arm's plant is "
+                "ideal or friction")
+    if repetitions > 1:
+        return "--repeat: the repetitions learn the five-bar's reference; a serial arm runs one motion"
+    return None
 
 
 def repetition_line(s: dict) -> str:
@@ -67,19 +122,40 @@ def repetitions_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def serial_rows(s: dict) -> list[tuple[str, str]]:
+    """The rows of a serial arm's summary (`report.serial_summary`: joint-space errors in rad)."""
+    mrad = lambda v: " / ".join(f"{1e3 * x:.4f}" for x in v)  # noqa: E731
+    return [
+        ("robot", f"{s.get('robot')} ({len(s['joints'])} joints: {', '.join(s['joints'])})"),
+        ("mode", f"{s.get('mode') or '?'} ({s.get('plant')} plant, {s.get('drive')} drive, "
+                 f"{s.get('timing')})"),
+        ("motion time", f"{s['motion_time_s']:.3f} s"),
+        ("tracking error", f"mean {1e3 * s['mean_tracking_error_rad']:.4f} mrad, max "
+                           f"{1e3 * s['max_tracking_error_rad']:.4f} mrad (joint-space distance)"),
+        ("joint error, mean", f"{mrad(s['mean_joint_error_rad'])} mrad"),
+        ("joint error, max", f"{mrad(s['max_joint_error_rad'])} mrad"),
+        ("final error", f"{1e3 * s['final_tracking_error_rad']:.4f} mrad"),
+        ("peak torque", " / ".join(f"{x:.1f}" for x in s["max_abs_torque_nm"]) + " N m"),
+        ("saturated", f"{100 * s['saturated_fraction']:.1f} % of the periods"),
+    ]
+
+
 def summary_table(s: dict) -> str:
     pair = lambda v: " / ".join(f"{x:.2f}" for x in v)  # noqa: E731
-    rows = [
-        ("mode", f"{s.get('mode') or '?'} ({s.get('plant')} plant, {s.get('drive')} drive, "
-                 f"±{s.get('torque_limit_nm', 0):g} N m, {s.get('timing')})"),
-        ("motion time", f"{s['motion_time_s']:.3f} s"),
-        ("tracking error", f"mean {s['mean_tracking_error_mm']:.3f} mm, "
-                           f"max {s['max_tracking_error_mm']:.3f} mm"),
-        ("geometric error", f"mean {s['mean_geometric_error_mm']:.3f} mm, "
-                            f"max {s['max_geometric_error_mm']:.3f} mm"),
-        ("peak motor torque", f"{pair(s['max_abs_motor_torque_nm'])} N m (joint 1 / 2)"),
-        ("saturated", f"{100 * s['saturated_fraction']:.1f} % of the motion"),
-    ]
+    if "joints" in s:
+        rows = serial_rows(s)
+    else:
+        rows = [
+            ("mode", f"{s.get('mode') or '?'} ({s.get('plant')} plant, {s.get('drive')} drive, "
+                     f"±{s.get('torque_limit_nm', 0):g} N m, {s.get('timing')})"),
+            ("motion time", f"{s['motion_time_s']:.3f} s"),
+            ("tracking error", f"mean {s['mean_tracking_error_mm']:.3f} mm, "
+                               f"max {s['max_tracking_error_mm']:.3f} mm"),
+            ("geometric error", f"mean {s['mean_geometric_error_mm']:.3f} mm, "
+                                f"max {s['max_geometric_error_mm']:.3f} mm"),
+            ("peak motor torque", f"{pair(s['max_abs_motor_torque_nm'])} N m (joint 1 / 2)"),
+            ("saturated", f"{100 * s['saturated_fraction']:.1f} % of the motion"),
+        ]
     if s.get("real_time_factor"):
         rows.append(("loop speed", f"{s['real_time_factor']:.2f}x real time ({s['simulated_time_s']:.3f} s "
                                    f"simulated in {s['loop_wall_time_s']:.3f} s)"))
@@ -128,8 +204,16 @@ def params_doc() -> str:
     return "\n".join(out)
 
 
-def start_line(mode: str, torque_limit: float | None, plant: str | None, timing: str) -> str:
+def start_line(mode: str, torque_limit: float | None, plant: str | None, timing: str,
+               robot: str | None = None) -> str:
     """What a run uses, the config's values filled in: mode, plant level, torque limits, timing."""
+    if robot is not None:
+        from ..core.robot_config import load_robot_config
+
+        path = robot_config_file(robot)
+        level = plant or load_robot_config(path).plant.level
+        return (f"robot {robot} ({path}), mode {mode}, {level} plant, torque limits per joint from its "
+                f"config, {timing}")
     cfg = load_config()
     if torque_limit is not None:
         limits = f"±{torque_limit:g}"
@@ -151,6 +235,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="")
     p.add_argument("--dds-profile", default=None, metavar="FILE")
     p.add_argument("--repeat", type=int, default=1, metavar="N")
+    p.add_argument("--robot", default=None, metavar="NAME")
     s = sub.add_parser("summary")
     s.add_argument("file")
     r = sub.add_parser("repetition")
@@ -171,13 +256,25 @@ def main(argv=None) -> int:
         if args.repeat < 1:
             print(f"launch: --repeat: expected a whole number >= 1, got {args.repeat}", file=sys.stderr)
             return 2
+        if args.robot is not None:
+            from ..core.errors import ConfigError
+
+            try:
+                robot_config_file(args.robot)
+            except ConfigError as exc:
+                print(f"launch: {exc}", file=sys.stderr)
+                return 2
+            why = check_robot_run(args.robot, args.mode, args.torque_limit, args.plant, args.repeat)
+            if why is not None:
+                print(f"launch: --robot {args.robot}: {why}", file=sys.stderr)
+                return 2
         if args.dds_profile:
             from .graph import DDS_PROFILE
 
             Path(args.dds_profile).write_text(DDS_PROFILE)
-        yaml.safe_dump(params(args.mode, args.torque_limit, args.plant, args.timing, args.out, args.repeat),
-                       sys.stdout, sort_keys=False)
-        line = start_line(args.mode, args.torque_limit, args.plant, args.timing)
+        yaml.safe_dump(params(args.mode, args.torque_limit, args.plant, args.timing, args.out, args.repeat,
+                              args.robot), sys.stdout, sort_keys=False)
+        line = start_line(args.mode, args.torque_limit, args.plant, args.timing, args.robot)
         print(f"[launch] {line}", file=sys.stderr)
         return 0
     if args.cmd in ("repetition", "repetitions"):

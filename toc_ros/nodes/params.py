@@ -8,6 +8,13 @@ unit, range or choices, and `read_only` where the node cannot change it while ru
 Nested lists of records (the arm's links, the path's waypoints, friction tables) have no
 ROS parameter type: they come from the YAML file named by the `config_file` parameter.
 
+A node with `serial_configs=True` (every node of the graph but the recorder) also takes a
+serial arm's config (`core.robot_config.RobotConfig`, a file whose `arm` has `urdf`): its
+sections are declared from that class (a section it lacks, e.g. `motor`, is left out), whose
+per-joint lists that default to the URDF's values (None) have no ROS parameter; they come
+from the file. A change of `config_file` from one kind of config to
+the other is refused (the node's parameters would change): the node starts again with it.
+
 Each parameter is declared with the ROS type of its field (``PARAMETER_DOUBLE``,
 ``PARAMETER_DOUBLE_ARRAY``, ...), so `ros2 param describe` shows it and a value of another
 type is refused. An integer where a float is expected is what people write (``10``,
@@ -26,6 +33,7 @@ import sys
 import types
 import typing
 from collections.abc import Callable
+from pathlib import Path
 
 import yaml
 from rcl_interfaces.msg import (
@@ -37,8 +45,9 @@ from rcl_interfaces.msg import (
 )
 from rclpy.parameter import Parameter, parameter_dict_from_yaml_file
 
-from ..core.config import Config, build, config_from_dict, load_config, to_dict
+from ..core.config import Config, build, config_from_dict, default_config_path, read_config_file, to_dict
 from ..core.errors import ConfigError, TocError
+from ..core.robot_config import RobotConfig, is_robot_data, robot_config_from_dict
 
 _SCALARS = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
             bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING}
@@ -181,13 +190,14 @@ class NodeParameters:
     include : the section fields to declare (same patterns; default all); the others keep
         the config file's values
     config_file_dynamic : True when changing `config_file` at run time is allowed (planner)
+    serial_configs : True when the node takes a serial arm's config too (module docstring)
     check : optional `check(config, settings) -> prepared` run on every accepted change
         before it is applied (e.g. the planner plans); a TocError it raises refuses the
         change with its message; the result is `self.prepared` when the listeners run
 
     Attributes
     ----------
-    config : Config, the file with the parameter values applied
+    config : Config (or RobotConfig), the file with the parameter values applied
     settings : the settings dataclass instance
 
     Raises
@@ -196,8 +206,9 @@ class NodeParameters:
     """
 
     def __init__(self, node, sections=(), settings=None, read_only=(), config_file_dynamic=False,
-                 check=None, include=("*",)):
+                 check=None, include=("*",), serial_configs=False):
         self.node = node
+        self._serial_configs = serial_configs
         self._check = check
         self.prepared = None
         self.sections = tuple(sections)
@@ -211,8 +222,8 @@ class NodeParameters:
         self.config_file = node.get_parameter("config_file").value or None
         self._config_file_leaf = Leaf("config_file", ("config_file",), ParameterType.PARAMETER_STRING,
                                       str, {})
-        self._file_config = _load_config(self.config_file)
-        self.leaves = node_leaves(self.sections, None, include)
+        self._file_config = _load_config(self.config_file, serial_configs, node.get_name())
+        self.leaves = node_leaves(self.sections, None, include, config_cls=type(self._file_config))
         self.setting_leaves = leaves(settings) if settings is not None else []
         base = to_dict(self._file_config)
         defaults = to_dict(settings()) if settings is not None else {}
@@ -287,11 +298,19 @@ class NodeParameters:
     def _build(self, changes: dict):
         """Config and settings from the current values with `changes` (name -> value) applied."""
         config_file = changes.get("config_file", self.config_file) or None
-        file_config = self._file_config if config_file == self.config_file else _load_config(config_file)
+        file_config = self._file_config
+        if config_file != self.config_file:
+            file_config = _load_config(config_file, self._serial_configs, self.node.get_name())
+            if type(file_config) is not type(self._file_config):
+                kinds = {Config: "a five-bar config", RobotConfig: "a serial arm's config"}
+                given, running = kinds[type(file_config)], kinds[type(self._file_config)]
+                raise ConfigError(f"config_file: {config_file or 'the packaged config/dda.yaml'} is {given}, "
+                                  f"the node runs {running}; their parameters differ: start the node "
+                                  "again with it")
         data = to_dict(file_config)
         for leaf in self.leaves:
             _set(data, leaf.path, self._value(leaf.name, changes))
-        config = config_from_dict(data)
+        config = config_from_dict(data) if isinstance(file_config, Config) else build(RobotConfig, data)
         settings = None
         if self.settings_cls is not None:
             sdata = {}
@@ -324,7 +343,7 @@ class NodeParameters:
         self.prepared = prepared
         if config_file != self.config_file:
             self.config_file = config_file or None
-            self._file_config = _load_config(self.config_file)
+            self._file_config = _load_config(self.config_file, self._serial_configs, self.node.get_name())
         self.config, self.settings = config, settings
         names = {p.name for p in params}
         for cb in self._listeners:
@@ -336,15 +355,20 @@ def is_read_only(name: str, patterns) -> bool:
     return any(name == r or (r.endswith("*") and name.startswith(r[:-1])) for r in patterns)
 
 
-def node_leaves(sections=(), settings=None, include=("*",), **_) -> list[Leaf]:
-    """Every parameter a node declares from its PARAMETERS (besides config_file)."""
-    out = [leaf for s in sections for leaf in leaves(_section_type(s), (s,))
+def node_leaves(sections=(), settings=None, include=("*",), config_cls=Config, **_) -> list[Leaf]:
+    """Every parameter a node declares from its PARAMETERS (besides config_file), for a config
+    of class `config_cls` (the five-bar's `Config`, or `RobotConfig`)."""
+    # a serial arm's config has no motor, driver, encoder or learning section: those of the
+    # five-bar's sections a node names are not declared for it
+    known = typing.get_type_hints(config_cls)
+    sections = [s for s in sections if config_cls is Config or s in known]
+    out = [leaf for s in sections for leaf in leaves(_section_type(s, config_cls), (s,))
            if is_read_only(leaf.name, include)]
     return out + (leaves(settings) if settings is not None else [])
 
 
-def _section_type(name: str):
-    hints = typing.get_type_hints(Config)
+def _section_type(name: str, config_cls=Config):
+    hints = typing.get_type_hints(config_cls)
     if name not in hints:
         raise ConfigError(f"node parameters: unknown config section {name!r}")
     tp = hints[name]
@@ -353,12 +377,30 @@ def _section_type(name: str):
     return tp
 
 
-def _load_config(path):
-    """`load_config` for the `config_file` parameter: a refusal names the parameter."""
+def _load_config(path, serial_configs: bool = False, node_name: str = "node"):
+    """The config named by the `config_file` parameter (None: the packaged default): a five-bar
+    `Config`, or with `serial_configs` a `RobotConfig` too; a refusal names the parameter."""
     try:
-        return load_config(path)
+        file = Path(path) if path is not None else default_config_path()
+        data = read_config_file(file)
+        if not is_robot_data(data):
+            return config_from_dict(data)
+        if not serial_configs:
+            raise ConfigError(f"{str(file)!r} is a serial arm's config (arm.urdf); the {node_name} "
+                              "models the five-bar only")
+        return robot_config_from_dict(data, file.resolve().parent)
     except ConfigError as exc:
         raise ConfigError(f"config_file: {exc}") from None
+
+
+def serial_model(config):
+    """The `SerialModel` of a serial arm's config (`build_serial_model`: the URDF loaded, the
+    limits filled in), None for a five-bar `Config`."""
+    if not isinstance(config, RobotConfig):
+        return None
+    from ..core.model.serial_model import build_serial_model
+
+    return build_serial_model(config)
 
 
 def given_names(argv, node_name: str, fqn: str) -> list[tuple[str, str]]:

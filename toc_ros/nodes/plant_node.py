@@ -5,6 +5,11 @@ estimate, the motor torque of the period just ended), plant_state (the record th
 scores: true state, torque, driver limits and the command applied, `record_batch` samples a
 message) and, in lock-step, /clock. The arm starts at rest at the start of the path.
 
+A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) runs its
+`core.plant.serial_plant.SerialPlant` (geared servos in torque mode) at `plant.level` ideal or
+friction, built from the config as the offline loop builds it (`SerialPlant.from_model`); its
+messages carry the URDF's n joint names. It starts at rest at its path's start.
+
 Repetitions: each planned_trajectory that starts at the path's start is a motion; from the
 second one on, the plant takes the next trial's friction drift before its next step
 (`Plant.new_trial`), as `core.sim.repeat` does offline. Plans that start elsewhere (the return
@@ -53,11 +58,10 @@ from ..core.plant.plant import Plant
 from ..core.sim.timing import PeriodStats
 from . import convert, runtime, topics
 from .convert import PlantRecord, read_joint_state
-from .params import NodeParameters
+from .params import NodeParameters, serial_model
 from .wire import JointStateDecoder, JointStateEncoder, encode_clock
 
 SECTIONS = ("plant", "motor", "driver", "encoder")
-NAN2 = (math.nan, math.nan)
 MAX_CATCH_UP = 50  # real time: periods a late loop integrates at once before time slips
 LOG_FIRST, LOG_EVERY = 5, 1000  # bad commands at 1 kHz: say it a few times, then now and then
 
@@ -83,7 +87,7 @@ class PlantSettings:
 
 # the hardware is what it is while the node runs
 PARAMETERS = dict(sections=SECTIONS, settings=PlantSettings,
-                  read_only=("plant.*", "motor.*", "driver.*", "encoder.*", "timing"))
+                  read_only=("plant.*", "motor.*", "driver.*", "encoder.*", "timing"), serial_configs=True)
 
 
 class PlantNode(runtime.GraphNode):
@@ -91,9 +95,19 @@ class PlantNode(runtime.GraphNode):
         super().__init__("plant", **kwargs)
         self.params = NodeParameters(self, **PARAMETERS)
         cfg, s = self.params.config, self.params.settings
-        self.names = list(cfg.arm.joint_names)
-        model = build_model(cfg)
-        self.plant = Plant(model, cfg)
+        model = serial_model(cfg)
+        if model is not None:
+            from ..core.plant.serial_plant import SerialPlant
+
+            self.names = list(model.arm.joint_names)
+            self.plant = SerialPlant.from_model(model, cfg.plant.level)
+            self.plant.warm_up(model.path.joint([0.0])[0])  # (the first real-time step on time)
+        else:
+            self.names = list(cfg.arm.joint_names)
+            model = build_model(cfg)
+            self.plant = Plant(model, cfg)
+        n = len(self.names)
+        self.nan_command = (math.nan,) * n
         self.field = "velocity" if self.plant.mode == "velocity" else "effort"
         self.period_ns = int(round(self.plant.period * 1e9))
         self.theta0 = model.path.joint([0.0])[0]
@@ -105,10 +119,10 @@ class PlantNode(runtime.GraphNode):
         self.wall0 = None
 
         self.encode_state = JointStateEncoder(self.names)
-        sizes = (0, 2, 0) if self.field == "velocity" else (0, 0, 2)
+        sizes = (0, n, 0) if self.field == "velocity" else (0, 0, n)
         self.decode_command = JointStateDecoder(self.names, sizes)
         self.truth = PlantRecord(self.names, s.record_batch)
-        self.applied = (-1, (0.0, 0.0))  # stamp and value of the command in the last period
+        self.applied = (-1, (0.0,) * n)  # stamp and value of the command in the last period
         self.state_pub = self.create_publisher(JointState, topics.JOINT_STATES, topics.LOOP)
         self.truth_pub = self.create_publisher(Float64MultiArray, topics.PLANT_STATE, topics.RECORD)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
@@ -183,7 +197,8 @@ class PlantNode(runtime.GraphNode):
         (the missed periods integrated with the command held, as the physics would not wait),
         up to MAX_CATCH_UP periods; beyond that simulated time slips (counted, resynced)."""
         period = self.plant.period
-        held, fresh = (-1, (0.0, 0.0)), None  # the last valid command; one received since the last tick
+        # the last valid command; one received since the last tick
+        held, fresh = (-1, (0.0,) * len(self.names)), None
         self.rt_start_ns = self.get_clock().now().nanoseconds
         self._publish()
         t0 = time.monotonic()
@@ -239,13 +254,13 @@ class PlantNode(runtime.GraphNode):
             if not all(map(math.isfinite, v)):
                 self._count("non_finite_commands", f"refused joint_commands: {f}: non-finite value "
                             f"{list(v)} (holding the last valid command)")
-                return msg.ns, NAN2
+                return msg.ns, self.nan_command
         try:
             (u,) = read_joint_state(msg, self.names, (self.field,), "joint_commands", finite=False)
         except InputError as exc:
             self._malformed(exc)
-            return msg.ns, NAN2
-        return msg.ns, (float(u[0]), float(u[1]))
+            return msg.ns, self.nan_command
+        return msg.ns, tuple(u.tolist())
 
     def _malformed(self, exc: InputError) -> None:
         self._count("malformed_commands", f"refused {exc} (holding the last valid command)")

@@ -12,6 +12,14 @@ correction is added to the reference's positions, so the published reference_tra
 learned one; a file that does not fit the plan (joint names, sample count) is refused with the
 reason and the last reference stays.
 
+A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) is shaped on its n
+joints as the offline loop shapes it (`core.sim.serial_runner`): the plan extended at rest with
+the drives' nominal torque (`drive_trajectory`: the rotors' N² J_r θ̈_d added, gravity held at
+rest), then the torque-mode preshaper of `serial_preshaper` with the stages as configured (the
+friction lines of the config's `friction` section, else the plant's viscous and Coulomb
+friction). A learned correction (`learn`, `correction_file`) is the five-bar's only: refused
+with that reason.
+
 A plan is read with the motion checks of `core.model.motion_check` (count of points, joint
 ranges, rated speed, spacing, assembly), and the reference made from it is checked the same
 way before it is published; a refused plan leaves the last reference in place.
@@ -25,17 +33,17 @@ from dataclasses import dataclass
 import numpy as np
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.config import spec
+from ..core.config import Config, spec
 from ..core.control.controller import PDGains
 from ..core.control.learning import LearningLaw, load_correction
 from ..core.control.preshaper import DriverGains, Preshaper, extend_at_rest
-from ..core.errors import TocError
+from ..core.errors import ConfigError, TocError
 from ..core.model.arm import FiveBarArm
 from ..core.model.friction import LinearFriction
-from ..core.model.motion_check import check_motion, starts_at
+from ..core.model.motion_check import MotionLimits, check_motion, starts_at
 from . import runtime, topics
 from .convert import msg_to_trajectory, read_controller_state, reference_to_msg, rejected
-from .params import NodeParameters
+from .params import NodeParameters, serial_model
 
 SECTIONS = ("preshaper", "controller", "driver", "motor", "runner", "learning")
 
@@ -56,6 +64,24 @@ class Shaped:
     msg: JointTrajectory
     summary: str
     reference: object  # core.control.preshaper.Reference
+
+
+def shape_serial(model, config, trajectory) -> Shaped:
+    """The reference of a serial arm's `trajectory` as `serial_runner.simulate_serial` shapes it,
+    with `config` (the node's parameters) in place of the model's own."""
+    from ..core.model.serial_model import with_config
+    from ..core.sim.serial_runner import drive_trajectory, serial_preshaper
+
+    model = with_config(model, config)
+    drive = drive_trajectory(model, trajectory, config.runner.settle_time)
+    ref = serial_preshaper(model).shape(drive)
+    check_motion(MotionLimits.from_serial_model(model), ref.t, ref.y, ref.theta_dot_d,
+                 "preshaper: reference_trajectory")
+    stages = [k for k in ("friction_compensation", "feedforward", "invert_controller") if ref.meta[k]]
+    return Shaped(reference_to_msg(ref, drive.theta_ddot, trajectory.joint_names),
+                  f"{len(ref)} points, stages: {', '.join(stages) or 'none (PD only)'}"
+                  + (f"; {ref.meta['samples_beyond_limit']} samples beyond the command limit"
+                     if ref.meta["samples_beyond_limit"] else ""), ref)
 
 
 def make_preshaper(config) -> Preshaper:
@@ -84,7 +110,7 @@ def shape(config, trajectory, correction=None, note: str = "") -> Shaped:
 # what the preshaper uses: its stages, the PD it inverts, the driver loop it compensates, the
 # learning law
 PARAMETERS = dict(sections=SECTIONS, settings=PreshaperSettings,
-                  read_only=("controller.mode", "controller.period", "learn"),
+                  read_only=("controller.mode", "controller.period", "learn"), serial_configs=True,
                   include=("preshaper.*", "controller.*", "driver.velocity_loop_gain",
                            "driver.velocity_feedback_gain", "driver.velocity_filter", "motor.torque_constant",
                            "runner.settle_time", "learning.gain", "learning.q_cutoff", "learning.q_order",
@@ -98,11 +124,18 @@ class PreshaperNode(runtime.GraphNode):
         self._learned = None  # the motion's learned correction (n, 2), rad
         self._running = None  # learning: (the motion's Reference, encoder positions (n, 2), NaN until read)
         self._deferred = None  # a motion plan waiting for the last motion's correction
+        self.model = None  # a serial arm's SerialModel (None: the five-bar)
         self.params = NodeParameters(self, **PARAMETERS, check=self._check)
         cfg = self.params.config
-        self.names = cfg.arm.joint_names
-        self.arm = FiveBarArm(cfg.arm)  # (no path spline: the start is its first waypoint)
-        self.start = self.arm.inverse_kinematics(np.asarray(cfg.path.waypoints[0], float))
+        if self.model is None:
+            self.names = cfg.arm.joint_names
+            self.arm = FiveBarArm(cfg.arm)  # (no path spline: the start is its first waypoint)
+            self.start = self.arm.inverse_kinematics(np.asarray(cfg.path.waypoints[0], float))
+            self.limits = cfg
+        else:
+            self.names = self.model.arm.joint_names
+            self.start = self.model.path.joint([0.0])[0]
+            self.limits = MotionLimits.from_serial_model(self.model)
         self.period_ns = int(round(cfg.controller.period * 1e9))
         self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
@@ -115,6 +148,8 @@ class PreshaperNode(runtime.GraphNode):
         return starts_at(traj.theta[0], self.start)
 
     def _shape(self, config, settings, traj) -> Shaped:
+        if self.model is not None:
+            return shape_serial(self.model, config, traj)
         if not self._is_motion(traj):
             return shape(config, traj)
         samples = len(extend_at_rest(traj, config.runner.settle_time).t)
@@ -126,11 +161,17 @@ class PreshaperNode(runtime.GraphNode):
         return shape(config, traj)
 
     def _check(self, config, settings):
+        if self.model is None and not isinstance(config, Config):
+            self.model = serial_model(config)
+        if self.model is not None and (settings.learn or settings.correction_file):
+            raise ConfigError(f"{'learn' if settings.learn else 'correction_file'}: a learned correction is "
+                              "the five-bar's (its learning law models the five-bar); a serial arm's "
+                              "reference is not learned")
         return self._shape(config, settings, self._plan) if self._plan is not None else None
 
     def _on_plan(self, msg: JointTrajectory) -> None:
         try:
-            traj = msg_to_trajectory(msg, self.names, "planned_trajectory", self.params.config)
+            traj = msg_to_trajectory(msg, self.names, "planned_trajectory", self.limits)
         except TocError as exc:
             self.get_logger().error(rejected("planned_trajectory", exc, "keeping the last reference"))
             return

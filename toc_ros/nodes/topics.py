@@ -9,6 +9,7 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 PLANNED = "planned_trajectory"
+PATH = "path"
 REFERENCE = "reference_trajectory"
 JOINT_STATES = "joint_states"
 JOINT_COMMANDS = "joint_commands"
@@ -29,3 +30,5 @@ RECORD = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
 # /clock: reliable depth 1 on the publisher matches rclpy's best-effort time source too
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 STATUS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+# path: what a client sends (volatile: a restarted planner does not plan an old path again)
+PATH_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)

@@ -10,7 +10,9 @@ from .figure import plt, save
 _MARKERS = {"tangent": ("^", "C3"), "discontinuity": ("s", "C4"), "singular": ("*", "C5")}
 
 
-def plot_phase(result, out: str, limits=None, trapezoid=None) -> None:
+def plot_phase(result, out: str, limits=None, trapezoid=None, s_unit: str = "m") -> None:
+    """Phase plane and torques of a plan; `s_unit`: "m" (the tip's arc length) or "rad" (a joint
+    path's chord length)."""
     ph, traj = result.phase, result.trajectory
     fig, (ax, axt) = plt.subplots(2, 1, figsize=(8, 8), gridspec_kw={"height_ratios": [3, 2]})
     finite = np.isfinite(ph.s_dot_mvc)
@@ -35,15 +37,16 @@ def plot_phase(result, out: str, limits=None, trapezoid=None) -> None:
         ax.axvline(s, color="C0", lw=0.5, alpha=0.4)
     ax.set_ylim(0.0, top)
     ax.set_xlim(ph.s[0], ph.s[-1])
-    ax.set_xlabel("s [m] (tip arc length)")
-    ax.set_ylabel("ṡ [m/s]")
+    ax.set_xlabel(f"s [{s_unit}] ({'tip arc length' if s_unit == 'm' else 'joint-space chord length'})")
+    ax.set_ylabel(f"ṡ [{s_unit}/s]")
     ax.set_title("Phase plane (filled markers: switching points on the optimal profile)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     for i, name in enumerate(traj.joint_names):
         axt.plot(traj.t, traj.torque[:, i], color=f"C{i}", lw=1.2, label=f"{name} u_d")
     if limits is not None:
-        for lo, hi, c in zip(limits.torque_min, limits.torque_max, ("C0", "C1")):
+        for i, (lo, hi) in enumerate(zip(limits.torque_min, limits.torque_max)):
+            c = f"C{i}"
             axt.axhline(hi, color=c, ls=":", lw=0.8)
             axt.axhline(lo, color=c, ls=":", lw=0.8)
     axt.set_xlabel("t [s]")

@@ -28,7 +28,8 @@ from .first_order import lfilter  # scipy.signal.lfilter, bit for bit, without i
 
 @dataclass(frozen=True)
 class PDGains:
-    """Gains of the two joint PD loops, arrays of shape (2,).
+    """Gains of the joint PD loops, arrays of shape (n,), one value per joint (n = 2 on the
+    five-bar).
 
     kp : velocity mode 1/s (rad/s of command per rad of error); torque mode N m/rad
     kv : velocity mode - (rad/s per rad/s); torque mode N m s/rad
@@ -42,12 +43,13 @@ class PDGains:
     derivative_filter: float = 0.0
 
     def __post_init__(self):
+        n = np.asarray(self.kp).size
         for name in ("kp", "kv", "limit"):
             v = np.asarray(getattr(self, name), float)
             object.__setattr__(self, name, v)
-            if v.shape != (2,) or not np.all(v[np.isfinite(v)] >= 0) or np.any(np.isnan(v)):
-                raise ConfigError(f"controller gains.{name}: expected 2 non-negative numbers, "
-                                  f"got {v.tolist()}")
+            if v.shape != (n,) or n < 1 or not np.all(v[np.isfinite(v)] >= 0) or np.any(np.isnan(v)):
+                raise ConfigError(f"controller gains.{name}: expected {n} non-negative numbers (one "
+                                  f"per joint, as kp), got {v.tolist()}")
         if not np.all(self.kp > 0):
             raise ConfigError(f"controller gains.kp: expected positive gains, got {self.kp.tolist()}")
         if not np.all(self.limit > 0):
@@ -55,6 +57,11 @@ class PDGains:
         if not (np.isfinite(self.derivative_filter) and self.derivative_filter >= 0):
             raise ConfigError("controller gains.derivative_filter: expected a time constant >= 0 s, "
                               f"got {self.derivative_filter!r}")
+
+    @property
+    def joints(self) -> int:
+        """n, the number of joints."""
+        return self.kp.size
 
     @classmethod
     def from_config(cls, cfg, mode: str | None = None) -> PDGains:
@@ -72,7 +79,7 @@ class PDGains:
 
 
 class PDController:
-    """Stateful discrete PD of both joints; call `update` once per tick.
+    """Stateful discrete PD of the joints (as many as the gains have); call `update` once per tick.
 
     Parameters
     ----------
@@ -105,27 +112,30 @@ class PDController:
         mode = mode or cfg.mode
         return cls(PDGains.from_config(cfg, mode), cfg.period, mode)
 
-    def reset(self, previous_error=(0.0, 0.0)) -> None:
+    def reset(self, previous_error=0.0) -> None:
         """Forget the past: the error before the first tick is `previous_error` (rad), the
         filtered derivative zero. The default suits an arm held at rest on its reference; pass
         None to take the first error itself (no derivative kick on the first tick)."""
-        self._prev = None if previous_error is None else [float(v) for v in previous_error]
-        self._deriv = [0.0, 0.0]
-        self.saturated = np.zeros(2, bool)
+        n = self.gains.joints
+        self._prev = None if previous_error is None else \
+            np.broadcast_to(np.asarray(previous_error, float), (n,)).tolist()
+        self._deriv = [0.0] * n
+        self.saturated = np.zeros(n, bool)
 
     def update(self, reference_position, measured_position) -> np.ndarray:
-        """One tick: the command (2,) from the reference y_k and the encoder position p_k (rad)."""
-        y, p = _pair(reference_position), _pair(measured_position)
-        if len(y) != 2 or len(p) != 2:
-            raise InputError("controller.update: expected two positions each, got "
+        """One tick: the command (n,) from the reference y_k and the encoder position p_k (rad)."""
+        y, p = _floats(reference_position), _floats(measured_position)
+        n = len(self._deriv)
+        if len(y) != n or len(p) != n:
+            raise InputError(f"controller.update: expected {n} positions each (one per joint), got "
                              f"{len(y)} and {len(p)} values")
         if not all(map(math.isfinite, y + p)):
             raise InputError("controller.update: non-finite reference or measured position")
         # joint by joint in Python floats: the same operations in the same order as the vector
-        # form (so the same bits), several times faster for two joints at 1 kHz
+        # form (so the same bits), several times faster for a few joints at 1 kHz
         a, T, g = self._a, self.period, self._gains
-        u, sat = [0.0, 0.0], [False, False]
-        for j in range(2):
+        u, sat = [0.0] * n, [False] * n
+        for j in range(n):
             e = y[j] - p[j]
             prev = e if self._prev is None else self._prev[j]
             d = a * self._deriv[j] + (1.0 - a) * (e - prev) / T
@@ -140,7 +150,7 @@ class PDController:
         return np.array(u)
 
 
-def _pair(values) -> list:
+def _floats(values) -> list:
     """A fresh list of floats from a 1-D array or a sequence of numbers ([] for other shapes)."""
     if isinstance(values, np.ndarray):
         return values.tolist() if values.ndim == 1 else []
@@ -148,7 +158,8 @@ def _pair(values) -> list:
 
 
 def invert_pd(gains: PDGains, period: float, output) -> np.ndarray:
-    """Input sequence z (n, 2) that makes the PD, started by `reset()`, output `output` (n, 2).
+    """Input sequence z (m, n) that makes the PD, started by `reset()`, output `output` (m, n):
+    m samples of the n joints.
 
     Solves the controller's own difference equation (module docstring) for e_k = z_k with
     e_{−1} = 0 and d_{−1} = 0, as an IIR filter per joint:

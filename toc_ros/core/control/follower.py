@@ -19,7 +19,8 @@ from ..errors import ConfigError, InputError
 
 
 class ReferenceFollower:
-    """Tick-by-tick driver of a `PDController` along reference positions y (n, 2).
+    """Tick-by-tick driver of a `PDController` along reference positions y (m, n): m samples
+    of the controller's n joints.
 
     Parameters
     ----------
@@ -88,11 +89,13 @@ class ReferenceFollower:
                          f"{self.start_tolerance:g} rad)")
 
     def start(self, y, index: int = 0) -> None:
-        """Follow `y` (n, 2) from tick `index`; the PD starts afresh (a rejoin takes the first
+        """Follow `y` (m, n) from tick `index`; the PD starts afresh (a rejoin takes the first
         error as the previous one, so there is no derivative kick)."""
         y = np.asarray(y, float)
-        if y.ndim != 2 or y.shape[1] != 2 or len(y) < 1:
-            raise InputError(f"reference: expected positions of shape (n, 2), got {y.shape}")
+        n = self.controller.gains.joints
+        if y.ndim != 2 or y.shape[1] != n or len(y) < 1:
+            raise InputError(f"reference: expected positions of shape (m, {n}) (m samples of the "
+                             f"controller's {n} joints), got {y.shape}")
         self.y = y
         self.index = int(index)
         if index == 0:
@@ -101,7 +104,7 @@ class ReferenceFollower:
             self.controller.reset(previous_error=None)
 
     def tick(self, position, index: int | None = None) -> np.ndarray:
-        """Command (2,) for this tick from the encoder position (rad); advances one sample.
+        """Command (n,) for this tick from the encoder position (rad); advances one sample.
         A real-time loop passes the `index` of the sample due now (its ticks may be late or
         missed; the reference must follow time, not the count of ticks)."""
         if self.y is None:
@@ -114,7 +117,7 @@ class ReferenceFollower:
 
     @property
     def current(self) -> np.ndarray:
-        """Reference position (2,) the last tick used."""
+        """Reference position (n,) the last tick used."""
         return self.y[min(max(self.index - 1, 0), len(self.y) - 1)]
 
     def stop(self) -> None:

@@ -40,8 +40,11 @@ from .first_order import lfilter  # scipy.signal.lfilter, bit for bit, without i
 log = logging.getLogger(__name__)
 
 
-def _pair(where: str, value) -> np.ndarray:
-    v = np.broadcast_to(np.asarray(value, float), (2,)).copy()
+def _per_joint(where: str, value, n: int) -> np.ndarray:
+    a = np.asarray(value, float)
+    if a.ndim > 1 or a.size not in (1, n):
+        raise ConfigError(f"{where}: expected {n} numbers (one per joint) or one for all, got {a.tolist()}")
+    v = np.broadcast_to(a, (n,)).copy()
     if not np.all(np.isfinite(v)):
         raise ConfigError(f"{where}: expected finite numbers, got {v.tolist()}")
     return v
@@ -49,7 +52,8 @@ def _pair(where: str, value) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DriverGains:
-    """What the preshaper assumes about the driver's velocity loop, arrays (2,).
+    """What the preshaper assumes about the driver's velocity loop, arrays (n,), one value per
+    joint (n: the longest of the three; a single value applies to every joint).
 
     velocity_loop_gain : K_va, A s/rad (current per rad/s of velocity error)
     velocity_feedback_gain : K_fv, - (weight of the velocity estimate)
@@ -64,8 +68,10 @@ class DriverGains:
     velocity_filter: float = 0.0
 
     def __post_init__(self):
-        for name in ("velocity_loop_gain", "velocity_feedback_gain", "torque_constant"):
-            object.__setattr__(self, name, _pair(f"driver gains.{name}", getattr(self, name)))
+        names = ("velocity_loop_gain", "velocity_feedback_gain", "torque_constant")
+        n = max(np.asarray(getattr(self, name)).size for name in names)
+        for name in names:
+            object.__setattr__(self, name, _per_joint(f"driver gains.{name}", getattr(self, name), n))
         if not np.all(self.velocity_loop_gain * self.torque_constant > 0):
             raise ConfigError("driver gains: expected K_va K_t > 0, got "
                               f"{(self.velocity_loop_gain * self.torque_constant).tolist()}")
@@ -85,9 +91,10 @@ class DriverGains:
 
 @dataclass(frozen=True)
 class Reference:
-    """A preshaped reference, sampled at the controller period; arrays (n, 2) unless noted.
+    """A preshaped reference, sampled at the controller period; arrays (m, n) (m samples of the
+    n joints) unless noted.
 
-    t : (n,) s
+    t : (m,) s
     y : reference positions fed to the PD, rad
     theta_d, theta_dot_d : the nominal (extended at rest by the settle time), rad, rad/s
     u_d : nominal rigid-body torque, N m
@@ -140,7 +147,7 @@ def extend_at_rest(traj: Trajectory, duration: float) -> Trajectory:
 
 
 def _switch_weights(theta_dot, theta_ddot, period) -> np.ndarray:
-    """Fraction w_k (n,) of each interval [t_k, t_k+1) spent at the values of sample k+1.
+    """Fraction w_k (m,) of each interval [t_k, t_k+1) spent at the values of sample k+1.
 
     From Δθ̇ = T ((1 − w) θ̈_k + w θ̈_k+1), solved on the joint with the largest jump in θ̈;
     where the acceleration is smooth (jump below 1% of the largest) w = 1/2, the trapezoid
@@ -149,7 +156,7 @@ def _switch_weights(theta_dot, theta_ddot, period) -> np.ndarray:
     n = len(theta_dot)
     w = np.full(n, 0.5)
     w[-1] = 0.0
-    jump = np.diff(theta_ddot, axis=0)  # (n-1, 2)
+    jump = np.diff(theta_ddot, axis=0)  # (m-1, n)
     mean_acc = np.diff(theta_dot, axis=0) / period
     j = np.argmax(np.abs(jump), axis=1)
     rows = np.arange(n - 1)
@@ -204,7 +211,7 @@ class Preshaper:
 
     def shape(self, traj: Trajectory, settle_time: float = 0.0, correction=None) -> Reference:
         """Preshape `traj` (sampled at the controller period), extended `settle_time` s at rest;
-        `correction` (samples of the extended trajectory, 2), rad, is added to y (a learned
+        `correction` (samples of the extended trajectory, joints), rad, is added to y (a learned
         correction, `control.learning`)."""
         cfg, period = self.config, self.period
         if abs(traj.sample_period - period) > 1e-9 * period or abs(traj.t[0]) > 1e-12:
@@ -225,8 +232,9 @@ class Preshaper:
             if correction is not None:
                 correction = np.asarray(correction, float)
                 if correction.shape != y.shape:
-                    raise InputError(f"preshaper: correction: expected {y.shape[0]} samples of 2 joints "
-                                     f"(the trajectory and its settle time), got shape {correction.shape}")
+                    raise InputError(f"preshaper: correction: expected {y.shape[0]} samples of "
+                                     f"{y.shape[1]} joints (the trajectory and its settle time), got "
+                                     f"shape {correction.shape}")
                 y = y + correction
         _check_finite(traj, {"positions y": y, "effort T_d": T_d, "controller output v": v})
         beyond = int(np.count_nonzero(np.any(np.abs(v) > self.gains.limit, axis=1)))
@@ -241,7 +249,7 @@ class Preshaper:
                          correction)
 
     def positions_for(self, theta, theta_dot, torque) -> tuple[np.ndarray, np.ndarray]:
-        """Stages 2-3 for positions θ, velocities θ̇ and the torque T_d to deliver (n, 2): the
+        """Stages 2-3 for positions θ, velocities θ̇ and the torque T_d to deliver (m, n): the
         reference y that the PD turns into the output v, and v. Linear in its arguments: the
         learning law (`control.learning`) applies it to small deviations."""
         cfg = self.config
@@ -256,7 +264,7 @@ class Preshaper:
         return np.array(theta, float), v
 
     def _driver_velocity(self, th, theta_dot) -> np.ndarray:
-        """The velocity estimate the driver forms on the positions th (n, 2), velocities θ̇."""
+        """The velocity estimate the driver forms on the positions th (m, n), velocities θ̇."""
         if self.config.velocity_estimate == "nominal":
             return theta_dot
         diff = np.diff(th, axis=0, prepend=th[:1]) / self.period

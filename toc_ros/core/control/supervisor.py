@@ -166,11 +166,14 @@ class ControlSupervisor:
     may_start : callable, optional
         Asked just before a reference starts; False postpones the start (to the next state
         in lock-step, the next tick in real time).
+    joints : int, optional
+        Number of joints (the size of a zero command); default 2, the five-bar's.
     """
 
     def __init__(self, settings: ControllerSettings, period: float, make_controller: Callable,
-                 may_start: Callable[[], bool] | None = None):
+                 may_start: Callable[[], bool] | None = None, joints: int = 2):
         self.settings = settings
+        self.joints = int(joints)
         self.lockstep = settings.timing == "lockstep"
         self.period = float(period)
         self.period_ns = int(round(self.period * 1e9))
@@ -188,7 +191,7 @@ class ControlSupervisor:
         self.last = None           # newest _State
         self.answered_ns = None    # stamp of the last command sent
         self.start_ns = None       # stamp at which the reference's first sample was due
-        self.last_command = np.zeros(2)
+        self.last_command = np.zeros(self.joints)
         self.last_reason = ""
         self.counts = {"ticks": 0, "rejected": 0, "started": 0, "completed": 0, "safe_stops": 0,
                        "bad_states": 0}
@@ -274,7 +277,7 @@ class ControlSupervisor:
                     self.done_reported = self._out.completed = True
                     self._log(INFO, "reference done; holding its last sample")
             else:
-                self._send(st.ns, np.zeros(2))
+                self._send(st.ns, np.zeros(self.joints))
         return self._flush()
 
     def check(self, now: float) -> Actions:
@@ -290,7 +293,7 @@ class ControlSupervisor:
                 self.stop_reason = (f"joint_states silent for {1e3 * silent:.1f} ms "
                                     f"(limit {1e3 * limit:.1f} ms)")
                 self._out.stop = self.stop_reason
-                self._send(self.last.ns, np.zeros(2))
+                self._send(self.last.ns, np.zeros(self.joints))
                 self._log(ERROR, f"safe stop: {self.stop_reason}; zero command sent, waiting for a new "
                           "reference_trajectory")
         return self._flush()

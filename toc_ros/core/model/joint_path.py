@@ -8,7 +8,8 @@ inputs of the planner's coefficients, as the five-bar's tip path does.
 
 Checks at construction, each refusal naming the waypoint or the path position: finite
 waypoints of the arm's joint count, distinct consecutive waypoints, every waypoint and the
-spline between them (sampled densely) within the joint limits.
+spline between them (sampled densely) within the joint limits. `check_start` refuses a path
+that does not start where the arm is.
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ class JointPath:
     joint_names : names for the messages of refusals
     check_samples : samples per spline piece for the limit check
     """
+
+    s_unit = "rad"  # the unit of s in messages (the chord length in joint space)
 
     def __init__(self, waypoints, lower=None, upper=None, joint_names=None, check_samples: int = 50):
         q = np.asarray(waypoints, float)
@@ -108,3 +111,15 @@ class JointPath:
                 k = int(np.argmax(~np.all(np.isfinite(a), axis=1)))
                 raise PathError(f"path at s = {s[k]:.6g} rad: {name} is not finite")
         return out
+
+
+def check_start(path: JointPath, position, tolerance: float, where: str = "path") -> None:
+    """PathError when the path's first waypoint is more than `tolerance` rad from the arm's
+    `position` (n,) rad in some joint; the message names the joint farthest off and its distance."""
+    position = np.asarray(position, float)
+    d = np.abs(path.waypoints[0] - position)
+    j = int(np.argmax(d))
+    if d[j] > tolerance:
+        raise PathError(f"{where}.waypoints[0]: {path.joint_names[j]} is {d[j]:.6g} rad from the arm's "
+                        f"position {position[j]:.6g} rad (start tolerance {tolerance:g} rad); a path "
+                        "starts where the arm is")

@@ -11,6 +11,17 @@ A trajectory (times t, joint positions and velocities at each point) is accepted
 - the five-bar can be assembled at every point: its two distal links meet
   (`FiveBarArm.state` raises `KinematicsError` where they cannot).
 
+A serial arm (`MotionLimits.from_serial_model`) has the same checks on its n joints with the
+URDF's ranges and the config's `limits.velocity_max` (a joint without either is free in it), at
+most `config.MAX_SAMPLES` points, and no assembly check (an open chain assembles anywhere). Its
+speed limit is the one the planner plans with, which a time-optimal plan rides: the check allows
+SERIAL_SPEED_TOLERANCE of it on top, for the planner's rounding (the packaged Panda's plan
+reaches 1.5e-6 above it, the UR5's 7.7e-7). Its spacing margin is SERIAL_SPACING_MARGIN: the
+inverse-PD correction z of a serial arm's stiff torque loop moves the reference faster than the
+plan where the torque rises at the start (the packaged UR5's and Panda's references step at most
+1.27 times their speed limit in a period, in every mode), so 0.5 covers that with room while a
+jump no joint can make is still refused.
+
 Each refusal is an `InputError` naming the place, the point index and the field, e.g.
 ``reference_trajectory: points[5].positions[1]: 1e+308 rad is outside joint 2's range
 [-2.2, 4.1] rad (arm.joint_min, arm.joint_max)``.
@@ -34,23 +45,30 @@ from ..errors import InputError, KinematicsError
 from .arm import FiveBarArm
 
 SPACING_MARGIN = 0.1
+SERIAL_SPEED_TOLERANCE = 1e-5  # relative, on a serial arm's limits.velocity_max
+SERIAL_SPACING_MARGIN = 0.5
 
 
 @dataclass(frozen=True)
 class MotionLimits:
-    """What a trajectory may ask of the arm: arrays (2,) per joint, in the configured order.
+    """What a trajectory may ask of the arm: arrays (n,) per joint, in the configured order.
 
     joint_min, joint_max : range of each motor angle, rad (arm.joint_min, arm.joint_max)
     peak_speed : rated speed of each motor, rad/s (motor.peak_speed)
     max_points : most points of one trajectory (trajectory.max_points)
-    arm : the five-bar whose assembly is checked
+    arm : the five-bar whose assembly is checked (None: a serial arm, nothing to assemble)
+    sources : the config keys the refusals name for the ranges, the speeds, the point count
+    spacing_margin : the margin of the spacing check (module docstring)
     """
 
     joint_min: np.ndarray
     joint_max: np.ndarray
     peak_speed: np.ndarray
     max_points: int
-    arm: FiveBarArm
+    arm: FiveBarArm | None
+    sources: tuple[str, str, str] = ("arm.joint_min, arm.joint_max", "motor.peak_speed",
+                                     "trajectory.max_points")
+    spacing_margin: float = SPACING_MARGIN
 
     @classmethod
     def from_config(cls, config) -> MotionLimits:
@@ -58,6 +76,22 @@ class MotionLimits:
         return cls(np.asarray(config.arm.joint_min, float), np.asarray(config.arm.joint_max, float),
                    np.asarray(config.motor.peak_speed, float), int(config.trajectory.max_points),
                    FiveBarArm(config.arm))
+
+    @classmethod
+    def from_serial_model(cls, model) -> MotionLimits:
+        """From a `serial_model.SerialModel`: the URDF's joint ranges (±inf where it gives
+        none), the speed limits of its `limits` (inf where none) with SERIAL_SPEED_TOLERANCE,
+        `config.MAX_SAMPLES` points."""
+        from ..config import MAX_SAMPLES
+        from .serial_model import position_limits
+
+        lower, upper = position_limits(model.arm)
+        vmax = model.config.limits.velocity_max
+        speed = np.full(model.arm.n, np.inf) if vmax is None else \
+            np.asarray(vmax, float) * (1.0 + SERIAL_SPEED_TOLERANCE)
+        return cls(np.asarray(lower, float), np.asarray(upper, float), speed, MAX_SAMPLES, None,
+                   ("the URDF's joint limits", "limits.velocity_max", "the most samples of a run"),
+                   SERIAL_SPACING_MARGIN)
 
 
 def motion_limits(limits_or_config) -> MotionLimits:
@@ -72,7 +106,7 @@ def check_point_count(n: int, limits_or_config, where: str) -> None:
     most = motion_limits(limits_or_config).max_points
     if n > most:
         raise InputError(f"{where}: points: {n} points, more than the {most} allowed "
-                         "(trajectory.max_points)")
+                         f"({motion_limits(limits_or_config).sources[2]})")
 
 
 def check_motion(limits_or_config, t, positions, velocities, where: str, columns=None) -> None:
@@ -100,26 +134,26 @@ def check_motion(limits_or_config, t, positions, velocities, where: str, columns
         k, j = _first(bad)
         raise InputError(f"{where}: points[{k}].positions[{cols[j]}]: {pos[k, j]:.6g} rad is outside "
                          f"joint {j + 1}'s range [{lim.joint_min[j]:g}, {lim.joint_max[j]:g}] rad "
-                         "(arm.joint_min, arm.joint_max)")
+                         f"({lim.sources[0]})")
     bad = ~(np.abs(vel) <= lim.peak_speed)
     if bad.any():
         k, j = _first(bad)
         raise InputError(f"{where}: points[{k}].velocities[{cols[j]}]: {vel[k, j]:.6g} rad/s is beyond "
-                         f"joint {j + 1}'s rated speed {lim.peak_speed[j]:g} rad/s (motor.peak_speed)")
+                         f"joint {j + 1}'s rated speed {lim.peak_speed[j]:g} rad/s ({lim.sources[1]})")
 
     # spacing: the positions are within range, so their differences are finite
     step = np.abs(np.diff(pos, axis=0))
     dt = np.diff(t)
-    most = lim.peak_speed[None, :] * dt[:, None] * (1.0 + SPACING_MARGIN)
+    most = lim.peak_speed[None, :] * dt[:, None] * (1.0 + lim.spacing_margin)
     bad = ~(step <= most)
     if bad.any():
         k, j = _first(bad)
         raise InputError(f"{where}: points[{k + 1}].positions[{cols[j]}]: a step of {step[k, j]:.6g} rad "
                          f"from points[{k}] in {dt[k]:.6g} s; joint {j + 1} can move at most "
-                         f"{most[k, j]:.6g} rad in that time (motor.peak_speed {lim.peak_speed[j]:g} rad/s, "
-                         f"margin {SPACING_MARGIN:g})")
+                         f"{most[k, j]:.6g} rad in that time ({lim.sources[1]} {lim.peak_speed[j]:g} rad/s, "
+                         f"margin {lim.spacing_margin:g})")
 
-    k = _first_unassembled(lim.arm, pos)
+    k = _first_unassembled(lim.arm, pos) if lim.arm is not None else None
     if k is not None:
         try:
             lim.arm.state(pos[k])

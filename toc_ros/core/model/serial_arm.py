@@ -78,6 +78,7 @@ class SerialArm:
         self.effort_limit = np.array(model.effortLimit, float)
         self.velocity_limit = np.array(model.velocityLimit, float)
         self.gravity = np.array(model.gravity.linear, float)
+        self._pool = pin.ModelPool(model, 1)  # one data for the batched RNEA (`_rnea`), one thread
 
     @classmethod
     def from_urdf(cls, urdf, joint_names=None, gravity=None) -> SerialArm:
@@ -126,11 +127,14 @@ class SerialArm:
             raise ConfigError(f"serial arm: {name}: expected samples of {self.n} joints, got shape {a.shape}")
         return a2
 
+    def _rnea(self, q, qd, qdd) -> np.ndarray:
+        """RNEA on m samples (m, n) at once (pinocchio's batched form, in one thread)."""
+        return self._pin.rneaInParallel(1, self._pool, q.T, qd.T, qdd.T).T
+
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """τ = M(q) q̈ + C(q, q̇) q̇ + g(q), (m, n) N m (RNEA)."""
         q, qd, qdd = (self._rows(x, n) for x, n in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
-        rnea, data = self._pin.rnea, self.data
-        return np.array([rnea(self.model, data, a, b, c) for a, b, c in zip(q, qd, qdd)])
+        return self._rnea(*np.broadcast_arrays(q, qd, qdd))
 
     def mass_matrix(self, q) -> np.ndarray:
         """M(q) (m, n, n) kg m² (CRBA, which fills the upper triangle: symmetrised)."""
@@ -156,12 +160,9 @@ class SerialArm:
         q″ = ddtheta at each sample (three RNEA calls each, module docstring)."""
         q, d1, d2 = (self._rows(x, n) for x, n in
                      ((theta, "theta"), (dtheta, "dtheta"), (ddtheta, "ddtheta")))
-        rnea, model, data = self._pin.rnea, self.model, self.data
-        zero = np.zeros(self.n)
-        c = np.array([rnea(model, data, qk, zero, zero) for qk in q])
-        a = np.array([rnea(model, data, qk, zero, pk) for qk, pk in zip(q, d1)]) - c
-        b = np.array([rnea(model, data, qk, pk, ppk) for qk, pk, ppk in zip(q, d1, d2)]) - c
-        return a, b, c
+        zero = np.zeros_like(q)
+        c = self._rnea(q, zero, zero)
+        return self._rnea(q, zero, d1) - c, self._rnea(q, d1, d2) - c, c
 
     def kinetic_energy(self, q, qd) -> np.ndarray:
         """½ q̇ᵀ M q̇ (m,) J."""

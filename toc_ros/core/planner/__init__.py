@@ -26,14 +26,15 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, PlanningError, TocError
 from ..trajectory import Trajectory
-from .bounds import hold_check, limit_arrays, make_bounds
+from .bounds import hold_check, limit_arrays, make_bounds, per_joint_limit, speed_limit
 from .grid import path_grid
 from .integrate import pieces
 from .motion import PathMotion
@@ -120,8 +121,26 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     ------
     InputError for bad arguments (limits not finite, zero or of the wrong sign, grid too
     coarse, unknown method); PlanningError where the limits cannot hold or move the arm
-    (naming s and the joint).
+    (naming s, in the path's unit `path.s_unit` (m if absent), and the joint).
     """
+    try:
+        return _plan(model, limits, method, grid_points, friction, sample_period)
+    except TocError as exc:
+        unit = getattr(model.path, "s_unit", "m")
+        if unit == "m":
+            raise
+        cls = PlanningError if isinstance(exc, PlanningError) else type(exc)
+        raise cls(in_path_units(str(exc), unit)) from None
+
+
+def in_path_units(message: str, unit: str) -> str:
+    """A planner message with the path's arc lengths in `unit` (the core words them in m, the
+    five-bar's tip path): "s=0.1234 m" -> "s=0.1234 rad", "m/s" -> "rad/s"."""
+    message = re.sub(r"\bm/s\b", f"{unit}/s", message)
+    return re.sub(r"(\d) m\b", rf"\1 {unit}", message)
+
+
+def _plan(model, limits, method, grid_points, friction, sample_period) -> PlanResult:
     t0 = time.perf_counter()
     if method not in METHODS:
         raise InputError(f"planner.method: expected one of {', '.join(METHODS)}, got {method!r}")
@@ -133,16 +152,24 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     tg = time.perf_counter()
     grid = path_grid(model, grid_points)  # cached per (path, arm, N): limit-independent
     grid_time = time.perf_counter() - tg
-    if grid.a.shape[1] > 2:
-        raise InputError(f"model: the planner handles one or two joints, got {grid.a.shape[1]}")
-    tmin, tmax = limit_arrays(limits, grid.a.shape[1])
+    n = grid.a.shape[1]
+    tmin, tmax = limit_arrays(limits, n)
+    vmax = per_joint_limit(limits, "velocity_max", n)
+    amax = per_joint_limit(limits, "acceleration_max", n)
     hold_check(grid.s, grid.c, tmin, tmax)
     if method == "ni":
-        sol = solve_ni(grid, tmin, tmax, friction, sample_period, model.arm)
+        rows, lo, hi = grid, tmin, tmax
+        if amax is not None:  # the joint accelerations as rows after the torques
+            rows = grid.with_acceleration_rows()
+            cap = np.minimum(amax, 1e300)  # a joint without a limit: a row that never binds
+            lo, hi = np.concatenate([tmin, -cap]), np.concatenate([tmax, cap])
+        sol = solve_ni(rows, lo, hi, friction, sample_period, model.arm, velocity_max=vmax)
         profile, s_nodes, bounds, x_mvc = sol.profile, sol.s, sol.bounds, sol.x_mvc
         motion = PathMotion.from_pieces(pieces(profile, s_nodes, sol.h), grid.length)
         x_nodes = profile.x
-        sw = switching_points(bounds, x_mvc, sol.u_mvc, x_nodes, friction, sol.dtheta,
+        # the switching points of the torque MVC: not along a joint velocity cap, where α < β
+        x_torque = x_mvc if sol.follow is None else np.where(sol.follow, np.inf, x_mvc)
+        sw = switching_points(bounds, x_torque, sol.u_mvc, x_nodes, friction, sol.dtheta,
                               np.searchsorted(s_nodes, grid.s[grid.piece_nodes[1:-1]]))
         switches = tuple(profile.switches)
         extra = {"junctions": len(profile.junctions), "refined_touches": len(profile.touches),
@@ -153,8 +180,12 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
 
         bounds = make_bounds(grid.s, grid.a, grid.b, grid.c, tmin, tmax, friction, grid.dtheta)
         x_mvc = bounds.mvc()
+        if vmax is not None:
+            x_mvc = np.minimum(x_mvc, speed_limit(grid.dtheta, vmax))
         s_nodes = grid.s
-        x_nodes, cols = solve_toppra(model, grid, tmin, tmax, friction)
+        extra_limits = {k: v for k, v in (("velocity_max", vmax), ("acceleration_max", amax))
+                        if v is not None}
+        x_nodes, cols = solve_toppra(model, grid, tmin, tmax, friction, **extra_limits)
         motion = PathMotion.from_pieces(cols, grid.length, linear=False)
         sw, switches, extra = [], (), {}
         inside = float(interior_usage(motion, grid, model.arm, tmin, tmax, friction).max())
@@ -162,6 +193,8 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     meta = {"method": method, "grid_points": grid_points, "grid_intervals": grid.n_intervals,
             "motion_time_s": motion_time,
             "torque_min": tmin.tolist(), "torque_max": tmax.tolist(),
+            "velocity_max": None if vmax is None else vmax.tolist(),
+            "acceleration_max": None if amax is None else amax.tolist(),
             "friction_aware": friction is not None,
             "interior_max_torque_ratio": inside}
     traj = sample_motion(model, grid, motion, sample_period, friction, meta)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, PlanningError
+from . import mvc as mvc_kernel
 
 _TINY = 1e-300
 
@@ -56,8 +57,9 @@ class Bounds:
         pos, tB, tA = self._rows()
         a = np.where(np.abs(self.a) < _TINY, np.where(pos, _TINY, -_TINY), self.a)
         r = self.b * x + self.d * y + self.c
-        beta = np.min((tB - r) / a, axis=1)
-        alpha = np.max((tA - r) / a, axis=1)
+        with np.errstate(over="ignore"):  # a row with a ~ 0 (a joint at rest) bounds s̈ by ±inf
+            beta = np.min((tB - r) / a, axis=1)
+            alpha = np.max((tA - r) / a, axis=1)
         return alpha, beta
 
     def mvc(self) -> np.ndarray:
@@ -65,58 +67,12 @@ class Bounds:
         return self.mvc_and_control()[0]
 
     def mvc_and_control(self):
-        """(x_mvc, u*): the MVC and the one admissible s̈ on it (0 where the MVC is infinite)."""
+        """(x_mvc, u*): the MVC and the one admissible s̈ on it (0 where the MVC is infinite);
+        the closed form of the module docstring, compiled (`mvc.py`)."""
         m, n = self.a.shape
-        pos, tB, tA = self._rows()
-        sgn = np.where(pos, 1.0, -1.0)
-        absa = np.abs(self.a)
-        y_lim = np.full(m, np.inf)
-        pair = np.zeros((m, 2), int)
-        for i in range(n):
-            for j in range(n):
-                if i == j:
-                    continue
-                # lo_i <= hi_j, both sides multiplied by |a_i| |a_j|
-                wi = absa[:, i] * sgn[:, j]
-                wj = absa[:, j] * sgn[:, i]
-                P = wi * (tB[:, j] - self.c[:, j]) - wj * (tA[:, i] - self.c[:, i])
-                Q = -wi * self.d[:, j] + wj * self.d[:, i]
-                R = -wi * self.b[:, j] + wj * self.b[:, i]
-                y = _first_root(P, Q, R)
-                better = y < y_lim
-                y_lim = np.where(better, y, y_lim)
-                pair[better] = (i, j)
-        x = y_lim**2
-        # on the MVC lo_i = hi_j for the binding pair: take the row with the larger |a|
-        finite = np.isfinite(x)
-        idx = np.arange(m)
-        i, j = pair[:, 0], pair[:, 1]
-        xf = np.where(finite, x, 0.0)
-        yf = np.sqrt(xf)
-        use_j = absa[idx, j] >= absa[idx, i]
-        k = np.where(use_j, j, i)
-        lim = np.where(use_j, tB[idx, j], tA[idx, i])
-        r = self.b[idx, k] * xf + self.d[idx, k] * yf + self.c[idx, k]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = (lim - r) / self.a[idx, k]
-        return x, np.where(finite & np.isfinite(u), u, 0.0)
-
-
-def _first_root(P, Q, R):
-    """Smallest y >= 0 where P + Q y + R y² turns negative (inf if never); P >= 0 assumed."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if not np.any(Q):  # no viscous term: y² = P / (-R) where R < 0
-            y = np.where(R < 0.0, np.sqrt(P / -R), np.inf)
-        else:
-            disc = Q * Q - 4.0 * R * P
-            # the smallest positive root, 2P / (-Q + √disc): one when R < 0 (concave), the first
-            # of two when R > 0, Q < 0 and the parabola dips below zero; linear if R ~ 0
-            lin = np.abs(R) <= 1e-14 * (np.abs(Q) + np.abs(P) + 1e-300)
-            root = 2.0 * P / (-Q + np.sqrt(np.maximum(disc, 0.0)))
-            dips = (R < 0.0) | ((Q < 0.0) & (disc >= 0.0))
-            y = np.where(lin, np.where(Q < 0.0, -P / Q, np.inf), np.where(dips, root, np.inf))
-    y = np.where(np.isnan(y), np.inf, y)
-    return np.where(P < 0.0, 0.0, np.maximum(y, 0.0))
+        rows = (np.require(np.broadcast_to(v, (m, n)), float, ["C", "W"])  # one kernel signature
+                for v in (self.a, self.b, self.c, self.d, self.tmin, self.tmax))
+        return mvc_kernel.mvc_and_control(*rows)
 
 
 def hold_check(s, c, tmin, tmax):
@@ -151,6 +107,39 @@ def limit_arrays(limits, n: int):
     return tmin, tmax
 
 
+def speed_limit(dtheta, velocity_max):
+    """The joint velocity limits |θ̇_i| = |f′_i| ṡ <= v_i (velocity_max (n,), or (m, n) per
+    point) as a bound on x = ṡ² (m,): min over the joints of (v_i / f′_i)², inf where every
+    f′_i = 0."""
+    fp = np.abs(np.asarray(dtheta, float))
+    with np.errstate(divide="ignore"):
+        return np.min((np.asarray(velocity_max, float) / fp) ** 2, axis=1)
+
+
+def per_joint_limit(limits, name: str, n: int):
+    """The optional per-joint limit `name` of `limits` (velocity_max, acceleration_max); see
+    `joint_limit`."""
+    return joint_limit(getattr(limits, name, None), name, n)
+
+
+def joint_limit(value, name: str, n: int):
+    """A symmetric per-joint limit as an array (n,) of numbers > 0 (inf: no limit on that
+    joint), or None for None or all inf; InputError naming limits.<name> otherwise."""
+    if value is None:
+        return None
+    try:
+        arr = np.asarray(value, float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"limits.{name}: expected {n} numbers (one per joint), got {value!r}") from None
+    if arr.shape != (n,):
+        raise InputError(f"limits.{name}: expected {n} values (one per joint), got {arr.tolist()}")
+    bad = ~(arr > 0.0)  # nan too
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise InputError(f"limits.{name}[{i}]: expected a number > 0 (inf: none), got {float(arr[i])!r}")
+    return None if np.all(np.isinf(arr)) else arr
+
+
 def friction_terms(friction, dtheta, s_dot=None):
     """Coulomb offset and viscous coefficient d (each (m, n)) of the friction lines along the path.
 
@@ -167,11 +156,15 @@ def friction_terms(friction, dtheta, s_dot=None):
 
 
 def make_bounds(s, a, b, c, tmin, tmax, friction=None, dtheta=None, s_dot=None) -> Bounds:
-    """Bounds at points s from the rigid-body coefficients and, optionally, friction."""
+    """Bounds at points s from the rigid-body coefficients (m, r) and, optionally, friction
+    (on the first n rows, the joint torques)."""
     m, n = a.shape
     tmin = np.broadcast_to(tmin, (m, n))
     tmax = np.broadcast_to(tmax, (m, n))
     if friction is None:
         return Bounds(s, a, b, c, np.zeros_like(a), tmin, tmax)
     off, d = friction_terms(friction, dtheta, s_dot)
+    if n > off.shape[1]:  # rows after the torques (joint accelerations) have no friction
+        pad = np.zeros((m, n - off.shape[1]))
+        off, d = np.concatenate([off, pad], axis=1), np.concatenate([d, pad], axis=1)
     return Bounds(s, a, b, c + off, d, tmin, tmax)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 import time
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -39,7 +39,8 @@ MIN_INTERVALS_PER_PIECE = 8
 @dataclass(frozen=True)
 class PathGrid:
     """Path and dynamics at the grid nodes (M = N + 2 END_GRADING - 1 of them; arrays (M,) or
-    (M, n))."""
+    (M, n); a, b, c are (M, r), one column per constraint row: the n joint torques, and with
+    `with_acceleration_rows` the n joint accelerations after them)."""
 
     s: np.ndarray
     h: np.ndarray  # (M-1,) cell lengths
@@ -52,6 +53,14 @@ class PathGrid:
     piece_nodes: np.ndarray  # node indices of the spline knots (0 and M-1 included)
     eval_time_s: float
     tip: tuple | None = None  # tip position, dP/ds, d²P/ds² at the nodes (each (M, 2)) if known
+
+    def with_acceleration_rows(self) -> PathGrid:
+        """This grid with the joint accelerations θ̈ = f′ s̈ + f″ ṡ² as constraint rows after
+        the torques: a, b, c (M, 2n) = [a | f′], [b | f″], [c | 0], so that joint acceleration
+        limits are rows n..2n-1 of the planner's bounds."""
+        return replace(self, a=np.concatenate([self.a, self.dtheta], axis=1),
+                       b=np.concatenate([self.b, self.ddtheta], axis=1),
+                       c=np.concatenate([self.c, np.zeros_like(self.c)], axis=1))
 
     @property
     def n_intervals(self) -> int:
@@ -82,9 +91,9 @@ class PathGrid:
         powers = np.stack([np.ones_like(w), w, w * w, w**3, w**4, w**5], axis=1)
         q = np.einsum("mij,mi->mj", quintic[k], powers)
         c = np.einsum("mij,mi->mj", cubic[k], powers[:, :4])
-        n = self.theta.shape[1]
+        n, r = self.theta.shape[1], self.a.shape[1]
         tip = q[:, n:] if self.tip is not None else None
-        return (q[:, :n], *np.split(c, 5, axis=1), tip)
+        return (q[:, :n], *np.split(c, [n, 2 * n, 2 * n + r, 2 * n + 2 * r], axis=1), tip)
 
     def position(self, s):
         """θ, dθ/ds, d²θ/ds² at arc lengths s (m,), each (m, n), and the tip with its two

@@ -50,7 +50,8 @@ def switching_points(bounds, x_mvc, u_mvc, x_profile, friction=None, dtheta=None
     out = []
     finite = np.isfinite(x_mvc)
     a = bounds.a
-    n = a.shape[1]
+    n = a.shape[1]  # constraint rows: the joint torques, then any joint accelerations
+    joints = dtheta.shape[1] if dtheta is not None else n
     sing_k = set()
     # singular points: a_i changes sign between nodes k and k+1
     for i in range(n):
@@ -59,13 +60,13 @@ def switching_points(bounds, x_mvc, u_mvc, x_profile, friction=None, dtheta=None
         for k in ks:
             w = a[k, i] / (a[k, i] - a[k + 1, i]) if a[k, i] != a[k + 1, i] else 0.0
             x_star = _singular_x(bounds, k, w)
-            if x_star is None:
-                continue
+            if x_star is None or x_star > (1.0 + 1e-6) * np.nanmax(x_mvc[k:k + 2]):
+                continue  # no bound, or another pair of rows is tighter there (three or more rows)
             sing_k.update(range(k - 3, k + 5))
-            out.append((s[k] + w * (s[k + 1] - s[k]), x_star, "singular", i, k))
+            out.append((s[k] + w * (s[k + 1] - s[k]), x_star, "singular", i % joints, k))
     # discontinuities: Coulomb jumps where f′_i changes sign (friction-aware planning)
     if friction is not None and dtheta is not None:
-        for i in range(n):
+        for i in range(joints):
             f = dtheta[:, i]
             for k in np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)[0]:
                 w = f[k] / (f[k] - f[k + 1])
@@ -100,20 +101,27 @@ def _singular_x(bounds, k, w):
     """x* at the zero of a_i between nodes k, k+1 (w in [0, 1]): the bound of row i alone,
     tmin <= b x + d y + c <= tmax, for the limit that makes it positive; None if there is none.
 
-    (With two joints every pair of rows contains row i, so the MVC at s* is x*.)"""
+    (With two rows every pair contains row i, so the MVC at s* is x*; with more, the caller
+    keeps s* only where no other pair is tighter.)"""
     lerp = lambda v: (1 - w) * v[k] + w * v[k + 1]  # noqa: E731
     a = lerp(bounds.a)
     i = int(np.argmin(np.abs(a)))
-    b, c, d = (lerp(v)[i] for v in (bounds.b, bounds.c, bounds.d))
-    cands = []
-    for lim in (lerp(bounds.tmax)[i], lerp(bounds.tmin)[i]):
-        if abs(b) < 1e-300:
-            continue
-        disc = d * d - 4 * b * (c - lim)
-        if disc >= 0:
-            roots = ((-d + np.sqrt(disc)) / (2 * b), (-d - np.sqrt(disc)) / (2 * b))
-            cands += [y * y for y in roots if y > 0]
-    return min(cands) if cands else None
+    x = row_bound(*(lerp(v)[i:i + 1] for v in (bounds.b, bounds.d, bounds.c, bounds.tmin, bounds.tmax)))[0]
+    return float(x) if np.isfinite(x) else None
+
+
+def row_bound(b, d, c, tmin, tmax):
+    """The x = ṡ² (k,) at which a row without s̈ (a = 0) reaches a limit: the smallest positive
+    root y² of b y² + d y + c = τ over its two limits τ (inf if none)."""
+    out = np.full(len(b), np.inf)
+    for lim in (tmin, tmax):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            disc = d * d - 4.0 * b * (c - lim)
+            linear = np.where(b == 0.0, (lim - c) / d, np.nan)  # b = 0: d y + c = τ
+            for y in ((-d + np.sqrt(disc)) / (2.0 * b), (-d - np.sqrt(disc)) / (2.0 * b), linear):
+                ok = np.isfinite(y) & (y > 0.0)
+                out = np.where(ok, np.minimum(out, y * y), out)
+    return out
 
 
 def singular_control(bounds, joint, x_star):

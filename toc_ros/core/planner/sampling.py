@@ -69,7 +69,21 @@ def interior_torque(motion, grid, arm, friction=None, w=INTERIOR):
     will show.
     """
     s, fp, a, b, c = grid.check_points(arm, w)
+    return _torque(*motion.state_at(s), fp, a, b, c, friction)
+
+
+def torque_at(motion, grid, arm, s, friction=None):
+    """Torque (p, n) and joint velocity θ̇ (p, n) of `motion` at arc lengths s (p,), as
+    `interior_torque` has them (the exact path coefficients of the grid's quintic there,
+    computed here rather than cached)."""
+    theta, d1, d2, _ = grid.position(s)
+    a, b, c = (np.asarray(v, float) for v in arm.path_coefficients(theta, d1, d2))
     x, u = motion.state_at(s)
+    return _torque(x, u, d1, a, b, c, friction), d1 * np.sqrt(np.maximum(x, 0.0))[:, None]
+
+
+def _torque(x, u, fp, a, b, c, friction):
+    """a s̈ + b ṡ² + c (+ the friction at θ̇ = f′ ṡ) at the states (x = ṡ², u = s̈) (...)."""
     tau = a * u[..., None] + b * x[..., None] + c
     if friction is not None:
         tau = tau + friction.torque(fp * np.sqrt(x)[..., None])

@@ -1,7 +1,11 @@
 """toppra as the second planning method: the same model, path, grid and limits.
 
 toppra (Pham & Pham 2018, reachability analysis) takes the dynamics as an inverse-dynamics
-callable through `toppra.constraint.JointTorqueConstraint`. Its constraints are linear in
+callable through `toppra.constraint.JointTorqueConstraint`, for any number of joints n. Joint
+velocity limits |θ̇_i| <= v_i enter as `JointVelocityConstraint` (a bound on ṡ² at each node:
+x <= min_i (v_i / |f′_i|)²) and joint acceleration limits |θ̈_i| <= α_i as
+`JointAccelerationConstraint` (f′ u + f″ x per node), with the torque constraint's collocation
+discretisation: every limit is enforced at node k on the state (x_k, u_k). Its constraints are linear in
 (s̈, ṡ²) per grid point, so it cannot express viscous friction d ṡ (planning with it is an
 error here); a Coulomb friction with equal offsets in both directions maps onto its
 `fs_coef`.
@@ -19,6 +23,7 @@ import logging
 import numpy as np
 
 from ..errors import InputError, PlanningError
+from .bounds import joint_limit
 
 
 def _check_friction(friction):
@@ -38,9 +43,16 @@ def _check_friction(friction):
     return np.asarray(friction.offset_pos, float)
 
 
-def solve_toppra(model, grid, tmin, tmax, friction=None):
-    """Run TOPPRA on the grid nodes; return (x at the nodes, constant-u pieces)."""
+def solve_toppra(model, grid, tmin, tmax, friction=None, velocity_max=None, acceleration_max=None):
+    """Run TOPPRA on the grid nodes; return (x at the nodes, constant-u pieces).
+
+    tmin, tmax : (n,) N m, the torque limits; velocity_max : (n,) rad/s (or m/s for a
+    prismatic joint) and acceleration_max : (n,) rad/s², symmetric limits |θ̇_i| <= v_i and
+    |θ̈_i| <= α_i, or None (inf on a joint: no limit there)."""
     fs = _check_friction(friction)
+    n = grid.theta.shape[1]
+    vmax = joint_limit(velocity_max, "velocity_max", n)
+    amax = joint_limit(acceleration_max, "acceleration_max", n)
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -82,11 +94,18 @@ def solve_toppra(model, grid, tmin, tmax, friction=None):
             g = np.concatenate([self.tau_lim[:, 1], -self.tau_lim[:, 0]])
             return a, b, c, F, g, None, None
 
-    n = grid.theta.shape[1]
     inv_dyn = model.arm.inverse_dynamics
-    constraint = TorqueConstraint(inv_dyn, np.column_stack([tmin, tmax]),
-                                  fs if fs is not None else np.zeros(n))
-    algo = toppra.algorithm.TOPPRA([constraint], GridPath(), gridpoints=grid.s, solver_wrapper="seidel")
+    constraints = [TorqueConstraint(inv_dyn, np.column_stack([tmin, tmax]),
+                                    fs if fs is not None else np.zeros(n))]
+    if vmax is not None:
+        # a joint without a limit gets one no motion reaches (toppra's solvers take finite bounds)
+        v = np.where(np.isfinite(vmax), vmax, 1e150)
+        constraints.append(toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])))
+    if amax is not None:
+        a = np.where(np.isfinite(amax), amax, 1e150)
+        constraints.append(toppra.constraint.JointAccelerationConstraint(
+            np.column_stack([-a, a]), discretization_scheme=toppra.constraint.DiscretizationType.Collocation))
+    algo = toppra.algorithm.TOPPRA(constraints, GridPath(), gridpoints=grid.s, solver_wrapper="seidel")
     sdd, sd, _ = algo.compute_parameterization(0.0, 0.0)
     if sd is None or not np.all(np.isfinite(sd)):
         raise PlanningError(f"toppra found no feasible parameterisation on {grid.n_intervals} grid "

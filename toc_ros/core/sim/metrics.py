@@ -39,9 +39,10 @@ SWITCH_WINDOW_S = 0.03  # overshoot searched this long after a switch (or up to 
 
 
 def nominal_at(trajectory: Trajectory, t) -> np.ndarray:
-    """Nominal joint positions (n, 2) at times t (n,) s, linear between samples, held at the ends."""
+    """Nominal joint positions (m, n) at times t (m,) s, linear between samples, held at the ends."""
     t = np.asarray(t, float)
-    return np.stack([np.interp(t, trajectory.t, trajectory.theta[:, j]) for j in range(2)], axis=-1)
+    theta = trajectory.theta
+    return np.stack([np.interp(t, trajectory.t, theta[:, j]) for j in range(theta.shape[1])], axis=-1)
 
 
 def tip_errors(model, theta, theta_d) -> tuple[np.ndarray, np.ndarray]:
@@ -234,6 +235,27 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
                               run.saturated[ki], period))
     out.update(switch_metrics(switch_overshoots(tq["applied"][ki], tq["nominal"][ki], period)))
     return out
+
+
+def joint_metrics(trajectory: Trajectory, run) -> dict:
+    """Joint-space tracking errors of a run of any number of joints against its nominal, over the
+    motion 0 <= t <= t_f (rad): per joint the mean and largest |θ_j(t) − θ_d,j(t)|, and overall
+    the mean and largest joint-space distance ‖θ(t) − θ_d(t)‖ (2-norm over the joints); the
+    final distance at the end of the run (after settling). JSON-ready plain floats and lists."""
+    t_f = trajectory.duration
+    k = run.t <= t_f + 1e-9 * max(1.0, t_f)
+    error = run.theta - nominal_at(trajectory, run.t)
+    joint = np.abs(error[k])
+    distance = np.linalg.norm(error, axis=1)
+    return {
+        "mean_joint_error_rad": joint.mean(axis=0).tolist(),
+        "max_joint_error_rad": joint.max(axis=0).tolist(),
+        "mean_tracking_error_rad": float(distance[k].mean()),
+        "max_tracking_error_rad": float(distance[k].max()),
+        "final_tracking_error_rad": float(distance[-1]),
+        "motion_time_s": float(t_f),
+        "simulated_time_s": float(run.t[-1] - run.t[0]),
+    }
 
 
 def error_series(model, trajectory: Trajectory, run) -> dict:

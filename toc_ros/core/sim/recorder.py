@@ -46,8 +46,8 @@ class RunRecorder:
         self._max_index = -1
 
     def add_sample(self, ns: int, theta, theta_dot, torque, saturated) -> None:
-        """Plant sample stamped `ns`: true θ, θ̇ (2,), the motor torque (2,) and the driver
-        limit flags (2,) of the period that ended at it."""
+        """Plant sample stamped `ns`: true θ, θ̇ (n,), the motor torque (n,) and the driver
+        limit flags (n,) of the period that ended at it."""
         if self.start_ns <= ns <= self.end_ns + self.period_ns // 2:
             self._samples[int(ns)] = (theta, theta_dot, torque, saturated)
             self._last_ns = max(self._last_ns, int(ns))
@@ -55,7 +55,7 @@ class RunRecorder:
     def add_tick(self, index: int, ns: int, reference, command, saturated, position=None,
                  velocity=None) -> None:
         """Controller tick number `index` (0 at the start), answering the state stamped `ns`:
-        reference y, command, limit flags (2,); optionally the encoder position and the
+        reference y, command, limit flags (n,); optionally the encoder position and the
         driver's velocity estimate it read (else the run reports the true state there)."""
         self._max_index = max(self._max_index, int(index))
         if 0 <= index < self.n:
@@ -98,12 +98,12 @@ class RunRecorder:
         by_state = {}
         for k in sorted(self._ticks):  # the latest tick answering a state wins
             by_state[self._ticks[k][0]] = self._ticks[k]
-        m = len(ns) - 1
-        reference = np.empty((m + 1, 2))
-        position = np.empty((m + 1, 2))
-        velocity = np.empty((m + 1, 2))
-        command = np.zeros((m, 2))
-        ctrl_sat = np.zeros((m, 2), bool)
+        m, n_j = len(ns) - 1, theta.shape[1]
+        reference = np.empty((m + 1, n_j))
+        position = np.empty((m + 1, n_j))
+        velocity = np.empty((m + 1, n_j))
+        command = np.zeros((m, n_j))
+        ctrl_sat = np.zeros((m, n_j), bool)
         last = self._ticks[min(self._ticks)] if self._ticks else None
         for i, k in enumerate(ns):
             tick = by_state.get(int(k), last)
@@ -117,7 +117,9 @@ class RunRecorder:
                 command[i] = tick[4]
                 ctrl_sat[i] = tick[5] if int(k) in by_state else False
         t = (ns - self.start_ns) / 1e9
-        tip = model.arm.forward_kinematics(theta) if model is not None else None
+        # a serial arm's model has no tip path: its run is scored in joint space
+        fk = getattr(model.arm, "forward_kinematics", None) if model is not None else None
+        tip = fk(theta) if fk is not None else None
         meta = {"samples": int(len(ns)), "ticks": len(self._ticks), "lockstep": bool(lockstep)}
         return RunResult(t, theta, theta_dot, position, velocity, reference, tip, command,
                          torque, plant_sat | ctrl_sat, float(motion_time), meta)

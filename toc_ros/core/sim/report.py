@@ -76,3 +76,20 @@ def summary(model, trajectory, run, target_torque=None, *, mode: str | None, pla
     out.update(labels)
     out["loop_wall_time_s"] = loop_wall_time
     return out
+
+
+def serial_summary(model, trajectory, run, *, mode: str | None, plant: str, loop_wall_time: float,
+                   **labels) -> dict:
+    """A serial arm's run summary (JSON-ready): robot and joints, mode, plant, drive (torque), the
+    joint-space errors of `metrics.joint_metrics` (rad), the largest |torque| per joint (N m), the
+    fraction of periods with a limit active, the further `labels` in their order, and
+    loop_wall_time_s. A serial arm has no tip path: no tip or geometric errors."""
+    from .metrics import joint_metrics
+
+    out = {"robot": model.config.arm.urdf, "joints": list(model.arm.joint_names), "mode": mode,
+           "plant": plant, "drive": "torque", **joint_metrics(trajectory, run),
+           "max_abs_torque_nm": np.abs(run.torque).max(axis=0).tolist(),
+           "saturated_fraction": float(np.asarray(run.saturated).any(axis=1).mean())}
+    out.update(labels)
+    out["loop_wall_time_s"] = loop_wall_time
+    return out

@@ -12,16 +12,16 @@ class RunResult:
     """Time series of one closed-loop run.
 
     Sample arrays have n + 1 rows (t_0 .. t_n); interval arrays n rows, row k covering
-    [t_k, t_k+1). Joint arrays have 2 columns.
+    [t_k, t_k+1). Joint arrays have a column per joint (2 on the five-bar).
 
     t : (n+1,) s
     theta, theta_dot : true joint state, rad, rad/s (for metrics; the controller never sees it)
     position, velocity : encoder position and driver velocity estimate, rad, rad/s
-    reference : (n+1, 2) reference y fed to the PD at each tick, rad
+    reference : (n+1, joints) reference y fed to the PD at each tick, rad
     tip : (n+1, 2) true tip position, m (None when run without a model)
-    command : (n, 2) controller output (velocity mode rad/s, torque mode N m)
-    torque : (n, 2) actual motor torque averaged over the interval, N m
-    saturated : (n, 2) bool, controller or driver limit active
+    command : (n, joints) controller output (velocity mode rad/s, torque mode N m)
+    torque : (n, joints) actual motor torque averaged over the interval, N m
+    saturated : (n, joints) bool, controller or driver limit active
     motion_time : s, end of the nominal motion
     meta : mode, plant level, refused commands, wall time of the loop
     """

@@ -40,7 +40,7 @@ def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, 
 
     Parameters
     ----------
-    model : Model (for the tip positions) or None (no tip positions)
+    model : Model (for the tip positions) or None (no tip positions: a serial arm's run)
     trajectory : the nominal (only its duration is used when given; the reference carries
         the nominal samples)
     reference : Reference from `Preshaper.shape`
@@ -61,10 +61,11 @@ def run_closed_loop(model, trajectory: Trajectory | None, reference: Reference, 
                   f"period {period:g} s", len(reference) + settle_time / period)
     n = len(reference) + int(round(settle_time / period))
     y = np.concatenate([reference.y, np.repeat(reference.y[-1:], n + 1 - len(reference), axis=0)])
-    theta = np.empty((n + 1, 2))
+    joints = reference.y.shape[1]
+    theta = np.empty((n + 1, joints))
     theta_dot, position, velocity = np.empty_like(theta), np.empty_like(theta), np.empty_like(theta)
-    command, torque = np.empty((n, 2)), np.empty((n, 2))
-    saturated = np.zeros((n, 2), bool)
+    command, torque = np.empty((n, joints)), np.empty((n, joints))
+    saturated = np.zeros((n, joints), bool)
     t = np.empty(n + 1)
 
     # the tolerance only matters to `start_index`; the loop starts the plant at y's first point

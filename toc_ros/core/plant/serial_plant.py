@@ -1,0 +1,298 @@
+"""The simulated plant of a serial arm: the rigid body from Pinocchio and one geared servo per joint.
+
+Each joint's drive is a geared servo commanded in torque: the drive delivers the commanded joint
+torque, clipped at its `torque_limit`, held over the control period. Its motor turns N times as
+fast as the joint (`gear_ratio` N); the rotor's inertia J_r appears at the joint as N² J_r added
+to the joint's diagonal of the mass matrix (Pinocchio's `armature`, which ABA, CRBA and RNEA
+include). The gear's friction acts at the joint,
+
+    F_j(q̇) = b_j q̇_j + F_c,j tanh(q̇_j / v_c)          (`viscous` b, `coulomb` F_c, `coulomb_velocity` v_c)
+
+smooth through zero speed (the Coulomb part reaches 76 % of F_c at v_c), so the equations of
+motion stay an ODE without sticking events; a joint that friction holds against a load creeps at
+a speed below v_c. The arm then moves by
+
+    (M(q) + diag(N² J_r)) q̈ + C(q, q̇) q̇ + g(q) = τ − F(q̇)
+
+integrated by the classical fourth-order Runge-Kutta method at `internal_step` (default 0.5 ms:
+two steps per 1 ms control period, each four ABA calls). RK4 rather than a first-order
+symplectic scheme: its energy error is O(h⁴) (on the UR5 swinging freely for 1 s, 56 J, about
+1.4e-9 J at 0.5 ms; the test bounds it by 1e-9 of the energy), and halving the step changes the
+motion by less than 1e-9 rad, far below the encoders' 5e-7 rad (both tested). The ABA calls are
+most of a step's cost, so the step is the longest that keeps that: the stiffest term, the
+Coulomb friction's slope F_c / v_c on the smallest joint inertia, gives λ h = 1.3 (the UR5's
+wrist 3), inside RK4's stable range (2.8).
+
+The encoder on each motor has `encoder_counts` counts per motor turn, so the joint reads
+quantised steps of 2π / (counts N) (centred, as the five-bar's `encoder.quantise`); the reported
+velocity is the difference of two readings over the period.
+
+Levels: ``ideal`` (no friction) and ``friction`` (the friction above). Both share the drive's
+torque limit, the reflected rotor inertia and the encoders.
+
+`SerialPlant` offers what the offline loop (`sim.runner.run_closed_loop`) and the plant node use
+of the five-bar's `Plant`: `period`, `level`, `mode`, `reset(theta) -> Measurement`,
+`step(command) -> Measurement`, `new_trial`, `t`, `measurement()`, `refused`, `limited`, and its
+`Measurement` (arrays of shape (n,)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..errors import ConfigError, InputError
+from ..robot_config import SERIAL_PLANT_LEVELS
+from .plant import Measurement
+
+# rows of the integrator's work array: the state, the RK4 sums, the stage's point and torque, the
+# drive torque held, the friction (viscous, Coulomb, v_c; zeros at the ideal level)
+Q, V, ACC, VEL, QS, VS, TAU_S, TAU, VISCOUS, COULOMB, VC = range(11)
+
+
+class SerialPlant:
+    """The plant of a serial arm's n joints (module docstring).
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The rigid body (its Pinocchio model is copied; the copy carries the rotors' inertia).
+    config : SerialPlantConfig
+        Drive, friction, encoder and integration settings, one value per joint where a list
+        (`torque_limit` filled in: `model.serial_model.resolve_sim_sections`).
+    period : float
+        Control period, s: the command is held this long per `step`; a whole number of
+        `config.internal_step`.
+    level : "ideal" or "friction", optional
+        Default "friction".
+    """
+
+    def __init__(self, arm, config, period: float, level: str = "friction"):
+        import pinocchio as pin
+
+        if level not in SERIAL_PLANT_LEVELS:
+            raise ConfigError(f"plant level: expected one of {', '.join(SERIAL_PLANT_LEVELS)} for a serial "
+                              f"arm, got {level!r}")
+        if not (np.isfinite(period) and period > 0):
+            raise ConfigError(f"controller.period: expected a positive time in s, got {period!r}")
+        n = arm.n
+        values = {}
+        for key in ("gear_ratio", "rotor_inertia", "viscous", "coulomb", "torque_limit"):
+            v = getattr(config, key)
+            if v is None or len(v) != n:
+                raise ConfigError(f"plant.{key}: expected {n} values (one per joint: "
+                                  f"{', '.join(arm.joint_names)}), got {v!r}")
+            values[key] = np.array(v, float)
+        substeps = period / config.internal_step
+        if abs(substeps - round(substeps)) > 1e-9 * substeps or round(substeps) < 1:
+            raise ConfigError(f"plant.internal_step: expected the control period {period:g} s to be a whole "
+                              f"number of internal steps, got {config.internal_step:g} s")
+        self._pin = pin
+        self.arm = arm
+        self.config = config
+        self.level = level
+        self.mode = "torque"
+        self.n = n
+        self.period = float(period)
+        self.substeps = int(round(substeps))
+        self.h = self.period / self.substeps
+        self.gear_ratio = values["gear_ratio"]
+        self.reflected_inertia = values["gear_ratio"] ** 2 * values["rotor_inertia"]  # kg m², at the joint
+        self.viscous = values["viscous"]
+        self.coulomb = values["coulomb"]
+        self.coulomb_velocity = float(config.coulomb_velocity)
+        self.torque_limit = values["torque_limit"]
+        self.friction = level == "friction"
+        self.encoder_step = 2.0 * math.pi / (config.encoder_counts * self.gear_ratio)  # rad at the joint
+        self.model = arm.model.copy()
+        self.model.armature = self.reflected_inertia.copy()
+        self.data = self.model.createData()
+        self._work = np.zeros((11, n))  # `rk4_stage`'s rows; the stage's point and torque as views
+        if self.friction:
+            self._work[VISCOUS], self._work[COULOMB], self._work[VC] = self.viscous, self.coulomb, \
+                self.coulomb_velocity
+        self._point = self._work[QS], self._work[VS], self._work[TAU_S]
+        self._started = False
+
+    @classmethod
+    def from_model(cls, model, level: str = "friction", config=None) -> SerialPlant:
+        """The plant of a `SerialModel` from its config's `plant` section (or `config`, a
+        SerialPlantConfig) at its controller period."""
+        cfg = model.config
+        plant = config if config is not None else cfg.plant
+        if plant is None:
+            raise ConfigError("plant: the serial-arm config has no plant section (gear_ratio, rotor_inertia, "
+                              "viscous, coulomb per joint; docs/robots.md)")
+        if cfg.controller is None:
+            raise ConfigError("controller: the serial-arm config has no controller section (torque_kp, "
+                              "torque_kv per joint; docs/robots.md)")
+        return cls(model.arm, plant, cfg.controller.period, level)
+
+    # ------------------------------------------------------------------ public
+
+    def reset(self, theta, theta_dot=None) -> Measurement:
+        """Place the arm at θ (rad) moving at θ̇ (rad/s, default at rest), time 0."""
+        self.q = self._vector(theta, "theta")
+        self.v = np.zeros(self.n) if theta_dot is None else self._vector(theta_dot, "theta_dot")
+        self.time = 0.0
+        self.steps = 0
+        self.command = np.zeros(self.n)
+        self.torque = np.zeros(self.n)
+        self.saturated = np.zeros(self.n, bool)
+        self.limited_periods = np.zeros(self.n, int)
+        self.refused_commands = 0
+        self.motor_work = 0.0
+        self.position = self._read(self.q)
+        self.velocity = (self.position - self._read(self.q - self.v * self.period)) / self.period
+        self._started = True
+        return self._measurement()
+
+    def warm_up(self, theta) -> None:
+        """One period at rest from θ (rad), then forgotten (`reset` must follow): the compiled
+        integrator (numba) is loaded, so that a real-time loop's first step takes no longer than
+        the others (loading it takes a tenth of a second or more)."""
+        self.reset(theta)
+        self.step(np.zeros(self.n))
+        self._started = False
+
+    def step(self, command) -> Measurement:
+        """Advance one control period holding `command` (joint torques, N m, one per joint),
+        each clipped at its torque limit. A command with a non-finite value is refused: the last
+        valid command is held and `refused` counts it."""
+        if not self._started:
+            raise InputError("plant.step: call reset(theta) first")
+        try:
+            c = np.array(command, float)  # a copy: the command is held
+        except (TypeError, ValueError):
+            raise InputError(f"plant.step: command: expected {self.n} numbers, got {command!r}") from None
+        if c.shape != (self.n,):
+            raise InputError(f"plant.step: command: expected {self.n} numbers (one per joint), got "
+                             f"{command!r}")
+        if np.isfinite(c).all():
+            self.command = c
+        else:
+            self.refused_commands += 1
+        tau = np.clip(self.command, -self.torque_limit, self.torque_limit)
+        self.saturated = tau != self.command
+        self.limited_periods = self.limited_periods + self.saturated
+        start = self.q
+        self._integrate(tau, self.substeps, self.h)
+        self.motor_work += float(tau @ (self.q - start))  # τ is held: its work is τ·Δq exactly
+        self.torque = tau
+        self.steps += 1
+        self.time = self.steps * self.period
+        previous, self.position = self.position, self._read(self.q)
+        self.velocity = (self.position - previous) / self.period
+        if not math.isfinite(self.motor_work + self.v.sum()):
+            raise InputError(f"plant.step: the arm's state is no longer finite at t = {self.time:.4f} s "
+                             "(the torques or the internal step are too large)")
+        return self._measurement()
+
+    def acceleration(self, q, v, tau) -> np.ndarray:
+        """q̈ (n,) rad/s² under the drive torques τ (n,) N m, the friction included at the
+        `friction` level (ABA with the rotors' inertia)."""
+        if self.friction:
+            tau = tau - (self.viscous * v + self.coulomb * np.tanh(v / self.coulomb_velocity))
+        return self._pin.aba(self.model, self.data, q, v, tau)
+
+    def _integrate(self, tau, steps: int, h: float) -> None:
+        """`steps` RK4 steps of length h (s) from the state (q, v), in place, under the drive
+        torques τ: the accelerations from Pinocchio's ABA, the stages' arithmetic and the
+        friction in the compiled `rk4_stage`."""
+        aba, model, data, w = self._pin.aba, self.model, self.data, self._work
+        qs, vs, tau_s = self._point
+        w[Q], w[V], w[TAU] = self.q, self.v, tau
+        rk4_stage(0, h, w, tau)
+        for _ in range(steps):
+            for stage in range(1, 5):
+                rk4_stage(stage, h, w, aba(model, data, qs, vs, tau_s))
+        self.q, self.v = w[Q].copy(), w[V].copy()
+
+    def new_trial(self, trial: int, payload_factor: float = 1.0) -> None:
+        """Repetition `trial` of a motion from here on: nothing changes (the serial plant has no
+        trial-to-trial drift and no payload change; as the five-bar's levels below `full`)."""
+        if payload_factor != 1.0:
+            raise InputError(f"plant.new_trial: payload_factor: the serial plant has no payload change, got "
+                             f"{payload_factor!r}")
+
+    def mechanical_energy(self) -> float:
+        """Mechanical energy now (J): ½ q̇ᵀ (M + diag(N² J_r)) q̇ (Pinocchio's kinetic energy
+        includes the armature) plus gravity's potential energy."""
+        pin = self._pin
+        return float(pin.computeKineticEnergy(self.model, self.data, self.q, self.v)
+                     + pin.computePotentialEnergy(self.model, self.data, self.q))
+
+    def measurement(self) -> Measurement:
+        """The measurement of the present state (what the last reset or step returned)."""
+        if not self._started:
+            raise InputError("plant.measurement: call reset(theta) first")
+        return self._measurement()
+
+    @property
+    def t(self) -> float:
+        """Time since reset (s)."""
+        return self.time
+
+    @property
+    def refused(self) -> int:
+        """Non-finite commands refused since reset."""
+        return self.refused_commands
+
+    @property
+    def limited(self) -> list[int]:
+        """Per joint, the periods since reset in which the torque limit clipped the command."""
+        return self.limited_periods.tolist()
+
+    # ------------------------------------------------------------------ internals
+
+    def _read(self, q) -> np.ndarray:
+        """The encoders' reading of joint angles q (rad)."""
+        return np.floor(q / self.encoder_step + 0.5) * self.encoder_step
+
+    def _vector(self, v, name) -> np.ndarray:
+        a = np.asarray(v, float)
+        if a.shape != (self.n,) or not np.all(np.isfinite(a)):
+            raise InputError(f"plant.reset: {name}: expected {self.n} finite numbers (one per joint), "
+                             f"got {v!r}")
+        return a.copy()
+
+    def _measurement(self) -> Measurement:
+        # every array is a fresh one per step, never written afterwards: shared, not copied
+        return Measurement(self.time, self.position, self.velocity, self.torque, self.q, self.v,
+                           self.saturated, self.refused_commands, self.limited_periods)
+
+
+@njit(cache=True)
+def rk4_stage(stage, h, w, a):
+    """One stage of a classical Runge-Kutta step of length h (s), in place on the rows of `w`
+    (`Q`, `V`, ... `VC`: the state, the stages' sums and point, the torques, the friction).
+
+    Stage 0 starts the step: the first point (qs, vs) = (q, v). Stages 1-4 take the acceleration
+    `a` at the stage's point (qs, vs), add the slopes (vs, a) with the weights 1, 2, 2, 1 to the
+    sums, and place the next point (at h/2, h/2, h from q, v); stage 4 ends the step, (q, v) +=
+    h/6 (sums), and starts the next one from there. Each point's torque is τ − F(vs), the friction
+    b vs + F_c tanh(vs / v_c) (none where v_c = 0).
+    """
+    for j in range(w.shape[1]):
+        if stage == 0:
+            w[ACC, j] = w[VEL, j] = 0.0
+            w[QS, j], w[VS, j] = w[Q, j], w[V, j]
+        else:
+            weight = 2.0 if stage == 2 or stage == 3 else 1.0
+            w[ACC, j] += weight * a[j]
+            w[VEL, j] += weight * w[VS, j]
+            if stage == 4:
+                w[Q, j] += h / 6.0 * w[VEL, j]
+                w[V, j] += h / 6.0 * w[ACC, j]
+                w[ACC, j] = w[VEL, j] = 0.0
+                w[QS, j], w[VS, j] = w[Q, j], w[V, j]
+            else:
+                step = h if stage == 3 else 0.5 * h
+                w[QS, j] = w[Q, j] + step * w[VS, j]
+                w[VS, j] = w[V, j] + step * a[j]
+        f = 0.0
+        if w[VC, j] > 0.0:
+            f = w[VISCOUS, j] * w[VS, j] + w[COULOMB, j] * math.tanh(w[VS, j] / w[VC, j])
+        w[TAU_S, j] = w[TAU, j] - f

@@ -1,0 +1,221 @@
+"""Configuration of a serial arm from its URDF: arm, joint-space path, limits, planner and
+friction sections for planning; plant, controller, preshaper and runner sections for the offline
+closed loop (`sim.serial_runner`); validated by `config.build` as the five-bar's sections are.
+
+A YAML file is a serial-arm config when its `arm` section has `urdf` (`is_robot_data`). The
+sections hold what the file says; what it leaves out comes from the URDF once the arm is loaded
+(`model.serial_model.build_serial_model`): the torque limits default to ± the URDF's
+`effort`, the speed limits to its `velocity`; a value in the config replaces the URDF's. Every
+per-joint list is checked there against the arm's joint count, the error naming the field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .config import (
+    MAX_GRAVITY,
+    MAX_INERTIA,
+    MAX_SAMPLES,
+    MotorFriction,
+    PlannerConfig,
+    PreshaperConfig,
+    RunnerConfig,
+    build,
+    packaged_config_path,
+    read_config_file,
+    spec,
+)
+from .errors import ConfigError
+
+
+def _field(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def is_file_name(urdf: str) -> bool:
+    """True when `arm.urdf` names a file (it has a directory or a suffix), False for a robot name."""
+    return "/" in urdf or "\\" in urdf or "." in Path(urdf).name
+
+
+@dataclass(frozen=True)
+class SerialArmConfig:
+    """The rigid-body model: a URDF file or an example-robot-data robot by name."""
+
+    urdf: str = spec(doc="URDF file (a name with a directory or a suffix; a relative path is taken "
+                     "from the YAML file's directory) or an example-robot-data robot by name "
+                     "(serial_arm.ROBOTS: ur3, ur5, ur10, panda, double_pendulum)")
+    joint_names: tuple[str, ...] | None = spec(None, doc="the joints the arm moves, in the URDF's "
+                                               "chain order; the others are locked at 0 (default: "
+                                               "every joint, or the robot's arm joints)")
+    gravity: tuple[float, ...] | None = spec(None, doc="gravity in the base frame (default: "
+                                             "(0, 0, -9.81))", unit="m/s^2", lo=-MAX_GRAVITY,
+                                             hi=MAX_GRAVITY, length=3)
+
+    def validate(self, where):
+        if not self.urdf.strip():
+            raise ConfigError(f"{_field(where, 'urdf')}: expected a URDF file or a robot name, got ''")
+        if self.joint_names is not None and len(set(self.joint_names)) != len(self.joint_names):
+            raise ConfigError(f"{_field(where, 'joint_names')}: expected distinct names, got "
+                              f"{list(self.joint_names)!r}")
+
+
+@dataclass(frozen=True)
+class JointPathConfig:
+    """Joint-space path: waypoints joined by a C2 natural spline, parametrised by chord length."""
+
+    waypoints: tuple[tuple[float, ...], ...] = spec(doc="joint-space waypoints [[q_1, ..., q_n], "
+                                                    "...], one angle per joint", unit="rad")
+    check_samples: int = spec(50, doc="samples per spline piece used to check the path against the "
+                              "joint limits", lo=2, hi=MAX_SAMPLES)
+
+    def validate(self, where):
+        if len(self.waypoints) < 2:
+            raise ConfigError(f"{_field(where, 'waypoints')}: expected at least 2 points, "
+                              f"got {len(self.waypoints)}")
+
+
+@dataclass(frozen=True)
+class SerialLimitsConfig:
+    """Box limits per joint. None: from the URDF (torque_max: its effort; torque_min: -torque_max;
+    velocity_max: its velocity); acceleration_max None: no acceleration limit."""
+
+    torque_max: tuple[float, ...] | None = spec(None, doc="upper torque limit per joint (default: "
+                                                "the URDF's effort)", unit="N m", lo=0.0, lo_open=True)
+    torque_min: tuple[float, ...] | None = spec(None, doc="lower torque limit per joint (default: "
+                                                "-torque_max)", unit="N m")
+    velocity_max: tuple[float, ...] | None = spec(None, doc="speed limit |q̇| per joint (default: "
+                                                  "the URDF's velocity)", unit="rad/s", lo=0.0,
+                                                  lo_open=True)
+    acceleration_max: tuple[float, ...] | None = spec(None, doc="acceleration limit |q̈| per joint "
+                                                      "(default: none)", unit="rad/s^2", lo=0.0,
+                                                      lo_open=True)
+
+    def validate(self, where):
+        for i, v in enumerate(self.torque_min or ()):
+            if not v < 0.0:
+                raise ConfigError(f"{_field(where, 'torque_min')}[{i}]: expected a number < 0, "
+                                  f"got {v!r}")
+
+
+@dataclass(frozen=True)
+class SerialFrictionConfig:
+    """The friction lines of eq. 19-20 (offset and viscous slope per direction), one pair per joint."""
+
+    motors: tuple[MotorFriction, ...] = spec(doc="friction lines of each joint, in joint order")
+
+
+MAX_GEAR_RATIO = 1.0e4
+MAX_STEP = 0.01  # s, the longest internal step of the plant
+SERIAL_PLANT_LEVELS = ("ideal", "friction")  # the levels of plant.serial_plant.SerialPlant
+
+
+@dataclass(frozen=True)
+class SerialPlantConfig:
+    """The simulated plant of a serial arm (`plant.serial_plant`): the rigid body (Pinocchio) and
+    one geared servo per joint, commanded in torque. Per-joint lists hold one value per joint."""
+
+    gear_ratio: tuple[float, ...] = spec(doc="gear ratio N per joint (motor turns per joint turn)",
+                                         unit="-", lo=0.0, lo_open=True, hi=MAX_GEAR_RATIO)
+    rotor_inertia: tuple[float, ...] = spec(doc="motor rotor inertia J_r per joint, on the motor side "
+                                            "(the joint sees N^2 J_r more)", unit="kg m^2", lo=0.0,
+                                            hi=MAX_INERTIA)
+    viscous: tuple[float, ...] = spec(doc="viscous friction per joint, at the joint",
+                                      unit="N m s/rad", lo=0.0)
+    coulomb: tuple[float, ...] = spec(doc="Coulomb friction per joint, at the joint", unit="N m", lo=0.0)
+    coulomb_velocity: float = spec(0.005, doc="speed over which the Coulomb friction rises to its "
+                                   "level (F_c tanh(q_dot / this)): the friction is smooth through "
+                                   "zero speed, and a joint held by it creeps below this speed",
+                                   unit="rad/s", lo=0.0, lo_open=True)
+    torque_limit: tuple[float, ...] | None = spec(None, doc="drive torque limit per joint, at the "
+                                                  "joint (default: the limits' torque_max)", unit="N m",
+                                                  lo=0.0, lo_open=True)
+    encoder_counts: int = spec(131072, doc="encoder counts per motor turn (the joint reads N times "
+                               "as many per joint turn)", lo=1, hi=2**40)
+    internal_step: float = spec(0.0005, doc="integration step of the rigid body (RK4); the "
+                                "controller period must be a whole number of them", unit="s", lo=0.0,
+                                lo_open=True, hi=MAX_STEP)
+    level: str = spec("friction", doc="model fidelity: ideal (no friction) or friction (the five-bar's "
+                      "full level models its motors and driver, which a serial arm's geared servo "
+                      "has no counterpart of)")
+
+    def validate(self, where):
+        if self.level not in SERIAL_PLANT_LEVELS:
+            why = (" (the five-bar's level: it models the five-bar's motors and velocity-servo driver, "
+                   "which a serial arm's geared torque servo does not have)" if self.level == "full" else "")
+            raise ConfigError(f"{_field(where, 'level')}: expected one of {', '.join(SERIAL_PLANT_LEVELS)} "
+                              f"for a serial arm, got {self.level!r}{why}")
+
+
+@dataclass(frozen=True)
+class SerialControllerConfig:
+    """The discrete PD position loop (`control.controller`) on each joint, in torque mode."""
+
+    torque_kp: tuple[float, ...] = spec(doc="position gain per joint", unit="N m/rad", lo=0.0,
+                                        lo_open=True)
+    torque_kv: tuple[float, ...] = spec(doc="derivative gain per joint", unit="N m s/rad", lo=0.0)
+    mode: str = spec("torque", doc="output: the torque command to the drive (the geared servo has "
+                     "no velocity loop)")
+    period: float = spec(1e-3, doc="sample period of the position loop", unit="s", lo=0.0,
+                         lo_open=True, hi=MAX_STEP)
+    torque_limit: tuple[float, ...] | None = spec(None, doc="command limit per joint (default: the "
+                                                  "plant's torque_limit)", unit="N m", lo=0.0,
+                                                  lo_open=True)
+    derivative_filter: float = spec(0.0005, doc="time constant of the first-order filter on the "
+                                    "sampled derivative (0: plain backward difference)", unit="s",
+                                    lo=0.0)
+
+    def validate(self, where):
+        if self.mode != "torque":
+            why = (" (the five-bar's velocity-servo drive; a serial arm's geared servo takes a torque "
+                   "command and has no velocity loop)" if self.mode == "velocity" else "")
+            raise ConfigError(f"{_field(where, 'mode')}: expected torque for a serial arm, got "
+                              f"{self.mode!r}{why}")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    arm: SerialArmConfig = spec(doc="serial arm from its URDF")
+    path: JointPathConfig | None = spec(None, doc="joint-space path (default: 5 waypoints at fixed "
+                                        "fractions of each joint's range, serial_model.DEFAULT_PATH)")
+    limits: SerialLimitsConfig = spec(SerialLimitsConfig(), doc="torque, speed and acceleration limits")
+    planner: PlannerConfig = spec(PlannerConfig(), doc="time-optimal planner")
+    friction: SerialFrictionConfig | None = spec(None, doc="joint friction lines (eq. 19-20) the "
+                                                 "planner and the preshaper use (default: none for "
+                                                 "planning; the plant's viscous and Coulomb friction "
+                                                 "for the preshaper)")
+    plant: SerialPlantConfig | None = spec(None, doc="simulated plant (default: none; simulating "
+                                           "needs one)")
+    controller: SerialControllerConfig | None = spec(None, doc="PD position loop (default: none; "
+                                                     "simulating needs one)")
+    preshaper: PreshaperConfig = spec(PreshaperConfig(), doc="trajectory preshaping stages")
+    runner: RunnerConfig = spec(RunnerConfig(), doc="offline closed-loop run")
+
+
+def is_robot_data(data) -> bool:
+    """True for the plain data of a serial-arm config (its `arm` section has `urdf`)."""
+    return isinstance(data, dict) and isinstance(data.get("arm"), dict) and "urdf" in data["arm"]
+
+
+def robot_config_from_dict(data, base_dir: str | Path | None = None) -> RobotConfig:
+    """Validate plain data into a `RobotConfig`; a relative `arm.urdf` file is taken from
+    `base_dir` (the YAML file's directory; default: the working directory)."""
+    cfg = build(RobotConfig, data)
+    urdf = cfg.arm.urdf
+    if is_file_name(urdf) and base_dir is not None and not Path(urdf).is_absolute():
+        cfg = replace(cfg, arm=replace(cfg.arm, urdf=str(Path(base_dir) / urdf)))
+    return cfg
+
+
+def load_robot_config(path: str | Path) -> RobotConfig:
+    """Load and validate a serial-arm YAML config."""
+    path = Path(path)
+    return robot_config_from_dict(read_config_file(path), path.resolve().parent)
+
+
+def robot_config_path(name: str) -> Path | None:
+    """The packaged config of robot `name` (`config/<name>.yaml`), None when there is none."""
+    if not name or "/" in name or "\\" in name or name.startswith("."):
+        raise ConfigError(f"--robot: expected a robot name, got {name!r}")
+    return packaged_config_path(f"{name}.yaml")
