@@ -220,6 +220,17 @@ def test_non_finite_command_is_refused_and_the_last_valid_one_held(model, theta0
         a.reset([float("nan"), 0.0])
 
 
+def test_no_command_is_a_zero_command(model, theta0):
+    a, b = Plant(model, level="full", mode="torque"), Plant(model, level="full", mode="torque")
+    a.reset(theta0)
+    b.reset(theta0)
+    b.step((0.5, -0.5))
+    b.reset(theta0)
+    for _ in range(5):
+        ma, mb = a.step(None), b.step((0.0, 0.0))
+    assert np.array_equal(ma.theta, mb.theta) and ma.refused == mb.refused == 0
+
+
 def test_saturation_is_reported(model, theta0):
     p = Plant(model, level="full", mode="torque")
     p.reset(theta0)

@@ -178,6 +178,29 @@ def test_non_finite_command_is_refused_and_the_last_held(ur5):
     assert m.refused == 1 and m.torque[0] == 5.0
 
 
+def test_brakes_hold_the_arm_until_the_first_command_and_then_the_last_is_held(ur5):
+    """Under gravity, no command: the braked arm stays exactly where it was while time runs; from
+    the first command on, no command holds the last one, as an explicit repeat would."""
+    q0 = pose(ur5, 1)
+    g = pin.computeGeneralizedGravity(ur5.arm.model, ur5.arm.model.createData(), q0)
+    assert np.abs(g).max() > 10.0  # zero torque here would drop the arm
+    plant = SerialPlant.from_model(ur5, "friction")
+    plant.reset(q0)
+    for _ in range(50):
+        m = plant.step(None)
+    assert np.array_equal(plant.q, q0) and np.array_equal(m.theta_dot, np.zeros(6))
+    assert m.t == pytest.approx(50 * T) and np.array_equal(m.torque, np.zeros(6))
+    repeated = SerialPlant.from_model(ur5, "friction")
+    repeated.reset(q0)
+    command = g + np.linspace(-3.0, 3.0, 6)
+    plant.step(command)
+    repeated.step(command)
+    for _ in range(20):
+        m, r = plant.step(None), repeated.step(command)
+    assert np.array_equal(m.theta, r.theta) and np.array_equal(m.theta_dot, r.theta_dot)
+    assert np.max(np.abs(plant.q - q0)) > 1e-4  # it moved: the brakes are open
+
+
 def test_bad_input_names_the_field(ur5):
     plant = SerialPlant.from_model(ur5)
     with pytest.raises(InputError, match="reset first|call reset"):

@@ -272,6 +272,19 @@ def test_realtime_sends_zero_while_idle_and_starts_only_on_a_fresh_state():
     assert sup.tick(0.0115, ns(11) + 500_000).started == 0
 
 
+def test_realtime_torque_mode_sends_nothing_while_idle():
+    """Zero torque would drop an arm under gravity: idle, the drive keeps its last command."""
+    sup = ControlSupervisor(ControllerSettings(timing="realtime", state_timeout_periods=10), T, pd,
+                            idle_zero=False)
+    y, v, e = ramp(20)
+    sup.on_state(ns(0), y[0] + [0.001, 0.0], REST, 0.0)
+    assert sup.tick(0.0005, ns(0)).commands == []
+    sup.on_reference(y, v, e, 0.001)
+    sup.on_state(ns(1), y[0], REST, 0.001)
+    out = sup.tick(0.0015, ns(1) + 500_000)
+    assert out.started == 0 and len(out.commands) == 1  # running, it commands every tick
+
+
 def test_start_waits_until_allowed():
     allowed = [False]
     sup = supervisor(may_start=lambda: allowed[0])

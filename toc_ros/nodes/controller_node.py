@@ -19,7 +19,8 @@ Timing (`timing`, read-only):
   waits for the plan (up to `supervisor.PLAN_WAIT`, 1 s of wall time) before it answers;
   without it, the reference's own velocities integrated from its first point time the rejoin.
 - ``realtime``: a wall-clock loop at the control period; each tick takes the newest state,
-  sends a command (zero while idle), and its period jitter and overruns since the current
+  sends a command (while idle: zero in velocity mode, none in torque mode, where zero torque
+  would drop an arm under gravity), and its period jitter and overruns since the current
   reference started go to /diagnostics.
 
 A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) runs the torque-mode
@@ -73,7 +74,7 @@ class ControllerNode(runtime.GraphNode):
         self.period = cfg.controller.period
         self.lockstep = s.timing == "lockstep"
         self.sup = ControlSupervisor(s, self.period, self._make_controller, self._may_start,
-                                     joints=len(self.names))
+                                     joints=len(self.names), idle_zero=self.mode == "velocity")
         self.params.on_change(lambda names: setattr(self.sup, "settings", self.params.settings))
         self.stats = PeriodStats(self.period)
         self.events = queue.SimpleQueue()  # from the executor thread: calls of self.sup, given the time

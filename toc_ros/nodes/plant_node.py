@@ -21,8 +21,9 @@ Timing (`timing`, read-only):
   /clock, wait for the joint_commands message stamped k T, integrate one period holding it,
   repeat. While no answer comes, simulated time stops; the state of step k is sent again
   every `republish_period` s so that a (re)started controller picks it up.
-- ``realtime``: a wall-clock loop at the control period holding the newest command; step k
-  is stamped t_0 + k T, and a late loop integrates the periods it missed (the arm does not
+- ``realtime``: a wall-clock loop at the control period holding the newest command (before
+  the first one a serial arm's brakes hold it: `SerialPlant.step(None)`); step k is stamped
+  t_0 + k T, and a late loop integrates the periods it missed (the arm does not
   wait), so that simulated time keeps to the wall clock.
 
 A command that is malformed (joint names, sizes) or has a non-finite value in any field
@@ -197,8 +198,9 @@ class PlantNode(runtime.GraphNode):
         (the missed periods integrated with the command held, as the physics would not wait),
         up to MAX_CATCH_UP periods; beyond that simulated time slips (counted, resynced)."""
         period = self.plant.period
-        # the last valid command; one received since the last tick
-        held, fresh = (-1, (0.0,) * len(self.names)), None
+        # the last valid command (None until the first: the plant's brakes, if any, hold the
+        # arm); one received since the last tick
+        held, fresh = (-1, None), None
         self.rt_start_ns = self.get_clock().now().nanoseconds
         self._publish()
         t0 = time.monotonic()
@@ -296,7 +298,7 @@ class PlantNode(runtime.GraphNode):
         self.m = self.plant.step(command)
         self.k += 1
         self.counts["steps"] += 1
-        if self.m.refused > refused:  # `_command` said why
+        if self.m.refused > refused or command is None:  # `_command` said why
             self.applied = (command_ns, self.applied[1])
         else:
             self.applied = (command_ns, command)

@@ -17,9 +17,12 @@ lines with their level, and a safe stop with its reason. It drives a `ReferenceF
   stamped with the state's stamp (a repeated stamp gets the same command again); while no
   reference runs nothing is answered, so simulated time stops. After the last sample it stops
   answering: the arm stays at the final state.
-- ``realtime``: `tick` runs once per control period on the newest state and always commands
-  (zero while idle); the sample due is the one at the state's stamp, so late or missed ticks
-  do not slow the reference; after the end the last sample is held.
+- ``realtime``: `tick` runs once per control period on the newest state and commands: while
+  idle a zero command when `idle_zero` (velocity mode: the servo holds the arm at rest), none
+  otherwise (torque mode: zero torque would let an arm under gravity fall; the drive keeps its
+  last command, and before the first one the plant's brakes hold the arm); the sample due is
+  the one at the state's stamp, so late or missed ticks do not slow the reference; after the
+  end the last sample is held.
 - Watchdog (`check`): while a reference runs, no state for longer than the limit
   (`state_timeout_periods` control periods in real time, `lockstep_timeout` in lock-step) is a
   safe stop: a zero command and the reason; only a new reference starts again.
@@ -168,12 +171,16 @@ class ControlSupervisor:
         in lock-step, the next tick in real time).
     joints : int, optional
         Number of joints (the size of a zero command); default 2, the five-bar's.
+    idle_zero : bool, optional
+        Real time: send a zero command while idle (default; velocity mode), or nothing (torque
+        mode).
     """
 
     def __init__(self, settings: ControllerSettings, period: float, make_controller: Callable,
-                 may_start: Callable[[], bool] | None = None, joints: int = 2):
+                 may_start: Callable[[], bool] | None = None, joints: int = 2, idle_zero: bool = True):
         self.settings = settings
         self.joints = int(joints)
+        self.idle_zero = bool(idle_zero)
         self.lockstep = settings.timing == "lockstep"
         self.period = float(period)
         self.period_ns = int(round(self.period * 1e9))
@@ -276,7 +283,7 @@ class ControlSupervisor:
                     self.counts["completed"] += 1
                     self.done_reported = self._out.completed = True
                     self._log(INFO, "reference done; holding its last sample")
-            else:
+            elif self.idle_zero:
                 self._send(st.ns, np.zeros(self.joints))
         return self._flush()
 

@@ -282,9 +282,12 @@ class Plant:
     def step(self, command) -> Measurement:
         """Advance one control period holding `command` (rad/s in velocity mode, N m in
         torque mode, one value per joint). A non-finite command is refused: the last valid
-        command is held and `refused` counts it."""
+        command is held and `refused` counts it. None: no command has come yet, zero (the
+        five-bar needs no brakes: it moves in the horizontal plane)."""
         if not self._started:
             raise InputError("plant.step: call reset(theta) first")
+        if command is None:
+            command = (0.0, 0.0)
         try:
             c0, c1 = command
             c0, c1 = float(c0), float(c1)

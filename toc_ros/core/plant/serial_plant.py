@@ -27,6 +27,12 @@ The encoder on each motor has `encoder_counts` counts per motor turn, so the joi
 quantised steps of 2π / (counts N) (centred, as the five-bar's `encoder.quantise`); the reported
 velocity is the difference of two readings over the period.
 
+Each joint has a holding brake, closed from `reset` until the first command: `step(None)` (no
+command has come: the drive is not enabled yet) holds the arm where it is, at rest, while time
+runs. A real-time loop starts its plant before its controller's first command; an arm under
+gravity held by zero torque would fall meanwhile, a braked one waits as the real arm does. Once
+a command has come, `step(None)` holds the last one (the brakes stay open).
+
 Levels: ``ideal`` (no friction) and ``friction`` (the friction above). Both share the drive's
 torque limit, the reflected rotor inertia and the encoders.
 
@@ -144,6 +150,7 @@ class SerialPlant:
         self.limited_periods = np.zeros(self.n, int)
         self.refused_commands = 0
         self.motor_work = 0.0
+        self.braked = True  # until the first command
         self.position = self._read(self.q)
         self.velocity = (self.position - self._read(self.q - self.v * self.period)) / self.period
         self._started = True
@@ -160,9 +167,15 @@ class SerialPlant:
     def step(self, command) -> Measurement:
         """Advance one control period holding `command` (joint torques, N m, one per joint),
         each clipped at its torque limit. A command with a non-finite value is refused: the last
-        valid command is held and `refused` counts it."""
+        valid command is held and `refused` counts it. None: no command (before the first one
+        the brakes hold the arm; after it the last command is held)."""
         if not self._started:
             raise InputError("plant.step: call reset(theta) first")
+        if command is None:
+            if self.braked:
+                return self._braked_step()
+            command = self.command
+        self.braked = False
         try:
             c = np.array(command, float)  # a copy: the command is held
         except (TypeError, ValueError):
@@ -188,6 +201,17 @@ class SerialPlant:
         if not math.isfinite(self.motor_work + self.v.sum()):
             raise InputError(f"plant.step: the arm's state is no longer finite at t = {self.time:.4f} s "
                              "(the torques or the internal step are too large)")
+        return self._measurement()
+
+    def _braked_step(self) -> Measurement:
+        """One period with the brakes closed: the arm stays at rest where it is, no drive torque."""
+        self.v = np.zeros(self.n)
+        self.torque = np.zeros(self.n)
+        self.saturated = np.zeros(self.n, bool)
+        self.steps += 1
+        self.time = self.steps * self.period
+        previous, self.position = self.position, self._read(self.q)
+        self.velocity = (self.position - previous) / self.period
         return self._measurement()
 
     def acceleration(self, q, v, tau) -> np.ndarray:
