@@ -18,10 +18,10 @@ Timing (`timing`, read-only):
   position (from planned_trajectory) is nearest the arm; if the reference comes first, it
   waits for the plan (up to `supervisor.PLAN_WAIT`, 1 s of wall time) before it answers;
   without it, the reference's own velocities integrated from its first point time the rejoin.
-- ``realtime``: a wall-clock loop at the control period; each tick takes the newest state,
-  sends a command (while idle: zero in velocity mode, none in torque mode, where zero torque
-  would drop an arm under gravity), and its period jitter and overruns since the current
-  reference started go to /diagnostics.
+- ``realtime``: the plant runs on the wall clock; the controller ticks on each new state the
+  moment it comes, sends a command (while idle: zero in velocity mode, none in torque mode,
+  where zero torque would drop an arm under gravity), and the jitter of its ticks and its
+  overruns (no state for two periods) since the current reference started go to /diagnostics.
 
 A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) runs the torque-mode
 PD on its n joints, built by `core.sim.serial_runner.make_serial_controller` as the offline loop
@@ -90,6 +90,8 @@ class ControllerNode(runtime.GraphNode):
         self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
         self.reader = runtime.DirectReader(self, [self.state_sub])
+        self.log = runtime.LoopLog(self, f"{self.mode} mode, {s.timing}, {len(self.names)} joints "
+                                         f"({', '.join(self.names)}); waiting for a reference_trajectory")
 
     def _make_controller(self) -> PDController:
         if self.serial:  # current gains, the torque limits filled in from the URDF
@@ -147,31 +149,41 @@ class ControllerNode(runtime.GraphNode):
             self._run_realtime()
 
     def _run_realtime(self) -> None:
+        """One tick per new state, the moment it comes (as a drive answers each sample of its
+        bus cycle): the command then reaches the plant within the period the state came in,
+        one period after it, whatever the phase between the two processes' clocks. A loop on
+        its own clock would answer some states a period later than others (measured on the
+        UR5: a lag of two periods for tens of ms at a time), which the preshaper's inversion
+        of the loop does not expect. The watchdog and the events at least every period."""
         period = self.period
-        deadline = time.monotonic() + period
-        next_diag = deadline
+        answered = None  # stamp of the state the last tick answered
+        next_check = time.monotonic() + period
+        next_diag = next_check
         while self.ok():
             now = time.monotonic()
-            while now < deadline:
-                if self.reader.wait(deadline - now)[0]:
+            while now < next_check and not self._new_state(answered):
+                if self.reader.wait(next_check - now)[0]:
                     self._take_states()
                 now = time.monotonic()
             if not self.ok():
                 break
             self._take_states()  # a late loop has not looked yet
-            late = now - deadline
-            self.stats.tick(now, late)
             self._drain_events()
             self._act(self.sup.check(time.monotonic()))
-            # (the ROS clock costs some µs a read: only a reference waiting to start needs it)
-            clock_ns = self.get_clock().now().nanoseconds if self.sup.waiting else None
-            self._act(self.sup.tick(time.monotonic(), clock_ns))
-            deadline += period
-            if late >= period:  # missed slots: skip to the next deadline in the future
-                deadline += period * int(late / period)
+            if self._new_state(answered):
+                answered = self.sup.last.ns
+                self.stats.tick(now, now - next_check)  # overrun: no state for two periods
+                # (the ROS clock costs some µs a read: only a reference waiting to start needs it)
+                clock_ns = self.get_clock().now().nanoseconds if self.sup.waiting else None
+                self._act(self.sup.tick(time.monotonic(), clock_ns))
+            next_check = now + period
             if now >= next_diag:
                 self._diagnostics()
                 next_diag = now + self.params.settings.diagnostics_period
+
+    def _new_state(self, answered: int | None) -> bool:
+        last = self.sup.last
+        return last is not None and last.ns != answered
 
     # ------------------------------------------------------------------ messages
 
@@ -206,14 +218,8 @@ class ControllerNode(runtime.GraphNode):
                                                   r.saturated))
         if out.started is not None:
             self.stats.reset()  # real time: jitter over this motion (and the hold after it)
-        logger = self.get_logger()
-        for level, text in out.logs:  # (rclpy wants one severity per call site)
-            if level == "error":
-                logger.error(text)
-            elif level == "warning":
-                logger.warning(text)
-            else:
-                logger.info(text)
+        for level, text in out.logs:
+            getattr(self.log, level)(text)
         if out.reported or out.completed:  # the planner sequences repetitions on `completed`
             self._diagnostics()
 

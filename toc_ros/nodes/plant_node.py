@@ -134,8 +134,8 @@ class PlantNode(runtime.GraphNode):
         self.motions = 0  # motion plans received: the next one is trial `motions`
         self.trials = queue.SimpleQueue()  # put by the executor thread, taken by the loop before a step
         self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
-        self.get_logger().info(f"{self.plant.level} plant, {self.plant.mode} mode, {s.timing}; arm at "
-                               f"the path start {np.round(self.theta0, 6).tolist()} rad")
+        self.log = runtime.LoopLog(self, f"{self.plant.level} plant, {self.plant.mode} mode, {s.timing}; "
+                                         f"arm at the path start {np.round(self.theta0, 6).tolist()} rad")
 
     # ------------------------------------------------------------------ loops
 
@@ -273,7 +273,7 @@ class PlantNode(runtime.GraphNode):
         n = self.counts[kind] = self.counts[kind] + 1
         self.last_reason = reason
         if n <= LOG_FIRST or n % LOG_EVERY == 0:
-            self.get_logger().warning(f"{reason} ({n} {kind.replace('_', ' ')} so far)")
+            self.log.warning(f"{reason} ({n} {kind.replace('_', ' ')} so far)")
 
     def _on_plan(self, msg) -> None:
         """A motion plan (it starts at the path's start): the next repetition's trial."""
@@ -293,7 +293,7 @@ class PlantNode(runtime.GraphNode):
         while not self.trials.empty():
             trial = self.trials.get()
             self.plant.new_trial(trial)
-            self.get_logger().info(f"motion {trial + 1}: the friction drift of trial {trial}")
+            self.log.info(f"motion {trial + 1}: the friction drift of trial {trial}")
         refused = self.m.refused
         self.m = self.plant.step(command)
         self.k += 1

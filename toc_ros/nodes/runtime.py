@@ -34,6 +34,7 @@ from __future__ import annotations
 import collections
 import gc
 import os
+import queue
 import re
 import signal
 import sys
@@ -54,6 +55,9 @@ LOOKED_S = 0.0002  # s: a take this soon after a wait does not poll the executor
 READER = os.environ.get("TOC_ROS_READER", "private") or "private"
 if READER not in READERS:
     raise ImportError(f"TOC_ROS_READER={READER!r}: expected one of {', '.join(READERS)}")
+
+
+SWITCH_INTERVAL = 1e-4  # s: the longest a looping node's loop thread waits for the GIL
 
 
 class _Loop:
@@ -246,6 +250,49 @@ def apply_priority(node, priority: int) -> None:
             node.get_logger().warning(refused)
 
 
+class LoopLog:
+    """Log lines from a node's loop thread, written by its executor thread.
+
+    An rclpy log call inspects its caller's frame and source file: about 0.6 ms here, and its
+    first call in a process scans every loaded module (30-190 ms; measured with the UR5's
+    controller, whose first line, the start of a motion, stalled its loop 71 ms and so started
+    the reference 71 samples ahead of the arm). A loop at 1 kHz queues its lines instead; the
+    executor writes them, and a line at construction pays the first call's scan up front.
+    """
+
+    def __init__(self, node: Node, ready: str):
+        self._logger = node.get_logger()
+        self._lines = queue.SimpleQueue()
+        self._wake = node.create_guard_condition(self._write)
+        self._logger.info(ready)
+
+    def info(self, text: str) -> None:
+        self._put("info", text)
+
+    def warning(self, text: str) -> None:
+        self._put("warning", text)
+
+    def error(self, text: str) -> None:
+        self._put("error", text)
+
+    def _put(self, level: str, text: str) -> None:
+        self._lines.put((level, text))
+        self._wake.trigger()
+
+    def _write(self) -> None:
+        while True:
+            try:
+                level, text = self._lines.get_nowait()
+            except queue.Empty:
+                return
+            if level == "error":  # (rclpy wants one severity per call site)
+                self._logger.error(text)
+            elif level == "warning":
+                self._logger.warning(text)
+            else:
+                self._logger.info(text)
+
+
 class GraphNode(Node):
     """Base of the toc_ros nodes: `run()` is the node's life; by default it spins the
     executor. Looping nodes start `start_background_executor()` and loop in `run()`."""
@@ -259,6 +306,10 @@ class GraphNode(Node):
         # what exists now (imports, model, config) lives as long as the node: keep it out of the
         # cyclic collector, whose full passes over it would stall the loop for milliseconds
         gc.freeze()
+        # the loop thread waits for the GIL while the executor thread parses a long trajectory
+        # (a plan of 1,000 points takes it 6-8 ms): Python hands the GIL over only every switch
+        # interval, 5 ms by default, which stalled the 1 kHz loops for whole periods
+        sys.setswitchinterval(SWITCH_INTERVAL)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self)
         self._thread = threading.Thread(target=self._spin, name=f"{self.get_name()}-executor", daemon=True)
