@@ -11,6 +11,7 @@ arm:
   joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4,
                 panda_joint5, panda_joint6, panda_joint7]   # [urdf] the arm's joints, chain order
   gravity: [0.0, 0.0, -9.81]     # m/s^2 [ours] base mounted upright
+  tool_frame: panda_hand_tcp     # [urdf] the tool point, for the tool's errors (the default)
 
 path:
   # [ours] a sweep of the base by 1.6 rad about the ready pose (0, -0.785, 0, -2.356, 0, 1.571,

@@ -10,6 +10,7 @@ arm:
   joint_names: [shoulder_pan_joint, shoulder_lift_joint, elbow_joint,
                 wrist_1_joint, wrist_2_joint, wrist_3_joint]   # [urdf] all six, chain order
   gravity: [0.0, 0.0, -9.81]     # m/s^2 [ours] base mounted upright
+  tool_frame: tool0              # [urdf] the tool point, for the tool's errors (the default)
 
 path:
   # [ours] a pick-and-place sweep: the base turns 2.4 rad while the shoulder and elbow lift the

@@ -52,6 +52,11 @@ def test_ur5_lockstep_metrics_equal_the_offline_runner(graph, ur5, mode):
     assert got["max_abs_torque_nm"] == pytest.approx(abs(want.run.torque).max(axis=0).tolist(),
                                                      rel=1e-9, abs=1e-9)
     assert got["motion_time_s"] == pytest.approx(metrics["motion_time_s"], abs=1e-12)
+    tool = want.meta["tool_metrics"]  # the tool point's errors, in mm: equal within 1 µm
+    assert got["tool_frame"] == tool["tool_frame"] == "tool0"
+    for k in ("mean_tool_tracking_error_mm", "max_tool_tracking_error_mm", "final_tool_tracking_error_mm",
+              "mean_tool_geometric_error_mm", "max_tool_geometric_error_mm"):
+        assert abs(got[k] - tool[k]) < 1e-3, (k, got[k], tool[k])
     assert got["refused_commands"] == 0
     # a tracking error worth comparing: the loop ran the arm, not a zero motion
     assert metrics["max_tracking_error_rad"] > 0 and math.isfinite(metrics["mean_tracking_error_rad"])

@@ -135,6 +135,7 @@ def run_serial(model, args) -> int:
     wall = run.meta["loop_wall_time_s"]
     info = {"robot": model.config.arm.urdf, "joints": list(model.arm.joint_names), "mode": sim.mode,
             "plant": sim.plant_level, "drive": "torque", **sim.meta["joint_metrics"],
+            **sim.meta["tool_metrics"],
             "max_abs_torque_nm": np.abs(run.torque).max(axis=0).tolist(),
             "saturated_fraction": float(run.saturated.any(axis=1).mean()),
             "samples_beyond_command_limit": sim.reference.meta["samples_beyond_limit"],
@@ -150,6 +151,11 @@ def run_serial(model, args) -> int:
           f"{1e3 * info['max_tracking_error_rad']:.3f} mrad (joint-space distance)")
     print(f"joint error            mean {j('mean_joint_error_rad')} mrad")
     print(f"                       max  {j('max_joint_error_rad')} mrad")
+    if "tool_frame" in info:
+        print(f"tool tracking error    mean {info['mean_tool_tracking_error_mm']:.3f} mm, max "
+              f"{info['max_tool_tracking_error_mm']:.3f} mm ({info['tool_frame']})")
+        print(f"tool geometric error   mean {info['mean_tool_geometric_error_mm']:.3f} mm, max "
+              f"{info['max_tool_geometric_error_mm']:.3f} mm")
     print(f"saturated              {100 * info['saturated_fraction']:.1f} % of the periods")
     print(f"loop                   {info['realtime_factor']:.1f} x real time")
     return 0

@@ -52,8 +52,13 @@ class SerialArmConfig:
     gravity: tuple[float, ...] | None = spec(None, doc="gravity in the base frame (default: "
                                              "(0, 0, -9.81))", unit="m/s^2", lo=-MAX_GRAVITY,
                                              hi=MAX_GRAVITY, length=3)
+    tool_frame: str | None = spec(None, doc="the URDF frame whose origin is the tool point, for the "
+                                  "tool's tracking and geometric errors (default: the last body "
+                                  "on the last joint, e.g. the UR5's tool0)")
 
     def validate(self, where):
+        if self.tool_frame is not None and not self.tool_frame.strip():
+            raise ConfigError(f"{_field(where, 'tool_frame')}: expected a frame name or none, got ''")
         if not self.urdf.strip():
             raise ConfigError(f"{_field(where, 'urdf')}: expected a URDF file or a robot name, got ''")
         if self.joint_names is not None and len(set(self.joint_names)) != len(self.joint_names):

@@ -125,6 +125,11 @@ def repetitions_table(rows: list[dict]) -> str:
 def serial_rows(s: dict) -> list[tuple[str, str]]:
     """The rows of a serial arm's summary (`report.serial_summary`: joint-space errors in rad)."""
     mrad = lambda v: " / ".join(f"{1e3 * x:.4f}" for x in v)  # noqa: E731
+    tool = [] if "tool_frame" not in s else [
+        ("tool tracking error", f"mean {s['mean_tool_tracking_error_mm']:.4f} mm, max "
+                                f"{s['max_tool_tracking_error_mm']:.4f} mm ({s['tool_frame']})"),
+        ("tool geometric error", f"mean {s['mean_tool_geometric_error_mm']:.4f} mm, max "
+                                 f"{s['max_tool_geometric_error_mm']:.4f} mm")]
     return [
         ("robot", f"{s.get('robot')} ({len(s['joints'])} joints: {', '.join(s['joints'])})"),
         ("mode", f"{s.get('mode') or '?'} ({s.get('plant')} plant, {s.get('drive')} drive, "
@@ -135,6 +140,7 @@ def serial_rows(s: dict) -> list[tuple[str, str]]:
         ("joint error, mean", f"{mrad(s['mean_joint_error_rad'])} mrad"),
         ("joint error, max", f"{mrad(s['max_joint_error_rad'])} mrad"),
         ("final error", f"{1e3 * s['final_tracking_error_rad']:.4f} mrad"),
+        *tool,
         ("peak torque", " / ".join(f"{x:.1f}" for x in s["max_abs_torque_nm"]) + " N m"),
         ("saturated", f"{100 * s['saturated_fraction']:.1f} % of the periods"),
     ]

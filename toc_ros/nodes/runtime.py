@@ -57,9 +57,6 @@ if READER not in READERS:
     raise ImportError(f"TOC_ROS_READER={READER!r}: expected one of {', '.join(READERS)}")
 
 
-SWITCH_INTERVAL = 1e-4  # s: the longest a looping node's loop thread waits for the GIL
-
-
 class _Loop:
     """The hidden node that holds the mirrors of this process's Bypass subscriptions, and the
     executor (events or single) that the loop thread spins it with."""
@@ -306,10 +303,6 @@ class GraphNode(Node):
         # what exists now (imports, model, config) lives as long as the node: keep it out of the
         # cyclic collector, whose full passes over it would stall the loop for milliseconds
         gc.freeze()
-        # the loop thread waits for the GIL while the executor thread parses a long trajectory
-        # (a plan of 1,000 points takes it 6-8 ms): Python hands the GIL over only every switch
-        # interval, 5 ms by default, which stalled the 1 kHz loops for whole periods
-        sys.setswitchinterval(SWITCH_INTERVAL)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self)
         self._thread = threading.Thread(target=self._spin, name=f"{self.get_name()}-executor", daemon=True)

@@ -79,6 +79,9 @@ class SerialArm:
         self.velocity_limit = np.array(model.velocityLimit, float)
         self.gravity = np.array(model.gravity.linear, float)
         self._pool = pin.ModelPool(model, 1)  # one data for the batched RNEA (`_rnea`), one thread
+        last = model.njoints - 1
+        bodies = [f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY]
+        self.tool_frame = bodies[-1] if bodies else None  # the tool point: `use_tool_frame`
 
     @classmethod
     def from_urdf(cls, urdf, joint_names=None, gravity=None) -> SerialArm:
@@ -163,6 +166,28 @@ class SerialArm:
         zero = np.zeros_like(q)
         c = self._rnea(q, zero, zero)
         return self._rnea(q, zero, d1) - c, self._rnea(q, d1, d2) - c, c
+
+    def use_tool_frame(self, name: str) -> None:
+        """Take the origin of the URDF frame `name` as the tool point (ConfigError naming
+        arm.tool_frame and the frames there are, when the URDF has none of that name)."""
+        names = [f.name for f in self.model.frames]
+        if name not in names:
+            raise ConfigError(f"arm.tool_frame: no frame {name!r} in {Path(self.source).name} (its frames: "
+                              f"{', '.join(names[1:])})")
+        self.tool_frame = name
+
+    def tool_positions(self, q) -> np.ndarray:
+        """Position (m, 3) m of the tool point (the origin of `tool_frame`) in the base frame."""
+        if self.tool_frame is None:
+            raise ConfigError(f"arm.tool_frame: {Path(self.source).name} has no body on its last joint; "
+                              "name the tool's frame")
+        pin, model, data = self._pin, self.model, self.data
+        frame = model.getFrameId(self.tool_frame)
+        out = []
+        for row in self._rows(q, "q"):
+            pin.framesForwardKinematics(model, data, row)
+            out.append(data.oMf[frame].translation.copy())
+        return np.array(out)
 
     def kinetic_energy(self, q, qd) -> np.ndarray:
         """½ q̇ᵀ M q̇ (m,) J."""

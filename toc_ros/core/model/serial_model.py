@@ -53,6 +53,8 @@ def build_serial_model(config: RobotConfig) -> SerialModel:
         arm = SerialArm.from_urdf(a.urdf, a.joint_names, a.gravity)
     else:
         arm = SerialArm.from_robot(a.urdf, a.joint_names, a.gravity)
+    if a.tool_frame is not None:
+        arm.use_tool_frame(a.tool_frame)
     config = replace(config, limits=resolve_limits(config.limits, arm))
     n = arm.n
     if config.friction is not None and len(config.friction.motors) != n:

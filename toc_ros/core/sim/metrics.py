@@ -258,6 +258,53 @@ def joint_metrics(trajectory: Trajectory, run) -> dict:
     }
 
 
+TOOL_CURVE_SAMPLES = 20001  # tool path polyline: points along s (chords of about 0.1 mm here)
+NEAREST_VERTICES = 4  # a point's distance is searched on the segments at its nearest vertices
+
+
+def distance_to_polyline(points, vertices) -> np.ndarray:
+    """Distance (m,) from each of the points (m, 3) to the polyline through `vertices` (k, 3):
+    the closest of the segments that meet at the point's `NEAREST_VERTICES` nearest vertices
+    (exact where the polyline does not pass closer elsewhere between its vertices, as for a
+    polyline dense against the distances)."""
+    from scipy.spatial import cKDTree
+
+    points, vertices = np.asarray(points, float), np.asarray(vertices, float)
+    _, idx = cKDTree(vertices).query(points, k=min(NEAREST_VERTICES, len(vertices)))
+    idx = np.asarray(idx).reshape(len(points), -1)
+    best = np.full(len(points), np.inf)
+    for starts in (idx - 1, idx):  # the segment ending at each near vertex and the one starting there
+        a = vertices[np.clip(starts, 0, len(vertices) - 2)]
+        b = vertices[np.clip(starts, 0, len(vertices) - 2) + 1]
+        ab = b - a
+        u = np.clip(np.einsum("mkj,mkj->mk", points[:, None] - a, ab) /
+                    np.maximum(np.einsum("mkj,mkj->mk", ab, ab), 1e-300), 0.0, 1.0)
+        d = np.linalg.norm(points[:, None] - (a + u[..., None] * ab), axis=-1)
+        best = np.minimum(best, d.min(axis=1))
+    return best
+
+
+def tool_metrics(arm, path, trajectory: Trajectory, run) -> dict:
+    """The tool point's errors over the motion 0 <= t <= t_f (mm), for a serial arm with a tool
+    frame: tracking |p(θ(t)) − p(θ_d(t))| and geometric, the distance from p(θ(t)) to the
+    nominal tool path p(q(s)), 0 <= s <= L (a polyline of `TOOL_CURVE_SAMPLES` points); the final
+    tracking error at the end of the run. Empty when the arm has no tool frame."""
+    if arm.tool_frame is None:
+        return {}
+    t_f = trajectory.duration
+    k = run.t <= t_f + 1e-9 * max(1.0, t_f)
+    tool = arm.tool_positions(run.theta)
+    track = np.linalg.norm(tool - arm.tool_positions(nominal_at(trajectory, run.t)), axis=1)
+    curve = arm.tool_positions(path.joint(np.linspace(0.0, path.length, TOOL_CURVE_SAMPLES)))
+    geom = distance_to_polyline(tool[k], curve)
+    return {"tool_frame": arm.tool_frame,
+            "mean_tool_tracking_error_mm": 1e3 * float(track[k].mean()),
+            "max_tool_tracking_error_mm": 1e3 * float(track[k].max()),
+            "mean_tool_geometric_error_mm": 1e3 * float(geom.mean()),
+            "max_tool_geometric_error_mm": 1e3 * float(geom.max()),
+            "final_tool_tracking_error_mm": 1e3 * float(track[-1])}
+
+
 def error_series(model, trajectory: Trajectory, run) -> dict:
     """Per-sample tracking and geometric errors (m) over the whole run, for plots and CSV."""
     track, geom = tip_errors(model, run.theta, nominal_at(trajectory, run.t))

@@ -83,11 +83,13 @@ def serial_summary(model, trajectory, run, *, mode: str | None, plant: str, loop
     """A serial arm's run summary (JSON-ready): robot and joints, mode, plant, drive (torque), the
     joint-space errors of `metrics.joint_metrics` (rad), the largest |torque| per joint (N m), the
     fraction of periods with a limit active, the further `labels` in their order, and
-    loop_wall_time_s. A serial arm has no tip path: no tip or geometric errors."""
-    from .metrics import joint_metrics
+    loop_wall_time_s; with a tool frame, the tool's tracking and geometric errors (mm) of
+    `metrics.tool_metrics`."""
+    from .metrics import joint_metrics, tool_metrics
 
     out = {"robot": model.config.arm.urdf, "joints": list(model.arm.joint_names), "mode": mode,
            "plant": plant, "drive": "torque", **joint_metrics(trajectory, run),
+           **tool_metrics(model.arm, model.path, trajectory, run),
            "max_abs_torque_nm": np.abs(run.torque).max(axis=0).tolist(),
            "saturated_fraction": float(np.asarray(run.saturated).any(axis=1).mean())}
     out.update(labels)

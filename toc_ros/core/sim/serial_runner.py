@@ -31,7 +31,7 @@ from ..model.friction import LinearFriction
 from ..planner import plan
 from ..plant.serial_plant import SERIAL_PLANT_LEVELS, SerialPlant
 from ..trajectory import Trajectory
-from .metrics import joint_metrics
+from .metrics import joint_metrics, tool_metrics
 from .modes import MODES
 from .runner import Simulation, run_closed_loop
 
@@ -102,7 +102,8 @@ def simulate_serial(model, mode: str = "preshape-friction", plant_level: str = "
                     settle_time: float | None = None, trajectory: Trajectory | None = None) -> Simulation:
     """Plan (`planner.plan` with the config's planner section) -> preshape (per `mode`) ->
     closed loop on the `SerialPlant` at `plant_level`; `trajectory` skips planning.
-    `Simulation.meta["joint_metrics"]` holds `metrics.joint_metrics` of the run."""
+    `Simulation.meta` holds `metrics.joint_metrics` and `metrics.tool_metrics` of the run
+    ("joint_metrics", "tool_metrics")."""
     _check_mode(mode)  # before planning
     cfg = _sections(model)
     period = cfg.controller.period
@@ -119,7 +120,8 @@ def simulate_serial(model, mode: str = "preshape-friction", plant_level: str = "
     run = run_closed_loop(None, trajectory, reference, plant, make_serial_controller(model))
     run.meta["plant"] = plant_level
     return Simulation(mode, plant_level, None, trajectory, reference, run, trajectory.duration,
-                      {"joint_metrics": joint_metrics(trajectory, run)})
+                      {"joint_metrics": joint_metrics(trajectory, run),
+                       "tool_metrics": tool_metrics(model.arm, model.path, trajectory, run)})
 
 
 def serial_loop_cases(model, levels=SERIAL_PLANT_LEVELS, mode: str = "preshape-friction") -> dict:
