@@ -298,7 +298,7 @@ class PlantNode(runtime.GraphNode):
         self.m = self.plant.step(command)
         self.k += 1
         self.counts["steps"] += 1
-        if self.m.refused > refused or command is None:  # `_command` said why
+        if self.m.refused > refused or command is None:  # refused (`_command` said why), or none yet
             self.applied = (command_ns, self.applied[1])
         else:
             self.applied = (command_ns, command)
