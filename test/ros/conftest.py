@@ -119,6 +119,17 @@ def probe(domain_id):
 
 
 @pytest.fixture
+def bare_node(domain_id):
+    """A plain node in a context of its own, no executor: for tests that drive rclpy by hand."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node("bare_probe", context=ctx)
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
 def graph(domain_id, tmp_path):
     with NodeGraph(tmp_path / "graph", domain_id, env={"ROS_PYTHON_CHECK_FIELDS": "1"}) as g:
         yield g

@@ -5,26 +5,13 @@ from __future__ import annotations
 
 import threading
 
-import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 
 from toc_ros.nodes import runtime
 
 
-@pytest.fixture
-def node(domain_id):
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node("loop_log_probe", context=ctx)
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
-
-
-def test_lines_from_the_loop_thread_are_written_by_the_executor_in_order(node):
+def test_lines_from_the_loop_thread_are_written_by_the_executor_in_order(bare_node):
+    node = bare_node
     written = []
 
     class Recorder:  # stands for rclpy's logger: which thread wrote what, at which level

@@ -7,7 +7,6 @@ import time
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from toc_ros.nodes import rclpy_private, topics
@@ -25,18 +24,8 @@ def test_another_rclpy_is_refused_naming_both_versions(found):
         rclpy_private.check_version(found)
 
 
-@pytest.fixture
-def private_node(domain_id):
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node("private_probe", context=ctx)
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
-
-
-def test_wait_set_take_message_and_guard_conditions_work_as_the_reader_uses_them(private_node):
-    node = private_node
+def test_wait_set_take_message_and_guard_conditions_work_as_the_reader_uses_them(bare_node):
+    node = bare_node
     # the exact private objects and calls of WaitSetReader
     assert callable(rclpy_private._rclpy.WaitSet) and callable(rclpy_private.SignalHandlerGuardCondition)
     sub = node.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, topics.LOOP, raw=True)
