@@ -113,40 +113,21 @@ class PathGrid:
         tip = (q[:, n:], q1[:, n:], q2[:, n:]) if self.tip is not None else None
         return q[:, :n], q1[:, :n], q2[:, :n], tip
 
-    def check_geometry(self, w):
-        """Points inside every cell at the fractions w (k,): s (N, k) and the quintic's θ, θ′, θ″
-        there (N, k, n). Cached per grid and w."""
-        w = np.asarray(w, float)
-        cached = getattr(self, "_geometry_cache", None)
-        if cached is None or cached[0] != w.tobytes():
-            s = self.s[:-1, None] + self.h[:, None] * w[None, :]
-            theta, d1, d2, _ = self.position(s.ravel())
-            shape = s.shape + (theta.shape[1],)
-            cached = (w.tobytes(), (s, *(v.reshape(shape) for v in (theta, d1, d2))))
-            object.__setattr__(self, "_geometry_cache", cached)
-        return cached[1]
-
     def check_points(self, arm, w):
         """Points inside every cell at the fractions w (k,), with f′ and the torque coefficients
         a, b, c of the interpolated θ there, from `arm.path_coefficients(Q, Q′, Q″)` of the
-        quintic: (s (N, k), f′, a, b, c (N, k, n)), or None until this grid's check points have
-        been asked for once before (`check_geometry`; the first check evaluates the torque of
-        its motion directly, one inverse dynamics per point against three for a, b, c).
-        Cached per grid and w (limit-independent): the torque a u + b x + c at a state (x, u)
-        is then the arm's inverse dynamics of the samples a motion through that point would
-        publish."""
+        quintic: (s (N, k), f′, a, b, c (N, k, n)). Cached per grid and w (limit-independent):
+        the torque a u + b x + c at a state (x, u) is then the arm's inverse dynamics of the
+        samples a motion through that point would publish."""
         w = np.asarray(w, float)
         key = (id(arm), w.tobytes())
         cached = getattr(self, "_check_cache", None)
         if cached is None or cached[0] != key:
-            if getattr(self, "_check_asked", None) != key:
-                object.__setattr__(self, "_check_asked", key)
-                return None
-            s, theta, d1, d2 = self.check_geometry(w)
-            shape = theta.shape
-            rows = [v.reshape(-1, shape[-1]) for v in (theta, d1, d2)]
-            cached = (key, (s, d1, *(np.asarray(v, float).reshape(shape)
-                                     for v in arm.path_coefficients(*rows))))
+            s = (self.s[:-1, None] + self.h[:, None] * w[None, :])
+            theta, d1, d2, _ = self.position(s.ravel())
+            a, b, c = arm.path_coefficients(theta, d1, d2)
+            shape = s.shape + (theta.shape[1],)
+            cached = (key, (s, d1.reshape(shape), *(np.asarray(v, float).reshape(shape) for v in (a, b, c))))
             object.__setattr__(self, "_check_cache", cached)
         return cached[1]
 

@@ -64,25 +64,12 @@ def interior_torque(motion, grid, arm, friction=None, w=INTERIOR):
     The arm's inverse dynamics of the motion there, as the samples have it (θ from the
     grid's quintic, θ̇ = θ′ṡ, θ̈ = θ′s̈ + θ″ṡ², plus the friction at θ̇), through the exact
     path coefficients of the quintic at those points (`PathGrid.check_points`, once per
-    grid and cached; a grid's first check takes the inverse dynamics of the motion's state
-    at the points instead, a third of the cost): where the grid's interpolated a, b, c drift
-    from the dynamics of the interpolated θ (a path that bends sharply in joint space between
-    two nodes) this is what the samples will show.
+    grid): where the grid's interpolated a, b, c drift from the dynamics of the interpolated
+    θ (a path that bends sharply in joint space between two nodes) this is what the samples
+    will show.
     """
-    points = grid.check_points(arm, w)
-    if points is not None:
-        s, fp, a, b, c = points
-        return _torque(*motion.state_at(s), fp, a, b, c, friction)
-    s, theta, fp, fpp = grid.check_geometry(w)
-    x, u = motion.state_at(s)
-    v = np.sqrt(np.maximum(x, 0.0))[..., None]
-    n = theta.shape[-1]
-    rows = lambda z: z.reshape(-1, n)  # noqa: E731
-    tau = arm.inverse_dynamics(rows(theta), rows(fp * v), rows(fp * u[..., None] + fpp * x[..., None]))
-    tau = np.asarray(tau, float).reshape(theta.shape)
-    if friction is not None:
-        tau = tau + friction.torque(fp * v)
-    return tau
+    s, fp, a, b, c = grid.check_points(arm, w)
+    return _torque(*motion.state_at(s), fp, a, b, c, friction)
 
 
 def torque_at(motion, grid, arm, s, friction=None):

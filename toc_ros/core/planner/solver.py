@@ -123,7 +123,7 @@ def _interior_check(sol, grid, arm, tmin, tmax, friction, vmax=None):
     down = np.maximum(np.max(tmin - tau, axis=1), 0.0)
     fast = np.zeros_like(up)
     if vmax is not None:
-        s_check, _, fp, _ = grid.check_geometry(INTERIOR)
+        s_check, fp = grid.check_points(arm, INTERIOR)[:2]
         x, _ = motion.state_at(s_check)
         speed = np.abs(fp) * np.sqrt(np.maximum(x, 0.0))[..., None]  # (N, k, n)
         fast = np.maximum(np.max(speed, axis=1) / vmax - 1.0, 0.0)
