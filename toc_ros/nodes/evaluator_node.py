@@ -19,8 +19,9 @@ reversed path between repetitions) is not, and a motion is scored against its ow
 
 A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) is scored in joint
 space (`core.sim.report.serial_summary`, `metrics.joint_metrics`: per joint and as the
-joint-space distance, rad) on its n joints; it has no tip path, so no tracking_error messages
-and no run.csv (summary.json and summaries.jsonl are written).
+joint-space distance, rad) on its n joints, and at its tool point (`metrics.tool_metrics`:
+tracking and geometric errors, mm); no tracking_error messages and no run.csv for it
+(summary.json and summaries.jsonl are written).
 
 Live: tracking_error (geometry_msgs/Vector3Stamped: x = tip tracking error, y = geometric
 error, both m; z = time since the start, s) every `live_period` s of simulated time. At the

@@ -75,11 +75,16 @@ def shape_serial(model, config, trajectory) -> Shaped:
     model = with_config(model, config)
     drive = drive_trajectory(model, trajectory, config.runner.settle_time)
     ref = serial_preshaper(model).shape(drive)
-    check_motion(MotionLimits.from_serial_model(model), ref.t, ref.y, ref.theta_dot_d,
-                 "preshaper: reference_trajectory")
+    return checked(MotionLimits.from_serial_model(model), ref, drive.theta_ddot, trajectory.joint_names)
+
+
+def checked(limits, ref, accel, names, note: str = "") -> Shaped:
+    """`ref` checked as the controller will check it (refused here already, where the plan is
+    known), with its message (accelerations `accel`) and the line that says what it is."""
+    check_motion(limits, ref.t, ref.y, ref.theta_dot_d, "preshaper: reference_trajectory")
     stages = [k for k in ("friction_compensation", "feedforward", "invert_controller") if ref.meta[k]]
-    return Shaped(reference_to_msg(ref, drive.theta_ddot, trajectory.joint_names),
-                  f"{len(ref)} points, stages: {', '.join(stages) or 'none (PD only)'}"
+    return Shaped(reference_to_msg(ref, accel, names),
+                  f"{len(ref)} points, stages: {', '.join(stages) or 'none (PD only)'}{note}"
                   + (f"; {ref.meta['samples_beyond_limit']} samples beyond the command limit"
                      if ref.meta["samples_beyond_limit"] else ""), ref)
 
@@ -97,14 +102,7 @@ def shape(config, trajectory, correction=None, note: str = "") -> Shaped:
     """The reference of `trajectory` (with `correction` (n, 2) rad added to its positions)."""
     settle = config.runner.settle_time
     ref = make_preshaper(config).shape(trajectory, settle, correction)
-    # what the controller will check, refused here already, where the plan is known
-    check_motion(config, ref.t, ref.y, ref.theta_dot_d, "preshaper: reference_trajectory")
-    accel = extend_at_rest(trajectory, settle).theta_ddot
-    stages = [k for k in ("friction_compensation", "feedforward", "invert_controller") if ref.meta[k]]
-    return Shaped(reference_to_msg(ref, accel, trajectory.joint_names),
-                  f"{len(ref)} points, stages: {', '.join(stages) or 'none (PD only)'}{note}"
-                  + (f"; {ref.meta['samples_beyond_limit']} samples beyond the command limit"
-                     if ref.meta["samples_beyond_limit"] else ""), ref)
+    return checked(config, ref, extend_at_rest(trajectory, settle).theta_ddot, trajectory.joint_names, note)
 
 
 # what the preshaper uses: its stages, the PD it inverts, the driver loop it compensates, the

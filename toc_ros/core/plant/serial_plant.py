@@ -194,10 +194,7 @@ class SerialPlant:
         self._integrate(tau, self.substeps, self.h)
         self.motor_work += float(tau @ (self.q - start))  # τ is held: its work is τ·Δq exactly
         self.torque = tau
-        self.steps += 1
-        self.time = self.steps * self.period
-        previous, self.position = self.position, self._read(self.q)
-        self.velocity = (self.position - previous) / self.period
+        self._count_period()
         if not math.isfinite(self.motor_work + self.v.sum()):
             raise InputError(f"plant.step: the arm's state is no longer finite at t = {self.time:.4f} s "
                              "(the torques or the internal step are too large)")
@@ -208,11 +205,16 @@ class SerialPlant:
         self.v = np.zeros(self.n)
         self.torque = np.zeros(self.n)
         self.saturated = np.zeros(self.n, bool)
+        self._count_period()
+        return self._measurement()
+
+    def _count_period(self) -> None:
+        """The period is over: its count and time, and the encoders read (velocity: the
+        difference of two readings over the period)."""
         self.steps += 1
         self.time = self.steps * self.period
         previous, self.position = self.position, self._read(self.q)
         self.velocity = (self.position - previous) / self.period
-        return self._measurement()
 
     def acceleration(self, q, v, tau) -> np.ndarray:
         """q̈ (n,) rad/s² under the drive torques τ (n,) N m, the friction included at the

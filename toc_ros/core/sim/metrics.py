@@ -38,6 +38,12 @@ SWITCH_JUMP_SHARE = 0.25  # within this many samples
 SWITCH_WINDOW_S = 0.03  # overshoot searched this long after a switch (or up to the next switch)
 
 
+def in_motion(trajectory: Trajectory, run) -> np.ndarray:
+    """The samples of `run` (bool, (n+1,)) within the motion, 0 <= t <= t_f (to rounding)."""
+    t_f = trajectory.duration
+    return run.t <= t_f + 1e-9 * max(1.0, t_f)
+
+
 def nominal_at(trajectory: Trajectory, t) -> np.ndarray:
     """Nominal joint positions (m, n) at times t (m,) s, linear between samples, held at the ends."""
     t = np.asarray(t, float)
@@ -213,7 +219,7 @@ def evaluate(model, trajectory: Trajectory, run, reference=None) -> dict:
     """
     t_f = trajectory.duration
     period = float(run.t[1] - run.t[0])
-    k = run.t <= t_f + 1e-9 * max(1.0, t_f)
+    k = in_motion(trajectory, run)
     theta_d = nominal_at(trajectory, run.t)
     track, geom = tip_errors(model, run.theta[k], theta_d[k])
     joint = np.abs(run.theta[k] - theta_d[k])
@@ -242,8 +248,7 @@ def joint_metrics(trajectory: Trajectory, run) -> dict:
     motion 0 <= t <= t_f (rad): per joint the mean and largest |θ_j(t) − θ_d,j(t)|, and overall
     the mean and largest joint-space distance ‖θ(t) − θ_d(t)‖ (2-norm over the joints); the
     final distance at the end of the run (after settling). JSON-ready plain floats and lists."""
-    t_f = trajectory.duration
-    k = run.t <= t_f + 1e-9 * max(1.0, t_f)
+    k = in_motion(trajectory, run)
     error = run.theta - nominal_at(trajectory, run.t)
     joint = np.abs(error[k])
     distance = np.linalg.norm(error, axis=1)
@@ -253,7 +258,7 @@ def joint_metrics(trajectory: Trajectory, run) -> dict:
         "mean_tracking_error_rad": float(distance[k].mean()),
         "max_tracking_error_rad": float(distance[k].max()),
         "final_tracking_error_rad": float(distance[-1]),
-        "motion_time_s": float(t_f),
+        "motion_time_s": float(trajectory.duration),
         "simulated_time_s": float(run.t[-1] - run.t[0]),
     }
 
@@ -274,8 +279,8 @@ def distance_to_polyline(points, vertices) -> np.ndarray:
     idx = np.asarray(idx).reshape(len(points), -1)
     best = np.full(len(points), np.inf)
     for starts in (idx - 1, idx):  # the segment ending at each near vertex and the one starting there
-        a = vertices[np.clip(starts, 0, len(vertices) - 2)]
-        b = vertices[np.clip(starts, 0, len(vertices) - 2) + 1]
+        first = np.clip(starts, 0, len(vertices) - 2)
+        a, b = vertices[first], vertices[first + 1]
         ab = b - a
         u = np.clip(np.einsum("mkj,mkj->mk", points[:, None] - a, ab) /
                     np.maximum(np.einsum("mkj,mkj->mk", ab, ab), 1e-300), 0.0, 1.0)
@@ -291,8 +296,7 @@ def tool_metrics(arm, path, trajectory: Trajectory, run) -> dict:
     tracking error at the end of the run. Empty when the arm has no tool frame."""
     if arm.tool_frame is None:
         return {}
-    t_f = trajectory.duration
-    k = run.t <= t_f + 1e-9 * max(1.0, t_f)
+    k = in_motion(trajectory, run)
     tool = arm.tool_positions(run.theta)
     track = np.linalg.norm(tool - arm.tool_positions(nominal_at(trajectory, run.t)), axis=1)
     curve = arm.tool_positions(path.joint(np.linspace(0.0, path.length, TOOL_CURVE_SAMPLES)))

@@ -19,10 +19,9 @@ from dataclasses import replace
 import numpy as np
 
 from ..model.serial_model import with_config
-from ..sim.metrics import joint_metrics, tool_metrics
 from ..sim.serial_runner import simulate_serial
 from ..trajectory import Trajectory
-from .tuning import design_gains, loop_damping, torque_noise
+from .tuning import design_gains, loop_damping, step_response, torque_noise
 
 MAX_OVERSHOOT = 0.05  # step overshoot allowed for "well damped"
 MAX_REST_SHARE = 0.01  # torque oscillation at rest, as a share of the drive's torque limit
@@ -62,15 +61,7 @@ def step_test(model, level: str = "friction", amplitude: float = STEP) -> dict:
                           trajectory=Trajectory(np.arange(n) * period, theta, z, z, z,
                                                      joint_names=model.arm.joint_names))
     run = sim.run
-    move = run.theta[hold:] - run.theta[hold]
-    final = move[-1]
-    over = (move.max(axis=0) - final) / np.abs(final)
-    outside = np.abs(move - final) > 0.02 * np.abs(final)
-    last = np.nonzero(outside.any(axis=1))[0]
-    settle = float(run.t[hold + last[-1] + 1] - run.t[hold]) if len(last) else 0.0
-    tail = run.torque[hold + int(0.6 * (len(run.torque) - hold)):]
-    return {"overshoot": over.tolist(), "settling_time_s": settle,
-            "rest_torque_rms_nm": np.sqrt(np.mean((tail - tail.mean(axis=0)) ** 2, axis=0)).tolist()}
+    return step_response(run.t[hold:] - run.t[hold], run.theta[hold:] - run.theta[hold], run.torque[hold:])
 
 
 def sweep(model, omegas, zeta: float = 1.0, derivative_filter: float | None = None,
@@ -93,8 +84,8 @@ def sweep(model, omegas, zeta: float = 1.0, derivative_filter: float | None = No
         row.update(step_test(m, level))
         if trajectory is not None:
             sim = simulate_serial(m, "pd", level, trajectory=trajectory)
-            row["pd_mean_tracking_error_rad"] = joint_metrics(trajectory, sim.run)["mean_tracking_error_rad"]
-            tool = tool_metrics(m.arm, m.path, trajectory, sim.run)
+            joint, tool = sim.meta["joint_metrics"], sim.meta["tool_metrics"]
+            row["pd_mean_tracking_error_rad"] = joint["mean_tracking_error_rad"]
             row["pd_mean_tool_tracking_error_mm"] = tool.get("mean_tool_tracking_error_mm")
             row["pd_saturated_fraction"] = float(sim.run.saturated.any(axis=1).mean())
             row["torque_noise_rms_nm"] = torque_noise(sim.run.torque[: len(trajectory)]).tolist()

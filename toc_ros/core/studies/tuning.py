@@ -100,14 +100,20 @@ def step_test(model, level: str = "full", amplitude: float = 0.002, duration: fl
     z = np.zeros_like(theta)
     sim = simulate(model, "pd", level, trajectory=Trajectory(np.arange(n) * period, theta, z, z, z),
                    settle_time=0.0)
-    run = sim.run
-    move = run.theta - th0
+    return step_response(sim.run.t, sim.run.theta - th0, sim.run.torque)
+
+
+def step_response(t, move, torque) -> dict:
+    """Overshoot per joint (a fraction of where the move settles), 2 % settling time and the
+    torque rms about its mean over the last 40 % of the intervals, of a step response: times t
+    (n,) s from the step, the joints' move (n, joints) rad from where they were at the step, the
+    torque (n - 1, joints) N m."""
     final = move[-1]
     over = (move.max(axis=0) - final) / np.abs(final)
     outside = np.abs(move - final) > 0.02 * np.abs(final)
     last = np.where(outside.any(axis=1))[0]
-    settle = float(run.t[last[-1] + 1]) if len(last) else 0.0
-    tail = run.torque[int(0.6 * len(run.torque)):]
+    settle = float(t[last[-1] + 1]) if len(last) else 0.0
+    tail = torque[int(0.6 * len(torque)):]
     return {"overshoot": over.tolist(), "settling_time_s": settle,
             "rest_torque_rms_nm": np.sqrt(np.mean((tail - tail.mean(axis=0)) ** 2, axis=0)).tolist()}
 
