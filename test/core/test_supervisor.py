@@ -234,7 +234,7 @@ def test_lockstep_holds_the_final_state_after_the_end():
 
 
 def test_realtime_follows_the_stamps_and_holds_the_last_sample():
-    sup = supervisor("realtime", start_steady_periods=0)
+    sup = supervisor("realtime", start_after_periods=0)
     y, v, e = ramp(20)
     sup.on_reference(y, v, e, 0.0)
     assert sup.on_state(ns(0), y[0], REST, 0.0).commands == []  # real time: answered by the tick
@@ -259,7 +259,7 @@ def test_realtime_follows_the_stamps_and_holds_the_last_sample():
 
 
 def test_realtime_sends_zero_while_idle_and_starts_only_on_a_fresh_state():
-    sup = supervisor("realtime", state_timeout_periods=10, start_steady_periods=0)
+    sup = supervisor("realtime", state_timeout_periods=10, start_after_periods=0)
     y, v, e = ramp(20)
     assert sup.tick(0.0, ns(0)).commands == []  # no state yet: nothing to stamp a command with
     sup.on_state(ns(0), y[0] + [0.001, 0.0], REST, 0.0)
@@ -274,7 +274,7 @@ def test_realtime_sends_zero_while_idle_and_starts_only_on_a_fresh_state():
 
 def test_realtime_torque_mode_sends_nothing_while_idle():
     """Zero torque would drop an arm under gravity: idle, the drive keeps its last command."""
-    settings = ControllerSettings(timing="realtime", state_timeout_periods=10, start_steady_periods=0)
+    settings = ControllerSettings(timing="realtime", state_timeout_periods=10, start_after_periods=0)
     sup = ControlSupervisor(settings, T, pd, idle_zero=False)
     y, v, e = ramp(20)
     sup.on_state(ns(0), y[0] + [0.001, 0.0], REST, 0.0)
@@ -285,18 +285,19 @@ def test_realtime_torque_mode_sends_nothing_while_idle():
     assert out.started == 0 and len(out.commands) == 1  # running, it commands every tick
 
 
-def test_realtime_starts_only_on_a_steady_stream_of_states():
-    """States in a burst (a plant starting up) do not start a reference; three in a row one
-    period apart (start_steady_periods=3) do, and a gap starts the count again."""
-    sup = supervisor("realtime", state_timeout_periods=10, start_steady_periods=3)
+def test_realtime_starts_only_once_the_states_span_the_start_up_periods():
+    """A plant's first states (its start-up, in bursts) do not start a reference: with
+    start_after_periods=5 the first state that is 5 periods after the first one received does,
+    whatever the gaps before it (a loaded plant that catches up sends only its last state)."""
+    sup = supervisor("realtime", state_timeout_periods=10, start_after_periods=5)
     y, v, e = ramp(20, step=(0.0, 0.0))
     sup.on_reference(y, v, e, 0.0)
     started = []
-    for k in (0, 4, 5, 6, 9, 10, 11, 12):  # gaps after 0 and 6; steady from 9 on
+    for k in (0, 1, 2, 4, 6, 7, 9):
         sup.on_state(ns(k), y[0], REST, k * T)
         if sup.tick(k * T, ns(k)).started is not None:
             started.append(k)
-    assert started == [12]
+    assert started == [6]
 
 
 def test_start_waits_until_allowed():
@@ -321,7 +322,7 @@ def test_controller_state_every_publish_period_and_the_last_tick():
 
 @pytest.mark.parametrize("timing, limit", [("lockstep", 0.5), ("realtime", 10 * T)])
 def test_watchdog_silence_is_a_safe_stop_until_a_new_reference(timing, limit):
-    sup = supervisor(timing, lockstep_timeout=0.5, state_timeout_periods=10, start_steady_periods=0)
+    sup = supervisor(timing, lockstep_timeout=0.5, state_timeout_periods=10, start_after_periods=0)
     y, v, e = ramp(3000, step=(0.0, 0.0))  # a hold where the arm is
     sup.on_reference(y, v, e, 0.0)
     sup.on_state(ns(0), y[0], REST, 1.0)

@@ -22,9 +22,10 @@ lines with their level, and a safe stop with its reason. It drives a `ReferenceF
   none otherwise (torque mode: zero torque would let an arm under gravity fall; the drive keeps
   its last command, and before the first one the plant's brakes hold the arm); the sample due
   is the one at the state's stamp, so late or missed states do not slow the reference; after
-  the end the last sample is held. A reference starts only on a steady stream of states
-  (`start_steady_periods` in a row one period apart): a plant that has just started sends its
-  first ones in bursts, and a reference started then begins several samples behind.
+  the end the last sample is held. A reference starts only once the states span
+  `start_after_periods` control periods from the first one received: a plant that has just
+  started sends its first states in bursts, and a reference started then begins several
+  samples behind.
 - Watchdog (`check`): while a reference runs, no state for longer than the limit
   (`state_timeout_periods` control periods in real time, `lockstep_timeout` in lock-step) is a
   safe stop: a zero command and the reason; only a new reference starts again.
@@ -64,9 +65,9 @@ class ControllerSettings:
                                    "sample a moving arm rejoins", unit="rad", lo=0.0, lo_open=True)
     state_timeout_periods: int = spec(10, doc="realtime: joint_states silent this many control "
                                       "periods stops the arm", lo=1)
-    start_steady_periods: int = spec(50, doc="realtime: start a reference only once this many "
-                                     "states in a row came one control period apart (a plant that "
-                                     "has just started sends its first states in bursts)", lo=0)
+    start_after_periods: int = spec(50, doc="realtime: start a reference only once the states span "
+                                    "this many control periods from the first one received (a plant "
+                                    "that has just started sends its first states in bursts)", lo=0)
     lockstep_timeout: float = spec(1.0, doc="lockstep: joint_states silent this long (wall time) "
                                    "during a motion stops the arm", unit="s", lo=0.0, lo_open=True)
     wait_for_subscribers: int = spec(1, doc="start a reference only once controller_state has this "
@@ -202,7 +203,7 @@ class ControlSupervisor:
         self.stop_reason = None    # reason of the last safe stop
         self.done_reported = False  # real time: the running reference's end was counted
         self.last = None           # newest _State
-        self.steady = 0            # states in a row one period apart (real time)
+        self.first_ns = None       # stamp of the first state received
         self.answered_ns = None    # stamp of the last command sent
         self.start_ns = None       # stamp at which the reference's first sample was due
         self.last_command = np.zeros(self.joints)
@@ -270,10 +271,9 @@ class ControlSupervisor:
 
     def on_state(self, stamp_ns: int, position, velocity, now: float) -> Actions:
         """The arm's state stamped `stamp_ns`, received at `now`; lock-step answers it."""
-        previous = self.last
         self.last = _State(int(stamp_ns), np.asarray(position, float), np.asarray(velocity, float), now)
-        if previous is not None and self.last.ns != previous.ns:
-            self.steady = self.steady + 1 if self.last.ns - previous.ns == self.period_ns else 0
+        if self.first_ns is None:
+            self.first_ns = self.last.ns
         if self.lockstep:
             self._answer(self.last, now)
         return self._flush()
@@ -286,8 +286,8 @@ class ControlSupervisor:
         st = self.last
         if st is not None:
             limit_ns = self.settings.state_timeout_periods * self.period_ns
-            steady = self.steady >= self.settings.start_steady_periods
-            if self.waiting and steady and clock_ns - st.ns < limit_ns:
+            settled = st.ns - self.first_ns >= self.settings.start_after_periods * self.period_ns
+            if self.waiting and settled and clock_ns - st.ns < limit_ns:
                 self._try_start(st, now)
             if self.ref is not None:
                 self._control(st)
