@@ -65,7 +65,7 @@ quit_if_interrupted
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 out=${out:-$repo/out/launch}
 mkdir -p "$out/logs"
-out=$(cd "$out" && pwd)
+pushd "$out" >/dev/null; out=$PWD; popd >/dev/null  # (an absolute path, in this shell)
 rm -f "$out/summary.json" "$out/summaries.jsonl"
 
 args=(params --mode "$mode" --timing "$timing" --out "$out" --repeat "$repeat")
@@ -90,8 +90,11 @@ if command -v ros2 >/dev/null 2>&1; then
   echo "[launch] nodes from $prefix (ros2 run toc_ros <node>)" >&2
 else
   runner="toc-ros-"
-  exe=$(command -v toc-ros-plant || echo "?/bin/toc-ros-plant (not on PATH)")
-  echo "[launch] nodes from $(dirname "$(dirname "$exe")") (console scripts $(dirname "$exe")/toc-ros-<node>)" >&2
+  # (no command substitution here: a Ctrl-C that ends one would end this script with 130)
+  exe="?/bin/toc-ros-plant (not on PATH)"
+  hash toc-ros-plant 2>/dev/null && exe=${BASH_CMDS[toc-ros-plant]}
+  bin=${exe%/*}
+  echo "[launch] nodes from ${bin%/*} (console scripts $bin/toc-ros-<node>)" >&2
 fi
 quit_if_interrupted
 
@@ -114,7 +117,7 @@ stop_all() {
   local p t
   [ ${#pids[@]} = 0 ] && return 0
   for p in "${pids[@]}"; do kill -TERM -- "-$p" 2>/dev/null || true; done
-  for t in $(seq 1 15); do
+  for ((t = 0; t < 15; t++)); do
     local any=0
     for p in "${pids[@]}"; do alive "$p" && any=1; done
     [ $any = 0 ] && return 0
@@ -166,6 +169,10 @@ while count_scored; [ "$scored" -lt "$repeat" ]; do
   fi
   for i in "${!pids[@]}"; do
     if ! kill -0 "${pids[$i]}" 2>/dev/null; then
+      # a Ctrl-C that lands while a node is still being started can end it before its setsid:
+      # that is the interruption, not a failure (its flag is set by the time the next step runs)
+      sleep 0.1 || true
+      [ $interrupted = 1 ] && continue 2
       echo "[launch] the ${names[$i]} node ended early; its log:" >&2
       tail -n 20 "$out/logs/${names[$i]}.log" >&2
       code=1
