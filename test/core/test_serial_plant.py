@@ -237,3 +237,29 @@ def test_warm_up_leaves_no_trace(ur5):
     assert np.array_equal(a.theta, b.theta) and np.array_equal(a.theta_dot, b.theta_dot)
     assert a.t == b.t == pytest.approx(20 * T) and a.refused == b.refused == 0
     assert np.array_equal(a.limited, b.limited)
+
+
+def test_step_kernels_compiled_equal_their_python_form():
+    """The bookkeeping kernels (numba) and the same source run by Python, on a sequence with
+    clipped, accepted and refused commands: equal to the last bit."""
+    from toc_ros.core.plant.serial_plant import hold_command, read_encoders
+
+    rng = np.random.default_rng(7)
+    limit = np.array([150.0, 150.0, 28.0])
+    held = {f: np.zeros(3) for f in ("jit", "py")}
+    limited = {f: np.zeros(3, np.int64) for f in held}
+    for k in range(40):
+        c = rng.normal(0.0, 100.0, 3)
+        if k % 7 == 3:
+            c[k % 3] = np.nan
+        out = {"jit": hold_command(c, held["jit"], limit, limited["jit"]),
+               "py": hold_command.py_func(c, held["py"], limit, limited["py"])}
+        for f in out:
+            limited[f] = out[f][2]
+        for a, b in zip(out["jit"], out["py"]):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(held["jit"], held["py"])
+        q = rng.uniform(-6.0, 6.0, 3)
+        for a, b in zip(read_encoders(q, 1e-5, q - 1e-3, T), read_encoders.py_func(q, 1e-5, q - 1e-3, T)):
+            np.testing.assert_array_equal(a, b)
+    assert limited["jit"].sum() > 0

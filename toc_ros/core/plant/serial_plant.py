@@ -151,8 +151,8 @@ class SerialPlant:
         self.refused_commands = 0
         self.motor_work = 0.0
         self.braked = True  # until the first command
-        self.position = self._read(self.q)
-        self.velocity = (self.position - self._read(self.q - self.v * self.period)) / self.period
+        before = read_encoders(self.q - self.v * self.period, self.encoder_step, self.q, 1.0)[0]
+        self.position, self.velocity = read_encoders(self.q, self.encoder_step, before, self.period)
         self._started = True
         return self._measurement()
 
@@ -176,20 +176,18 @@ class SerialPlant:
                 return self._braked_step()
             command = self.command
         self.braked = False
-        try:
-            c = np.array(command, float)  # a copy: the command is held
-        except (TypeError, ValueError):
-            raise InputError(f"plant.step: command: expected {self.n} numbers, got {command!r}") from None
-        if c.shape != (self.n,):
-            raise InputError(f"plant.step: command: expected {self.n} numbers (one per joint), got "
-                             f"{command!r}")
-        if np.isfinite(c).all():
-            self.command = c
-        else:
-            self.refused_commands += 1
-        tau = np.clip(self.command, -self.torque_limit, self.torque_limit)
-        self.saturated = tau != self.command
-        self.limited_periods = self.limited_periods + self.saturated
+        c = np.asarray(command, float) if not isinstance(command, np.ndarray) else command
+        if c.shape != (self.n,) or c.dtype != np.float64:
+            try:
+                c = np.array(command, float)
+            except (TypeError, ValueError):
+                raise InputError(f"plant.step: command: expected {self.n} numbers, got {command!r}") from None
+            if c.shape != (self.n,):
+                raise InputError(f"plant.step: command: expected {self.n} numbers (one per joint), got "
+                                 f"{command!r}")
+        tau, self.saturated, self.limited_periods, accepted = hold_command(c, self.command, self.torque_limit,
+                                                                           self.limited_periods)
+        self.refused_commands += not accepted
         start = self.q
         self._integrate(tau, self.substeps, self.h)
         self.motor_work += float(tau @ (self.q - start))  # τ is held: its work is τ·Δq exactly
@@ -213,8 +211,7 @@ class SerialPlant:
         difference of two readings over the period)."""
         self.steps += 1
         self.time = self.steps * self.period
-        previous, self.position = self.position, self._read(self.q)
-        self.velocity = (self.position - previous) / self.period
+        self.position, self.velocity = read_encoders(self.q, self.encoder_step, self.position, self.period)
 
     def acceleration(self, q, v, tau) -> np.ndarray:
         """q̈ (n,) rad/s² under the drive torques τ (n,) N m, the friction included at the
@@ -273,10 +270,6 @@ class SerialPlant:
 
     # ------------------------------------------------------------------ internals
 
-    def _read(self, q) -> np.ndarray:
-        """The encoders' reading of joint angles q (rad)."""
-        return np.floor(q / self.encoder_step + 0.5) * self.encoder_step
-
     def _vector(self, v, name) -> np.ndarray:
         a = np.asarray(v, float)
         if a.shape != (self.n,) or not np.all(np.isfinite(a)):
@@ -322,3 +315,29 @@ def rk4_stage(stage, h, w, a):
         if w[VC, j] > 0.0:
             f = w[VISCOUS, j] * w[VS, j] + w[COULOMB, j] * math.tanh(w[VS, j] / w[VC, j])
         w[TAU_S, j] = w[TAU, j] - f
+
+
+@njit(cache=True)
+def hold_command(command, held, limit, limited):
+    """The drive torques of one period (fresh arrays): `command` (n,) N m becomes the `held`
+    command (in place) if all of it is finite, else the last one stays; each joint's torque is
+    the held command clipped at ±`limit`. Returns the torques, the joints the limit clipped, the
+    periods so far in which it clipped (`limited` + those), and whether `command` was accepted.
+    """
+    accepted = True
+    for j in range(command.size):
+        if not math.isfinite(command[j]):
+            accepted = False
+    if accepted:
+        held[:] = command
+    tau = np.minimum(np.maximum(held, -limit), limit)
+    saturated = tau != held
+    return tau, saturated, limited + saturated, accepted
+
+
+@njit(cache=True)
+def read_encoders(q, step, previous, period):
+    """The encoders' reading of joint angles q (n,) rad, quantised to `step` rad (centred), and
+    the velocity (rad/s): the difference from the `previous` reading over the `period` (s)."""
+    position = np.floor(q / step + 0.5) * step
+    return position, (position - previous) / period
