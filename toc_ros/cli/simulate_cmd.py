@@ -130,7 +130,8 @@ def run_serial(model, args) -> int:
                           "--plant and --settle")
     settle = None if args.settle is None else check_field(RunnerConfig, "settle_time", args.settle,
                                                           "--settle")
-    sim = simulate_serial(model, args.mode, args.plant or "friction", settle)
+    plant = model.config.plant
+    sim = simulate_serial(model, args.mode, args.plant or (plant.level if plant else "friction"), settle)
     run = sim.run
     wall = run.meta["loop_wall_time_s"]
     info = {"robot": model.config.arm.urdf, "joints": list(model.arm.joint_names), "mode": sim.mode,

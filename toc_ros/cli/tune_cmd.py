@@ -9,7 +9,7 @@ import numpy as np
 from ..core.config import PLANT_LEVELS
 from ..core.errors import ConfigError
 from ..core.model.serial_model import SerialModel
-from ..core.plant.serial_plant import SERIAL_PLANT_LEVELS
+from ..core.robot_config import DRIVE_LEVELS, SERIAL_PLANT_LEVELS
 from ..core.sim.runner import nominal_plan
 from ..core.studies import tuning
 from .main import add_common, add_seed, model_from_args, print_json, seeded
@@ -106,12 +106,13 @@ def run_serial(model, args) -> int:
 
     if args.seed is not None:
         raise ConfigError("--seed: the five-bar's plant drift; a serial arm's plant has none")
-    if (args.plant or "friction") not in SERIAL_PLANT_LEVELS:
-        raise ConfigError(f"--plant {args.plant}: a serial arm's plant levels are "
-                          f"{', '.join(SERIAL_PLANT_LEVELS)}")
+    plant = model.config.plant
+    level = args.plant or (plant.level if plant else "friction")
+    levels = DRIVE_LEVELS[plant.drive] if plant else SERIAL_PLANT_LEVELS
+    if level not in levels:
+        raise ConfigError(f"--plant {level}: this serial arm's plant levels are {', '.join(levels)}")
     omegas = parse_omegas(args.omegas or SERIAL_OMEGAS)
     zeta = check_zeta(1.0 if args.zeta is None else args.zeta)
-    level = args.plant or "friction"
     cfg = model.config
     traj = plan(model, method=cfg.planner.method, grid_points=cfg.planner.grid_points,
                 sample_period=cfg.controller.period).trajectory

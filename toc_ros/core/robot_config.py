@@ -113,13 +113,53 @@ class SerialFrictionConfig:
 
 MAX_GEAR_RATIO = 1.0e4
 MAX_STEP = 0.01  # s, the longest internal step of the plant
-SERIAL_PLANT_LEVELS = ("ideal", "friction")  # the levels of plant.serial_plant.SerialPlant
+SERIAL_PLANT_LEVELS = ("ideal", "friction", "full")  # the levels of plant.serial_plant.SerialPlant
+SERIAL_DRIVES = ("geared", "direct")  # plant.drive
+DRIVE_LEVELS = {"geared": ("ideal", "friction"), "direct": SERIAL_PLANT_LEVELS}
+
+
+@dataclass(frozen=True)
+class SerialDirectDriveConfig:
+    """A direct-drive motor and its driver on each joint (`plant.direct_drive`): the five-bar's
+    Dynaserv drive (`plant.driver`, `plant.motor`, `plant.encoder`) with one value per joint where
+    a list. Torque mode: the driver turns the torque command into a current command T / K_t."""
+
+    torque_constant: tuple[float, ...] = spec(doc="torque constant K_t (= back-EMF constant) per joint",
+                                              unit="N m/A", lo=0.0, lo_open=True)
+    resistance: tuple[float, ...] = spec(doc="winding resistance R per phase, per joint", unit="ohm",
+                                         lo=0.0, lo_open=True)
+    inductance: tuple[float, ...] = spec(doc="winding inductance L per phase, per joint", unit="H",
+                                         lo=0.0, lo_open=True)
+    rotor_teeth: tuple[int, ...] = spec(doc="rotor teeth N per joint (electrical angle N theta)", lo=1)
+    flux_harmonic: tuple[float, ...] = spec(doc="fifth-harmonic share of the flux per joint (torque "
+                                            "ripple at 6 N theta)", lo=-0.5, hi=0.5)
+    peak_torque: tuple[float, ...] = spec(doc="rated peak torque per joint: the driver's command limit "
+                                          "and the current limiter's torque", unit="N m", lo=0.0,
+                                          lo_open=True)
+    peak_speed: tuple[float, ...] = spec(doc="rated peak speed per joint (over-speed protection)",
+                                         unit="rad/s", lo=0.0, lo_open=True)
+    current_limit: tuple[float, ...] = spec(doc="current command limit per joint", unit="A", lo=0.0,
+                                            lo_open=True)
+    current_gain_asymmetry: tuple[float, ...] = spec(doc="current amplifier gain error per joint, + in "
+                                                     "the positive direction, - in the negative", unit="-",
+                                                     lo=-0.5, hi=0.5)
+    bus_voltage: float = spec(200.0, doc="DC bus voltage of the inverters", unit="V", lo=0.0, lo_open=True)
+    pwm_frequency: float = spec(10000.0, doc="PWM carrier and current-loop sampling frequency", unit="Hz",
+                                lo=0.0, lo_open=True, hi=1.0e6)
+    current_loop_bandwidth: float = spec(1000.0, doc="bandwidth of the PI current loops", unit="Hz",
+                                         lo=0.0, lo_open=True)
+    dead_time: float = spec(2.0e-6, doc="inverter dead time per switching edge", unit="s", lo=0.0)
+    motor_steps: int = spec(1, doc="full level: motor integration steps per PWM period", lo=1, hi=1000)
+    counts_per_rev: int = spec(655360, doc="native encoder counts per revolution (the driver's "
+                               "velocity estimate)", lo=1, hi=2**40)
+    divider: int = spec(10, doc="divider from the native counts to the host's position", lo=1)
 
 
 @dataclass(frozen=True)
 class SerialPlantConfig:
     """The simulated plant of a serial arm (`plant.serial_plant`): the rigid body (Pinocchio) and
-    one geared servo per joint, commanded in torque. Per-joint lists hold one value per joint."""
+    a drive per joint, commanded in torque: a geared servo, or a direct-drive motor with its driver
+    (`direct_drive`). Per-joint lists hold one value per joint."""
 
     gear_ratio: tuple[float, ...] = spec(doc="gear ratio N per joint (motor turns per joint turn)",
                                          unit="-", lo=0.0, lo_open=True, hi=MAX_GEAR_RATIO)
@@ -141,16 +181,30 @@ class SerialPlantConfig:
     internal_step: float = spec(0.0005, doc="integration step of the rigid body (RK4); the "
                                 "controller period must be a whole number of them", unit="s", lo=0.0,
                                 lo_open=True, hi=MAX_STEP)
-    level: str = spec("friction", doc="model fidelity: ideal (no friction) or friction (the five-bar's "
-                      "full level models its motors and driver, which a serial arm's geared servo "
-                      "has no counterpart of)")
+    level: str = spec("friction", doc="model fidelity: ideal (no friction), friction, or full (the "
+                      "direct drive's motor electrics, current loop and PWM inverter; drive: direct)")
+    drive: str = spec("geared", doc="the drive on each joint: geared (a torque servo behind a gear) or "
+                      "direct (a direct-drive motor and its driver, direct_drive)", choices=SERIAL_DRIVES)
+    direct_drive: SerialDirectDriveConfig | None = spec(None, doc="the direct-drive motors and drivers "
+                                                        "(drive: direct)")
 
     def validate(self, where):
-        if self.level not in SERIAL_PLANT_LEVELS:
-            why = (" (the five-bar's level: it models the five-bar's motors and velocity-servo driver, "
-                   "which a serial arm's geared torque servo does not have)" if self.level == "full" else "")
-            raise ConfigError(f"{_field(where, 'level')}: expected one of {', '.join(SERIAL_PLANT_LEVELS)} "
-                              f"for a serial arm, got {self.level!r}{why}")
+        levels = DRIVE_LEVELS.get(self.drive, SERIAL_PLANT_LEVELS)
+        if self.level not in levels:
+            why = (" (the full level models a direct drive's motor and driver, which the geared servo "
+                   "does not have: drive: direct)" if self.level == "full" else "")
+            raise ConfigError(f"{_field(where, 'level')}: expected one of {', '.join(levels)} for the "
+                              f"{self.drive} drive, got {self.level!r}{why}")
+        if self.drive == "direct":
+            if self.direct_drive is None:
+                raise ConfigError(f"{_field(where, 'direct_drive')}: drive: direct needs the motors and "
+                                  "drivers (torque_constant, resistance, inductance, ... per joint)")
+            if any(r != 1.0 for r in self.gear_ratio):
+                raise ConfigError(f"{_field(where, 'gear_ratio')}: a direct drive has no gear: expected "
+                                  f"1 on every joint, got {list(self.gear_ratio)}")
+            if self.torque_limit is not None:
+                raise ConfigError(f"{_field(where, 'torque_limit')}: a direct drive's limit is its motor's "
+                                  "(direct_drive.peak_torque and current_limit): leave this out")
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ of each limit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -97,7 +97,15 @@ def resolve_sim_sections(config: RobotConfig, arm: SerialArm) -> RobotConfig:
     if plant is not None:
         for key in ("gear_ratio", "rotor_inertia", "viscous", "coulomb", "torque_limit"):
             _check_joints(f"plant.{key}", getattr(plant, key), arm)
-        if plant.torque_limit is None:
+        if plant.drive == "direct":
+            dd = plant.direct_drive
+            for f in fields(dd):
+                if isinstance(getattr(dd, f.name), tuple):
+                    _check_joints(f"plant.direct_drive.{f.name}", getattr(dd, f.name), arm)
+            # the driver's torque: the rated peak, or less where the current limit is lower
+            plant = replace(plant, torque_limit=tuple(min(t, k * i) for t, k, i in zip(
+                dd.peak_torque, dd.torque_constant, dd.current_limit)))
+        elif plant.torque_limit is None:
             plant = replace(plant, torque_limit=tuple(abs(v) for v in config.limits.torque_max))
     if ctrl is not None:
         for key in ("torque_kp", "torque_kv", "torque_limit"):

@@ -53,7 +53,7 @@ DRIVE_STATE = 6
 
 
 class Driver:
-    """Command limits and the velocity servo loop of both joints' drivers.
+    """Command limits and the velocity servo loop of each joint's driver (both on the five-bar).
 
     Parameters
     ----------
@@ -63,9 +63,9 @@ class Driver:
 
     Attributes
     ----------
-    params : ndarray (2, 6)
+    params : ndarray (n, 6)
         Per joint K_va, K_fv, K_t, peak torque, peak speed, current limit.
-    estimate : ndarray (2, 2)
+    estimate : ndarray (n, 2)
         Per joint the velocity estimator's last native count and its estimate (rad/s).
     """
 
@@ -84,14 +84,14 @@ class Driver:
         tau = driver.velocity_filter
         self.alpha = 1.0 if tau <= 0.0 else 1.0 - math.exp(-driver.loop_period / tau)
         self.params = np.array([(self.kva[j], self.kfv[j], self.kt[j], self.t_max[j], self.w_max[j],
-                                 self.i_max[j]) for j in range(2)], dtype=float)
-        self.estimate = np.zeros((2, 2))
+                                 self.i_max[j]) for j in range(len(self.kt))], dtype=float)
+        self.estimate = np.zeros((len(self.kt), 2))
 
     def reset(self, theta, theta_dot) -> list[float]:
         """Start the velocity estimators at θ moving at θ̇ (the previous count extrapolated
         back); returns the estimates (rad/s)."""
         enc, T = self.encoder, self.period
-        for j in range(2):
+        for j in range(len(self.estimate)):
             count = enc.native_count(theta[j])
             prev = enc.native_count(theta[j] - theta_dot[j] * T)
             self.estimate[j] = (count, (count - prev) * enc.native_step / T)
@@ -99,7 +99,7 @@ class Driver:
 
     def sample(self, theta) -> list[float]:
         """New encoder sample at the loop instant; returns the velocity estimates (rad/s)."""
-        for j in range(2):
+        for j in range(len(self.estimate)):
             count, value = self.estimate[j]
             self.estimate[j] = velocity_update(count, value, float(theta[j]), self.encoder.native_step,
                                                self.period, self.alpha)
@@ -107,7 +107,7 @@ class Driver:
 
     @property
     def velocity(self) -> list[float]:
-        return [float(self.estimate[0, 1]), float(self.estimate[1, 1])]
+        return self.estimate[:, 1].tolist()
 
     def current_command(self, command) -> tuple[list[float], list[bool]]:
         """Current command (A) per joint for this loop period, and the saturation flags.
@@ -115,7 +115,7 @@ class Driver:
         `command` is E_dc (rad/s) in velocity mode, the torque command (N m) in torque mode.
         """
         out = [current_command(self.params[j], self.mode == "velocity", float(command[j]),
-                               float(self.estimate[j, 1])) for j in range(2)]
+                               float(self.estimate[j, 1])) for j in range(len(self.estimate))]
         return [i for i, _ in out], [bool(s) for _, s in out]
 
 

@@ -50,12 +50,14 @@ import numpy as np
 from numba import njit
 
 from ..errors import ConfigError, InputError
-from ..robot_config import SERIAL_PLANT_LEVELS
+from ..robot_config import DRIVE_LEVELS
+from .direct_drive import DirectDrives
 from .plant import Measurement
 
 # rows of the integrator's work array: the state, the RK4 sums, the stage's point and torque, the
-# drive torque held, the friction (viscous, Coulomb, v_c; zeros at the ideal level)
-Q, V, ACC, VEL, QS, VS, TAU_S, TAU, VISCOUS, COULOMB, VC = range(11)
+# drive torque held, the friction (viscous, Coulomb, v_c; zeros at the ideal level), the position
+# at the step's start and the drive torque's work on each joint
+Q, V, ACC, VEL, QS, VS, TAU_S, TAU, VISCOUS, COULOMB, VC, START, WORK = range(13)
 
 
 class SerialPlant:
@@ -78,9 +80,10 @@ class SerialPlant:
     def __init__(self, arm, config, period: float, level: str = "friction"):
         import pinocchio as pin
 
-        if level not in SERIAL_PLANT_LEVELS:
-            raise ConfigError(f"plant level: expected one of {', '.join(SERIAL_PLANT_LEVELS)} for a serial "
-                              f"arm, got {level!r}")
+        levels = DRIVE_LEVELS[config.drive]
+        if level not in levels:
+            raise ConfigError(f"plant level: expected one of {', '.join(levels)} for a serial arm's "
+                              f"{config.drive} drive, got {level!r}")
         if not (np.isfinite(period) and period > 0):
             raise ConfigError(f"controller.period: expected a positive time in s, got {period!r}")
         n = arm.n
@@ -110,12 +113,16 @@ class SerialPlant:
         self.coulomb = values["coulomb"]
         self.coulomb_velocity = float(config.coulomb_velocity)
         self.torque_limit = values["torque_limit"]
-        self.friction = level == "friction"
+        self.friction = level != "ideal"
         self.encoder_step = 2.0 * math.pi / (config.encoder_counts * self.gear_ratio)  # rad at the joint
+        self.drives = None if config.drive == "geared" else \
+            DirectDrives(config.direct_drive, self.period, self.substeps, level)
+        # the command's clip: the geared servo's limit; a direct drive's driver limits it itself
+        self.hold_limit = self.torque_limit if self.drives is None else np.full(n, np.inf)
         self.model = arm.model.copy()
         self.model.armature = self.reflected_inertia.copy()
         self.data = self.model.createData()
-        self._work = np.zeros((11, n))  # `rk4_stage`'s rows; the stage's point and torque as views
+        self._work = np.zeros((13, n))  # `rk4_stage`'s rows; the stage's point and torque as views
         if self.friction:
             self._work[VISCOUS], self._work[COULOMB], self._work[VC] = self.viscous, self.coulomb, \
                 self.coulomb_velocity
@@ -151,8 +158,12 @@ class SerialPlant:
         self.refused_commands = 0
         self.motor_work = 0.0
         self.braked = True  # until the first command
-        before = read_encoders(self.q - self.v * self.period, self.encoder_step, self.q, 1.0)[0]
-        self.position, self.velocity = read_encoders(self.q, self.encoder_step, before, self.period)
+        self.acc = np.zeros(self.n)
+        if self.drives is None:
+            before = read_encoders(self.q - self.v * self.period, self.encoder_step, self.q, 1.0)[0]
+            self.position, self.velocity = read_encoders(self.q, self.encoder_step, before, self.period)
+        else:
+            self.position, self.velocity = self.drives.reset(self.q, self.v)
         self._started = True
         return self._measurement()
 
@@ -185,12 +196,21 @@ class SerialPlant:
             if c.shape != (self.n,):
                 raise InputError(f"plant.step: command: expected {self.n} numbers (one per joint), got "
                                  f"{command!r}")
-        tau, self.saturated, self.limited_periods, accepted = hold_command(c, self.command, self.torque_limit,
-                                                                           self.limited_periods)
+        tau, self.saturated, limited, accepted = hold_command(c, self.command, self.hold_limit,
+                                                              self.limited_periods)
         self.refused_commands += not accepted
-        start = self.q
-        self._integrate(tau, self.substeps, self.h)
-        self.motor_work += float(tau @ (self.q - start))  # τ is held: its work is τ·Δq exactly
+        if self.drives is None:
+            self.motor_work += self._integrate(tau)
+            self.limited_periods = limited
+        else:
+            rows, self.saturated, clipped = self.drives.period(self.command, self.q, self.v, self.acc)
+            # each internal step's torque: the mean of the drive's steps inside it
+            torques = rows.reshape(self.substeps, -1, self.n).mean(axis=1)
+            start = self.v
+            self.motor_work += self._integrate(torques)
+            self.acc = (self.v - start) / self.period  # the next period's prediction of the rotors' path
+            tau = torques.mean(axis=0)
+            self.limited_periods = self.limited_periods + clipped
         self.torque = tau
         self._count_period()
         if not math.isfinite(self.motor_work + self.v.sum()):
@@ -211,7 +231,11 @@ class SerialPlant:
         difference of two readings over the period)."""
         self.steps += 1
         self.time = self.steps * self.period
-        self.position, self.velocity = read_encoders(self.q, self.encoder_step, self.position, self.period)
+        if self.drives is None:
+            self.position, self.velocity = read_encoders(self.q, self.encoder_step, self.position,
+                                                         self.period)
+        else:
+            self.position, self.velocity = self.drives.read(self.q)
 
     def acceleration(self, q, v, tau) -> np.ndarray:
         """q̈ (n,) rad/s² under the drive torques τ (n,) N m, the friction included at the
@@ -220,18 +244,24 @@ class SerialPlant:
             tau = tau - (self.viscous * v + self.coulomb * np.tanh(v / self.coulomb_velocity))
         return self._pin.aba(self.model, self.data, q, v, tau)
 
-    def _integrate(self, tau, steps: int, h: float) -> None:
-        """`steps` RK4 steps of length h (s) from the state (q, v), in place, under the drive
-        torques τ: the accelerations from Pinocchio's ABA, the stages' arithmetic and the
-        friction in the compiled `rk4_stage`."""
-        aba, model, data, w = self._pin.aba, self.model, self.data, self._work
+    def _integrate(self, torques) -> float:
+        """The period's RK4 steps of length h (s) from the state (q, v), in place, under the drive
+        torques `torques`: (n,) N m held over the period, or one row per step ((steps, n)). The
+        accelerations from Pinocchio's ABA, the stages' arithmetic and the friction in the compiled
+        `rk4_stage`. Returns the drive torques' work, Σ τ_i·Δq_i (J; exact for torques held over
+        each step)."""
+        aba, model, data, w, h = self._pin.aba, self.model, self.data, self._work, self.h
         qs, vs, tau_s = self._point
-        w[Q], w[V], w[TAU] = self.q, self.v, tau
-        rk4_stage(0, h, w, tau)
-        for _ in range(steps):
+        w[Q], w[V], w[WORK] = self.q, self.v, 0.0
+        held = torques.ndim == 1
+        for i in range(self.substeps):
+            if i == 0 or not held:
+                w[TAU] = torques if held else torques[i]
+                rk4_stage(0, h, w, w[TAU])
             for stage in range(1, 5):
                 rk4_stage(stage, h, w, aba(model, data, qs, vs, tau_s))
         self.q, self.v = w[Q].copy(), w[V].copy()
+        return w[WORK].sum()
 
     def new_trial(self, trial: int, payload_factor: float = 1.0) -> None:
         """Repetition `trial` of a motion from here on: nothing changes (the serial plant has no
@@ -291,13 +321,14 @@ def rk4_stage(stage, h, w, a):
     Stage 0 starts the step: the first point (qs, vs) = (q, v). Stages 1-4 take the acceleration
     `a` at the stage's point (qs, vs), add the slopes (vs, a) with the weights 1, 2, 2, 1 to the
     sums, and place the next point (at h/2, h/2, h from q, v); stage 4 ends the step, (q, v) +=
-    h/6 (sums), and starts the next one from there. Each point's torque is τ − F(vs), the friction
+    h/6 (sums), adds the held torque's work τ Δq to `WORK`, and starts the next step from there
+    (with the same τ; a new τ needs stage 0 again). Each point's torque is τ − F(vs), the friction
     b vs + F_c tanh(vs / v_c) (none where v_c = 0).
     """
     for j in range(w.shape[1]):
         if stage == 0:
             w[ACC, j] = w[VEL, j] = 0.0
-            w[QS, j], w[VS, j] = w[Q, j], w[V, j]
+            w[QS, j], w[VS, j], w[START, j] = w[Q, j], w[V, j], w[Q, j]
         else:
             weight = 2.0 if stage == 2 or stage == 3 else 1.0
             w[ACC, j] += weight * a[j]
@@ -305,8 +336,9 @@ def rk4_stage(stage, h, w, a):
             if stage == 4:
                 w[Q, j] += h / 6.0 * w[VEL, j]
                 w[V, j] += h / 6.0 * w[ACC, j]
+                w[WORK, j] += w[TAU, j] * (w[Q, j] - w[START, j])
                 w[ACC, j] = w[VEL, j] = 0.0
-                w[QS, j], w[VS, j] = w[Q, j], w[V, j]
+                w[QS, j], w[VS, j], w[START, j] = w[Q, j], w[V, j], w[Q, j]
             else:
                 step = h if stage == 3 else 0.5 * h
                 w[QS, j] = w[Q, j] + step * w[VS, j]

@@ -29,7 +29,8 @@ from ..control.preshaper import Preshaper, extend_at_rest
 from ..errors import ConfigError
 from ..model.friction import LinearFriction
 from ..planner import plan
-from ..plant.serial_plant import SERIAL_PLANT_LEVELS, SerialPlant
+from ..plant.serial_plant import SerialPlant
+from ..robot_config import DRIVE_LEVELS
 from ..trajectory import Trajectory
 from .metrics import joint_metrics, tool_metrics
 from .modes import MODES
@@ -124,8 +125,9 @@ def simulate_serial(model, mode: str = "preshape-friction", plant_level: str = "
                        "tool_metrics": tool_metrics(model.arm, model.path, trajectory, run)})
 
 
-def serial_loop_cases(model, levels=SERIAL_PLANT_LEVELS, mode: str = "preshape-friction") -> dict:
-    """Timing cases of a serial arm's closed loop over its optimal motion (no settling): level ->
+def serial_loop_cases(model, levels=None, mode: str = "preshape-friction") -> dict:
+    """Timing cases of a serial arm's closed loop over its optimal motion (no settling): level
+    (default: every level of the config's drive) ->
     run(), each call one run on a fresh plant and controller returning (simulated time, wall time
     of the loop, wall time of the plant alone replaying the loop's commands), s. Plan and
     preshaping are done here, once, outside the timing."""
@@ -145,4 +147,4 @@ def serial_loop_cases(model, levels=SERIAL_PLANT_LEVELS, mode: str = "preshape-f
             return run.meta["simulated_time_s"], run.meta["loop_wall_time_s"], time.perf_counter() - wall
         return run_once
 
-    return {level: case(level) for level in levels}
+    return {level: case(level) for level in levels or DRIVE_LEVELS[cfg.plant.drive]}
