@@ -19,10 +19,10 @@ usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--tor
   --summary FILE  also write the end-of-motion summary there (JSON, `toc-ros simulate --json` keys)
   --timeout S     give up when no summary comes within S seconds (default 120)
   --no-record     do not record the run's topics to DIR/run.mcap (the recorder node costs loop speed)
-  --robot NAME    a serial arm instead of the five-bar: its packaged config/NAME.yaml (ur5, panda)
-                  as every node's config_file; modes pd, preshape, preshape-friction, plant ideal
-                  or friction (default: the config's, friction), one motion; the summary in joint
-                  space (rad)
+  --robot NAME    a serial arm instead of the five-bar: its packaged config/NAME.yaml (ur5,
+                  ur5_direct, panda) as every node's config_file; modes pd, preshape,
+                  preshape-friction, plant ideal or friction (direct drives also full; default:
+                  the config's), one motion; the summary in joint space (rad)
   --repeat N      run the motion N times, each after its return along the reversed path, the
                   preshaper learning its reference from every repetition; one line per repetition,
                   then their table (--timeout then counts per repetition)

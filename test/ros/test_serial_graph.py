@@ -1,5 +1,6 @@
-"""The UR5 (config/ur5.yaml) through the five node processes, lock-step: the evaluator's joint-space
-metrics equal the offline `serial_runner.simulate_serial` on the same config.
+"""The UR5 (config/ur5.yaml, and on direct drives config/ur5_direct.yaml) through the five node
+processes, lock-step: the evaluator's joint-space metrics equal the offline
+`serial_runner.simulate_serial` on the same config.
 
 Both sides make the same calls in the same order (plan -> drive torque and preshape -> reset the
 PD and the plant -> update/step per tick), so the errors agree to rounding: the mean and the
@@ -17,7 +18,8 @@ from toc_ros.core.model.model import load_model
 from toc_ros.core.sim.serial_runner import simulate_serial
 from toc_ros.nodes.launch_tools import params
 
-UR5 = Path(__file__).resolve().parents[2] / "config" / "ur5.yaml"
+CONFIG = Path(__file__).resolve().parents[2] / "config"
+UR5 = CONFIG / "ur5.yaml"
 URAD = 1e-6  # rad
 
 
@@ -33,16 +35,19 @@ def reference_ticks(sim, model) -> int:
     return len(sim.trajectory.t) + round(model.config.runner.settle_time / period)
 
 
-@pytest.mark.parametrize("mode", ["preshape-friction", "pd"])
-def test_ur5_lockstep_metrics_equal_the_offline_runner(graph, ur5, mode):
-    p = params(mode, None, "friction", "lockstep", str(graph.out))["/**"]["ros__parameters"]
-    p.update(config_file=str(UR5), diagnostics_period=0.1)
+@pytest.mark.parametrize("robot, mode, level", [("ur5", "preshape-friction", "friction"),
+                                                ("ur5_direct", "pd", "full")])
+def test_ur5_lockstep_metrics_equal_the_offline_runner(graph, robot, mode, level):
+    config = CONFIG / f"{robot}.yaml"
+    ur5 = load_model(config)
+    p = params(mode, None, level, "lockstep", str(graph.out))["/**"]["ros__parameters"]
+    p.update(config_file=str(config), diagnostics_period=0.1)
     graph.start_all(graph.write_params(p))
     got = graph.summary(timeout=120)
-    want = simulate_serial(ur5, mode, "friction")
+    want = simulate_serial(ur5, mode, level)
     metrics = want.meta["joint_metrics"]
     assert got["joints"] == list(ur5.arm.joint_names) and got["mode"] == mode
-    assert got["timing"] == "lockstep" and got["plant"] == "friction" and got["drive"] == "torque"
+    assert got["timing"] == "lockstep" and got["plant"] == level and got["drive"] == "torque"
     # a plant sample before the first tick and one after each tick: every one is recorded
     assert got["samples"] == reference_ticks(want, ur5) + 1 == len(want.run.t)
     for k in ("mean_tracking_error_rad", "max_tracking_error_rad", "final_tracking_error_rad"):
@@ -109,7 +114,7 @@ def test_ur5_plant_and_preshaper_refuse_what_a_serial_arm_lacks(probe):
     from toc_ros.nodes.preshaper_node import PreshaperNode
 
     given = [Parameter("config_file", value=str(UR5))]
-    full = r"plant\.level: expected one of ideal, friction for a serial arm, got 'full' \(the five-bar's"
+    full = r"plant\.level: expected one of ideal, friction for the geared drive, got 'full' \(the full level"
     with pytest.raises(ConfigError, match=full):
         PlantNode(context=probe.context, parameter_overrides=[*given, Parameter("plant.level", value="full")])
     with pytest.raises(ConfigError, match=r"learn: a learned correction is the five-bar's"):

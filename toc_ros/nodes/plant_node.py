@@ -6,9 +6,10 @@ scores: true state, torque, driver limits and the command applied, `record_batch
 message) and, in lock-step, /clock. The arm starts at rest at the start of the path.
 
 A serial arm's config (`config_file` with `arm.urdf`, e.g. config/ur5.yaml) runs its
-`core.plant.serial_plant.SerialPlant` (geared servos in torque mode) at `plant.level` ideal or
-friction, built from the config as the offline loop builds it (`SerialPlant.from_model`); its
-messages carry the URDF's n joint names. It starts at rest at its path's start.
+`core.plant.serial_plant.SerialPlant` (geared servos or direct drives, `plant.drive`, in torque
+mode) at `plant.level` (geared: ideal or friction; direct: also full), built from the config as
+the offline loop builds it (`SerialPlant.from_model`); its messages carry the URDF's n joint
+names. It starts at rest at its path's start.
 
 Repetitions: each planned_trajectory that starts at the path's start is a motion; from the
 second one on, the plant takes the next trial's friction drift before its next step

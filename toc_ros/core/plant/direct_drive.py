@@ -109,16 +109,18 @@ class DirectDrives:
         return position, self.driver.estimate[:, 1].copy()
 
     def period(self, command, theta, theta_dot, acceleration):
-        """The joints' torques (rows (m, n), N m: the drive's steps over the period), the joints a
-        driver or bus limit acted on and the joints whose current limiter clipped, for the torque
-        command (n,) N m held over the period from the state θ, θ̇ and the last acceleration."""
-        saturated, clipped = np.zeros(self.n, np.bool_), np.zeros(self.n, np.bool_)
+        """For the torque command (n,) N m held over the period from the state θ, θ̇ and the last
+        acceleration: the torques of the rigid body's internal steps ((steps, n) N m, each the mean
+        of the drive's steps inside it), their mean over the period (n,), the joints a driver or bus
+        limit acted on, and the joints whose current limiter clipped (fresh arrays)."""
+        steps, mean = np.empty((self.steps, self.n)), np.empty(self.n)
+        saturated, clipped = np.empty(self.n, np.bool_), np.empty(self.n, np.bool_)
         e_in, cu = drive_period(command, self.driver.params, self.driver.estimate, self.full, self.params,
                                 self.state, theta, theta_dot, acceleration, self.t_pwm, self.n_pwm,
-                                self.motor_steps, self.rows, saturated, clipped)
+                                self.motor_steps, self.rows, steps, mean, saturated, clipped)
         self.energy_in += e_in
         self.copper += cu
-        return self.rows, saturated, clipped
+        return steps, mean, saturated, clipped
 
     def read(self, theta):
         """The host's encoder positions (n,) rad and the driver's velocity estimates (n,) rad/s at
@@ -132,14 +134,16 @@ class DirectDrives:
 
 
 @njit(cache=True)
-def drive_period(command, drv, est, full, dp, ds, theta, theta_dot, acc, t_pwm, n_pwm, k, rows, saturated,
-                 clipped):
+def drive_period(command, drv, est, full, dp, ds, theta, theta_dot, acc, t_pwm, n_pwm, k, rows, steps, mean,
+                 saturated, clipped):
     """One control period of each joint's driver in torque mode (`current_command` from the driver
     row drv[j] and its velocity estimate est[j]) and, at the full level, of its current drive and
     motor (`averaged_period` with the drive row dp[j] and state ds[j], along θ + θ̇ t + acc t²/2);
-    else the torque K_t i. The steps' torques go to rows[:, j], the flags to saturated[j] and
-    clipped[j]; returns the electrical energy in and the copper loss over the period (J)."""
+    else the torque K_t i. The drive's steps' torques go to rows[:, j], their means over each of
+    the rigid body's steps to steps[:, j] and over the period to mean[j], the flags to
+    saturated[j] and clipped[j]; returns the electrical energy in and the copper loss (J)."""
     e_in = cu = 0.0
+    per_step = rows.shape[0] // steps.shape[0]
     for j in range(command.size):
         i, sat = current_command(drv[j], False, command[j], est[j, 1])
         clip = False
@@ -153,6 +157,9 @@ def drive_period(command, drv, est, full, dp, ds, theta, theta_dot, acc, t_pwm, 
             rows[:, j] = drv[j, KT] * i
         saturated[j] = sat
         clipped[j] = clip
+        for s in range(steps.shape[0]):
+            steps[s, j] = rows[s * per_step:(s + 1) * per_step, j].mean()
+        mean[j] = rows[:, j].mean()
     return e_in, cu
 
 

@@ -1,4 +1,4 @@
-"""The simulated plant of a serial arm: the rigid body from Pinocchio and one geared servo per joint.
+"""The simulated plant of a serial arm: the rigid body (Pinocchio) and a geared or direct drive per joint.
 
 Each joint's drive is a geared servo commanded in torque: the drive delivers the commanded joint
 torque, clipped at its `torque_limit`, held over the control period. Its motor turns N times as
@@ -35,6 +35,14 @@ a command has come, `step(None)` holds the last one (the brakes stay open).
 
 Levels: ``ideal`` (no friction) and ``friction`` (the friction above). Both share the drive's
 torque limit, the reflected rotor inertia and the encoders.
+
+A direct drive instead (`plant.drive: direct`, `direct_drive.DirectDrives`): on each joint the
+five-bar's driver, current drive, motor and encoder, gear ratio 1 (the rotor's inertia at the
+joint). The driver limits the torque command and turns it into the motor's torque (K_t i at the
+``ideal`` and ``friction`` levels; at ``full`` through the current loop, the PWM inverter and the
+motor's electrics, in steps of the PWM period, each RK4 step holding the mean of those inside
+it); the friction above acts at ``friction`` and ``full``; the encoders are the five-bar's (the
+host's divided counts, the driver's velocity estimate from the native counts).
 
 `SerialPlant` offers what the offline loop (`sim.runner.run_closed_loop`) and the plant node use
 of the five-bar's `Plant`: `period`, `level`, `mode`, `reset(theta) -> Measurement`,
@@ -203,13 +211,10 @@ class SerialPlant:
             self.motor_work += self._integrate(tau)
             self.limited_periods = limited
         else:
-            rows, self.saturated, clipped = self.drives.period(self.command, self.q, self.v, self.acc)
-            # each internal step's torque: the mean of the drive's steps inside it
-            torques = rows.reshape(self.substeps, -1, self.n).mean(axis=1)
+            torques, tau, self.saturated, clipped = self.drives.period(self.command, self.q, self.v, self.acc)
             start = self.v
             self.motor_work += self._integrate(torques)
             self.acc = (self.v - start) / self.period  # the next period's prediction of the rotors' path
-            tau = torques.mean(axis=0)
             self.limited_periods = self.limited_periods + clipped
         self.torque = tau
         self._count_period()
