@@ -124,6 +124,20 @@ def test_the_ur5_motion_time_at_1000_intervals_is_within_1e4_of_20000(ur5):
     assert abs(coarse / fine - 1.0) <= 1e-4
 
 
+def test_a_plan_does_not_depend_on_what_the_grid_cache_holds(ur5):
+    """The same path planned on a new grid, again on the cached one, and with other limits in
+    between: the trajectories are equal to the last bit (a node and the offline tools must agree)."""
+    limits = _limits(ur5.arm)
+    arm = ur5.arm
+    new = SimpleNamespace(arm=arm, path=JointPath(UR5_PATH, arm.position_lower, arm.position_upper,
+                                                  arm.joint_names))
+    first = plan(new, limits, grid_points=600).trajectory
+    plan(new, _limits(ur5.arm, scale=0.7), grid_points=600)
+    again = plan(new, limits, grid_points=600).trajectory
+    for key in ("t", "theta", "theta_dot", "theta_ddot", "torque"):
+        np.testing.assert_array_equal(getattr(first, key), getattr(again, key), err_msg=key)
+
+
 def test_the_panda_keeps_torque_and_speed_limits(panda):
     limits = _limits(panda.arm)
     res = plan(panda, limits, grid_points=1000)
