@@ -69,6 +69,18 @@ plant:
     dead_time: 2.0e-6            # s [ours]
     counts_per_rev: 655360       # [ours] as the five-bar's encoders
     divider: 10                  # [ours] the host reads 65,536 counts/rev
+  as_built:
+    # [ours] the arm and drives as built at the full level, of the sizes the five-bar's have
+    # (config/dda.yaml plant.model_error, drive_dynamics, friction_structure): the planner and the
+    # preshaper use the URDF and the nominal drives
+    enabled: true
+    link_mass: [0.03, -0.02, 0.04, -0.03, 0.02, -0.02]       # relative, the body each joint moves
+    link_com: [0.02, -0.03, 0.03, 0.02, -0.02, 0.03]         # relative, its lever from the joint
+    link_inertia: [0.05, -0.04, 0.06, -0.05, 0.04, -0.06]    # relative, about its centre of mass
+    torque_constant: [0.01, -0.01, 0.01, -0.01, 0.01, -0.01]  # relative, the motors' true K_t
+    computation_delay: 1         # driver loop periods from the encoder sample to the current
+    ripple: [1.0, 1.0, 1.0, 0.2, 0.2, 0.2]   # N m: 0.5 % of the peak torque, as the five-bar's
+    ripple_cycles: [8, 11, 9, 12, 10, 13]    # periods per revolution
 
 controller:
   # [ours] per joint K_p = J w^2 and K_v = 2 J w at w = 30 rad/s, critically damped, with J the

@@ -71,8 +71,9 @@ def test_full_level_energy_balance(arm):
 
 def test_full_level_torque_follows_the_command_at_rest(arm):
     """Locked at rest, after the current loop has settled (20 ms, five winding time constants),
-    each period's mean torque is the command within the amplifier's asymmetry and the flux
-    harmonic's share (config: |a| <= 0.02, k5 <= 0.04)."""
+    each period's mean torque is the command within the amplifier's asymmetry, the flux
+    harmonic's share and the motor's torque-constant error as built (config: |a| <= 0.02,
+    k5 <= 0.04, 1 %)."""
     p = SerialPlant.from_model(arm, "full")
     d = p.drives
     dd = arm.config.plant.direct_drive
@@ -81,9 +82,43 @@ def test_full_level_torque_follows_the_command_at_rest(arm):
     cmd = np.array([120.0, -100.0, 60.0, 25.0, -20.0, 10.0])
     for _ in range(20):
         _, mean, saturated, clipped = d.period(cmd, q, np.zeros(6), np.zeros(6))
-    share = np.abs(dd.current_gain_asymmetry) + np.array(dd.flux_harmonic)
+    share = np.abs(dd.current_gain_asymmetry) + np.array(dd.flux_harmonic) + \
+        np.abs(arm.config.plant.as_built.torque_constant)
     assert np.all(np.abs(mean / cmd - 1.0) <= share)
     assert not saturated.any() and not clipped.any()
+
+
+def test_the_computation_delay_holds_the_first_command_back_one_period(arm):
+    """With computation_delay 1 the driver's current command of period k acts in period k + 1: from
+    rest the first period's torque is zero (the delay's ring starts empty), and the torques that
+    follow are those of the run without the delay one period later, within 1 % (the arm moves a
+    little during the delayed run's first period)."""
+    cmd = np.array([100.0, -80.0, 40.0, 10.0, -8.0, 5.0])
+    built = arm.config.plant.as_built
+    out = {}
+    for delay in (1, 0):
+        cfg = replace(arm.config.plant, as_built=replace(built, computation_delay=delay))
+        p = SerialPlant.from_model(arm, "full", config=cfg)
+        p.reset(start(arm))
+        out[delay] = [p.step(cmd).torque for _ in range(4)]
+    np.testing.assert_array_equal(out[1][0], 0.0)
+    np.testing.assert_allclose(out[1][1:], out[0][:3], rtol=1e-2)
+    assert np.all(np.abs(out[0][0]) > 0.5 * np.abs(cmd))  # the current loop's rise in the first period
+
+
+def test_the_arm_as_built_has_the_configured_body_errors(arm):
+    """The full level integrates the URDF's bodies times (1 + error) (mass, lever, rotational
+    inertia), the nominal model stays as it is; below full the plant is nominal."""
+    built = arm.config.plant.as_built
+    nominal, plant = arm.arm.model, SerialPlant.from_model(arm, "full").model
+    for j in range(1, 7):
+        a, b = nominal.inertias[j], plant.inertias[j]
+        assert b.mass == pytest.approx(a.mass * (1 + built.link_mass[j - 1]), rel=1e-15)
+        np.testing.assert_allclose(b.lever, a.lever * (1 + built.link_com[j - 1]), rtol=1e-15, atol=0)
+        np.testing.assert_allclose(b.inertia, a.inertia * (1 + built.link_inertia[j - 1]), rtol=1e-15,
+                                   atol=1e-18)
+    friction = SerialPlant.from_model(arm, "friction").model
+    assert all(friction.inertias[j].mass == nominal.inertias[j].mass for j in range(1, 7))
 
 
 def test_driver_limits_the_torque_command_at_the_peak(arm):
@@ -113,19 +148,21 @@ def test_encoders_read_the_host_counts_and_the_native_velocity(arm):
 
 def test_drive_kernels_compiled_equal_their_python_form(arm):
     """The period's kernels (numba) and the same source run by Python, on the full level's state
-    after some periods: equal to the last bit."""
+    after some periods: equal within 1e-12 relative (numba's mean sums in order, numpy's
+    pairwise: the last bit may differ)."""
     p = SerialPlant.from_model(arm, "full")
     p.reset(start(arm))
     for c in commands(arm, 30):
         p.step(c)
     d = p.drives
     cmd = np.array([150.0, -90.0, 30.0, 12.0, -8.0, 4.0])
-    a, b = ((cmd, d.driver.params, d.driver.estimate.copy(), True, d.params, d.state.copy(), p.q, p.v,
-             p.acc, d.t_pwm, d.n_pwm, d.motor_steps, np.zeros_like(d.rows), np.zeros((2, 6)), np.zeros(6),
-             np.zeros(6, bool), np.zeros(6, bool)) for _ in range(2))
-    assert drive_period(*a) == drive_period.py_func(*b)
+    assert d.queue.shape == (1, 6)  # the config's computation delay
+    a, b = ((cmd, d.driver.params, d.driver.estimate.copy(), True, d.params, d.state.copy(), d.queue.copy(),
+             d.head.copy(), p.q, p.v, p.acc, d.t_pwm, d.n_pwm, d.motor_steps, np.zeros_like(d.rows),
+             np.zeros((2, 6)), np.zeros(6), np.zeros(6, bool), np.zeros(6, bool)) for _ in range(2))
+    np.testing.assert_allclose(drive_period(*a), drive_period.py_func(*b), rtol=1e-12)
     for x, y in zip(a, b):
-        np.testing.assert_array_equal(x, y)
+        np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
     est_a, est_b = d.driver.estimate.copy(), d.driver.estimate.copy()
     q = p.q + 1e-3
     compiled = encoder_period(q, est_a, 1e-5, 1e-4, T, 1.0)

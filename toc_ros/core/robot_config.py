@@ -156,6 +156,33 @@ class SerialDirectDriveConfig:
 
 
 @dataclass(frozen=True)
+class SerialAsBuiltConfig:
+    """What a serial arm on direct drives has at the `full` level that the nominal model lacks
+    (`plant.as_built`; the five-bar's `model_error`, `drive_dynamics` and `friction_structure`
+    for n joints, one value per joint where a list): the planner and the preshaper use the URDF
+    and the nominal drives."""
+
+    enabled: bool = spec(True, doc="the arm and its drives as built differ from the nominal")
+    link_mass: tuple[float, ...] | None = spec(None, doc="relative error of the mass of the body each "
+                                               "joint moves (default: none)", unit="-", lo=-0.5, hi=0.5)
+    link_com: tuple[float, ...] | None = spec(None, doc="relative error of that body's centre of mass "
+                                              "(its lever from the joint)", unit="-", lo=-0.5, hi=0.5)
+    link_inertia: tuple[float, ...] | None = spec(None, doc="relative error of that body's rotational "
+                                                  "inertia about its centre of mass", unit="-", lo=-0.5,
+                                                  hi=0.5)
+    torque_constant: tuple[float, ...] | None = spec(None, doc="relative error of each motor's torque "
+                                                     "constant (the driver commands with the nominal)",
+                                                     unit="-", lo=-0.5, hi=0.5)
+    computation_delay: int = spec(1, doc="driver loop periods from the encoder sample to the current "
+                                  "command taking effect", lo=0, hi=100)
+    ripple: tuple[float, ...] | None = spec(None, doc="amplitude of each joint's position-dependent "
+                                            "friction a sin(n theta) against the motion", unit="N m",
+                                            lo=0.0)
+    ripple_cycles: tuple[int, ...] | None = spec(None, doc="ripple periods n per revolution of each "
+                                                 "joint", lo=0, hi=10000)
+
+
+@dataclass(frozen=True)
 class SerialPlantConfig:
     """The simulated plant of a serial arm (`plant.serial_plant`): the rigid body (Pinocchio) and
     a drive per joint, commanded in torque: a geared servo, or a direct-drive motor with its driver
@@ -187,6 +214,8 @@ class SerialPlantConfig:
                       "direct (a direct-drive motor and its driver, direct_drive)", choices=SERIAL_DRIVES)
     direct_drive: SerialDirectDriveConfig | None = spec(None, doc="the direct-drive motors and drivers "
                                                         "(drive: direct)")
+    as_built: SerialAsBuiltConfig | None = spec(None, doc="the arm and drives as built, at the full "
+                                                "level of direct drives (default: as nominal)")
 
     def validate(self, where):
         levels = DRIVE_LEVELS.get(self.drive, SERIAL_PLANT_LEVELS)
@@ -205,6 +234,13 @@ class SerialPlantConfig:
             if self.torque_limit is not None:
                 raise ConfigError(f"{_field(where, 'torque_limit')}: a direct drive's limit is its motor's "
                                   "(direct_drive.peak_torque and current_limit): leave this out")
+        elif self.as_built is not None:
+            raise ConfigError(f"{_field(where, 'as_built')}: the arm as built is a direct drive's full "
+                              "level (drive: direct)")
+        built = self.as_built
+        if built is not None and (built.ripple is None) != (built.ripple_cycles is None):
+            raise ConfigError(f"{_field(where, 'as_built.ripple_cycles')}: give ripple and ripple_cycles "
+                              "together")
 
 
 @dataclass(frozen=True)

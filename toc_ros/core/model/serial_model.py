@@ -98,10 +98,12 @@ def resolve_sim_sections(config: RobotConfig, arm: SerialArm) -> RobotConfig:
         for key in ("gear_ratio", "rotor_inertia", "viscous", "coulomb", "torque_limit"):
             _check_joints(f"plant.{key}", getattr(plant, key), arm)
         if plant.drive == "direct":
+            for key in ("direct_drive", "as_built"):
+                section = getattr(plant, key)
+                for f in fields(section) if section is not None else ():
+                    if isinstance(getattr(section, f.name), tuple):
+                        _check_joints(f"plant.{key}.{f.name}", getattr(section, f.name), arm)
             dd = plant.direct_drive
-            for f in fields(dd):
-                if isinstance(getattr(dd, f.name), tuple):
-                    _check_joints(f"plant.direct_drive.{f.name}", getattr(dd, f.name), arm)
             # the driver's torque: the rated peak, or less where the current limit is lower
             plant = replace(plant, torque_limit=tuple(min(t, k * i) for t, k, i in zip(
                 dd.peak_torque, dd.torque_constant, dd.current_limit)))

@@ -58,9 +58,12 @@ class DirectDrives:
     steps : int
         The rigid body's internal steps per period: the drive's torques come as one row per step.
     level : "ideal", "friction" or "full"
+    as_built : SerialAsBuiltConfig or None
+        At the full level, if enabled: the motors' true torque constants, the driver's
+        computation delay and the friction ripple (`as_built`, None otherwise).
     """
 
-    def __init__(self, config, period: float, steps: int, level: str):
+    def __init__(self, config, period: float, steps: int, level: str, as_built=None):
         c = config
         n = len(c.torque_constant)
         motor = MotorConfig(torque_constant=c.torque_constant, resistance=c.resistance,
@@ -74,6 +77,16 @@ class DirectDrives:
                               dead_time=c.dead_time, current_gain_asymmetry=c.current_gain_asymmetry)
         self.n, self.steps, self.level = n, steps, level
         self.full = level == "full"
+        self.as_built = as_built if self.full and as_built is not None and as_built.enabled else None
+        built = self.as_built
+        zero = (0.0,) * n
+        # the driver commands with the nominal K_t, the motors have the true one
+        kt_error = (built.torque_constant if built else None) or zero
+        true_kt = [k * (1.0 + e) for k, e in zip(c.torque_constant, kt_error)]
+        self.queue = np.zeros((built.computation_delay if built else 0, n))  # the delayed commands' ring
+        self.head = np.zeros(1, np.int64)
+        self.ripple = np.array([(built.ripple or zero) if built else zero,
+                                (built.ripple_cycles or zero) if built else zero], float).T  # (n, 2)
         self.encoder = Encoder(EncoderConfig(counts_per_rev=c.counts_per_rev, divider=c.divider))
         self.driver = Driver(driver, motor, self.encoder, "torque")
         # the limiter's torque: the rated peak, or less where the current limit is lower
@@ -84,7 +97,7 @@ class DirectDrives:
         self.motors = []
         if self.full:
             self.n_pwm, self.motor_steps = check_timing(driver, period), c.motor_steps
-            self.motors = [Motor(c.torque_constant[j], c.resistance[j], c.inductance[j], c.rotor_teeth[j],
+            self.motors = [Motor(true_kt[j], c.resistance[j], c.inductance[j], c.rotor_teeth[j],
                                  c.flux_harmonic[j]) for j in range(n)]
             for j, m in enumerate(self.motors):
                 self.params[j] = CurrentDrive(driver, m, c.current_gain_asymmetry[j], self.encoder,
@@ -104,6 +117,8 @@ class DirectDrives:
         the host's encoder positions (n,) rad and the velocity estimates (n,) rad/s."""
         self.driver.reset(theta, theta_dot)
         self.state[:] = 0.0
+        self.queue[:] = 0.0  # before the first command the delay holds zero current
+        self.head[0] = 0
         self.energy_in = self.copper = 0.0
         position = np.array([quantise(float(t), self.encoder.host_step) for t in theta])
         return position, self.driver.estimate[:, 1].copy()
@@ -116,8 +131,8 @@ class DirectDrives:
         steps, mean = np.empty((self.steps, self.n)), np.empty(self.n)
         saturated, clipped = np.empty(self.n, np.bool_), np.empty(self.n, np.bool_)
         e_in, cu = drive_period(command, self.driver.params, self.driver.estimate, self.full, self.params,
-                                self.state, theta, theta_dot, acceleration, self.t_pwm, self.n_pwm,
-                                self.motor_steps, self.rows, steps, mean, saturated, clipped)
+                                self.state, self.queue, self.head, theta, theta_dot, acceleration, self.t_pwm,
+                                self.n_pwm, self.motor_steps, self.rows, steps, mean, saturated, clipped)
         self.energy_in += e_in
         self.copper += cu
         return steps, mean, saturated, clipped
@@ -128,24 +143,35 @@ class DirectDrives:
         return encoder_period(theta, self.driver.estimate, self.encoder.native_step, self.encoder.host_step,
                               self.driver.period, self.alpha)
 
+    def ripple_torque(self, theta, theta_dot) -> np.ndarray:
+        """The friction ripple (n,) N m on each joint at θ moving at θ̇: sign(θ̇) a sin(n θ) (zero
+        without `as_built.ripple`)."""
+        a, cycles = self.ripple[:, 0], self.ripple[:, 1]
+        return np.sign(theta_dot) * a * np.sin(cycles * theta)
+
     def magnetic_energy(self) -> float:
         """Energy in the windings now (J), full level (0 otherwise)."""
         return sum(m.magnetic_energy(self.state[j, IA], self.state[j, IB]) for j, m in enumerate(self.motors))
 
 
 @njit(cache=True)
-def drive_period(command, drv, est, full, dp, ds, theta, theta_dot, acc, t_pwm, n_pwm, k, rows, steps, mean,
-                 saturated, clipped):
+def drive_period(command, drv, est, full, dp, ds, queue, head, theta, theta_dot, acc, t_pwm, n_pwm, k, rows,
+                 steps, mean, saturated, clipped):
     """One control period of each joint's driver in torque mode (`current_command` from the driver
-    row drv[j] and its velocity estimate est[j]) and, at the full level, of its current drive and
-    motor (`averaged_period` with the drive row dp[j] and state ds[j], along θ + θ̇ t + acc t²/2);
-    else the torque K_t i. The drive's steps' torques go to rows[:, j], their means over each of
-    the rigid body's steps to steps[:, j] and over the period to mean[j], the flags to
-    saturated[j] and clipped[j]; returns the electrical energy in and the copper loss (J)."""
+    row drv[j] and its velocity estimate est[j]; the computation delay's ring `queue` (d, n), its
+    oldest row at head[0], holds the current commands back d periods) and, at the full level, of
+    its current drive and motor (`averaged_period` with the drive row dp[j] and state ds[j], along
+    θ + θ̇ t + acc t²/2); else the torque K_t i. The drive's steps' torques go to rows[:, j], their
+    means over each of the rigid body's steps to steps[:, j] and over the period to mean[j], the
+    flags to saturated[j] and clipped[j]; returns the electrical energy in and the copper loss (J).
+    """
     e_in = cu = 0.0
     per_step = rows.shape[0] // steps.shape[0]
+    delayed = queue.shape[0] > 0
     for j in range(command.size):
         i, sat = current_command(drv[j], False, command[j], est[j, 1])
+        if delayed:
+            i, queue[head[0], j] = queue[head[0], j], i
         clip = False
         if full:
             _, de, dcu, bus, clip = averaged_period(dp[j], ds[j], i, theta[j], theta_dot[j], acc[j], t_pwm,
@@ -160,6 +186,8 @@ def drive_period(command, drv, est, full, dp, ds, theta, theta_dot, acc, t_pwm, 
         for s in range(steps.shape[0]):
             steps[s, j] = rows[s * per_step:(s + 1) * per_step, j].mean()
         mean[j] = rows[:, j].mean()
+    if delayed:
+        head[0] = (head[0] + 1) % queue.shape[0]
     return e_in, cu
 
 

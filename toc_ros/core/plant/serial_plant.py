@@ -124,11 +124,13 @@ class SerialPlant:
         self.friction = level != "ideal"
         self.encoder_step = 2.0 * math.pi / (config.encoder_counts * self.gear_ratio)  # rad at the joint
         self.drives = None if config.drive == "geared" else \
-            DirectDrives(config.direct_drive, self.period, self.substeps, level)
+            DirectDrives(config.direct_drive, self.period, self.substeps, level, config.as_built)
         # the command's clip: the geared servo's limit; a direct drive's driver limits it itself
         self.hold_limit = self.torque_limit if self.drives is None else np.full(n, np.inf)
         self.model = arm.model.copy()
         self.model.armature = self.reflected_inertia.copy()
+        if self.drives is not None and self.drives.as_built is not None:
+            built_links(self.model, self.drives.as_built)
         self.data = self.model.createData()
         self._work = np.zeros((13, n))  # `rk4_stage`'s rows; the stage's point and torque as views
         if self.friction:
@@ -212,9 +214,12 @@ class SerialPlant:
             self.limited_periods = limited
         else:
             torques, tau, self.saturated, clipped = self.drives.period(self.command, self.q, self.v, self.acc)
-            start = self.v
-            self.motor_work += self._integrate(torques)
-            self.acc = (self.v - start) / self.period  # the next period's prediction of the rotors' path
+            # the ripple acts against the motion, held over the period from its start (friction:
+            # its work r Δq is not the motors')
+            ripple = self.drives.ripple_torque(self.q, self.v)
+            start, start_v = self.q, self.v
+            self.motor_work += self._integrate(torques - ripple) + float(ripple @ (self.q - start))
+            self.acc = (self.v - start_v) / self.period  # the next period's prediction of the rotors' path
             self.limited_periods = self.limited_periods + clipped
         self.torque = tau
         self._count_period()
@@ -352,6 +357,20 @@ def rk4_stage(stage, h, w, a):
         if w[VC, j] > 0.0:
             f = w[VISCOUS, j] * w[VS, j] + w[COULOMB, j] * math.tanh(w[VS, j] / w[VC, j])
         w[TAU_S, j] = w[TAU, j] - f
+
+
+def built_links(model, as_built) -> None:
+    """The bodies of a Pinocchio `model` as built, in place: each moving joint's body's mass, centre
+    of mass (its lever from the joint) and rotational inertia about it times (1 + the error)."""
+    import pinocchio as pin
+
+    n = model.njoints - 1
+    zero = (0.0,) * n
+    for j, em, ec, ei in zip(range(1, n + 1), as_built.link_mass or zero, as_built.link_com or zero,
+                             as_built.link_inertia or zero):
+        body = model.inertias[j]
+        model.inertias[j] = pin.Inertia(body.mass * (1.0 + em), body.lever * (1.0 + ec),
+                                        body.inertia * (1.0 + ei))
 
 
 @njit(cache=True)
