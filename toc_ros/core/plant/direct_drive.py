@@ -19,8 +19,11 @@ the drive's steps inside it. The encoder on each joint (a direct drive has no ge
 difference over the period), and the host reads the position divided by `divider`.
 
 The joint friction (viscous and Coulomb at the joint, `SerialPlant`'s smooth model) acts at the
-``friction`` and ``full`` levels. The five-bar's as-built effects (model error, computation delay,
-base mode, friction structure and drift) are not part of this drive.
+``friction`` and ``full`` levels. At ``full`` the drives as built (`as_built`): the motors' true
+torque constants (the driver commands with the nominal), the driver's computation delay (the
+current command acts `computation_delay` periods after its encoder sample) and the friction
+ripple a sin(n θ) against the motion (`ripple_torque`, applied by the plant). The five-bar's
+base mode, stiction and trial drift are not part of it.
 """
 
 from __future__ import annotations
@@ -71,22 +74,22 @@ class DirectDrives:
                             peak_torque=c.peak_torque, peak_speed=c.peak_speed)
         # torque mode: the velocity loop's gains are not used
         driver = DriverConfig(velocity_loop_gain=(1.0,) * n, velocity_feedback_gain=(0.0,) * n,
-                              loop_period=period,
-                              current_limit=c.current_limit, bus_voltage=c.bus_voltage,
+                              loop_period=period, current_limit=c.current_limit, bus_voltage=c.bus_voltage,
                               pwm_frequency=c.pwm_frequency, current_loop_bandwidth=c.current_loop_bandwidth,
                               dead_time=c.dead_time, current_gain_asymmetry=c.current_gain_asymmetry)
         self.n, self.steps, self.level = n, steps, level
         self.full = level == "full"
-        self.as_built = as_built if self.full and as_built is not None and as_built.enabled else None
-        built = self.as_built
-        zero = (0.0,) * n
+        self.as_built = built = as_built if self.full and as_built is not None and as_built.enabled else None
+
+        def as_built_list(key):  # one value per joint, zeros where the arm is as nominal
+            values = getattr(built, key) if built is not None else None
+            return np.zeros(n) if values is None else np.array(values, float)
+
         # the driver commands with the nominal K_t, the motors have the true one
-        kt_error = (built.torque_constant if built else None) or zero
-        true_kt = [k * (1.0 + e) for k, e in zip(c.torque_constant, kt_error)]
+        true_kt = np.array(c.torque_constant) * (1.0 + as_built_list("torque_constant"))
         self.queue = np.zeros((built.computation_delay if built else 0, n))  # the delayed commands' ring
         self.head = np.zeros(1, np.int64)
-        self.ripple = np.array([(built.ripple or zero) if built else zero,
-                                (built.ripple_cycles or zero) if built else zero], float).T  # (n, 2)
+        self.ripple = np.stack([as_built_list("ripple"), as_built_list("ripple_cycles")], axis=1)  # (n, 2)
         self.encoder = Encoder(EncoderConfig(counts_per_rev=c.counts_per_rev, divider=c.divider))
         self.driver = Driver(driver, motor, self.encoder, "torque")
         # the limiter's torque: the rated peak, or less where the current limit is lower

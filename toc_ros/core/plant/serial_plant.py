@@ -42,7 +42,10 @@ joint). The driver limits the torque command and turns it into the motor's torqu
 ``ideal`` and ``friction`` levels; at ``full`` through the current loop, the PWM inverter and the
 motor's electrics, in steps of the PWM period, each RK4 step holding the mean of those inside
 it); the friction above acts at ``friction`` and ``full``; the encoders are the five-bar's (the
-host's divided counts, the driver's velocity estimate from the native counts).
+host's divided counts, the driver's velocity estimate from the native counts). At ``full`` the
+arm and drives as built (`plant.as_built`): the bodies' masses, centres of mass and inertias off
+by their errors (`built_links`), the motors' true torque constants, the driver's computation
+delay and a friction ripple against the motion (its work counted as friction, not the motors').
 
 `SerialPlant` offers what the offline loop (`sim.runner.run_closed_loop`) and the plant node use
 of the five-bar's `Plant`: `period`, `level`, `mode`, `reset(theta) -> Measurement`,
@@ -197,15 +200,13 @@ class SerialPlant:
                 return self._braked_step()
             command = self.command
         self.braked = False
-        c = np.asarray(command, float) if not isinstance(command, np.ndarray) else command
-        if c.shape != (self.n,) or c.dtype != np.float64:
-            try:
-                c = np.array(command, float)
-            except (TypeError, ValueError):
-                raise InputError(f"plant.step: command: expected {self.n} numbers, got {command!r}") from None
-            if c.shape != (self.n,):
-                raise InputError(f"plant.step: command: expected {self.n} numbers (one per joint), got "
-                                 f"{command!r}")
+        try:
+            c = np.asarray(command, float)  # (held by copying it: `hold_command`)
+        except (TypeError, ValueError):
+            raise InputError(f"plant.step: command: expected {self.n} numbers, got {command!r}") from None
+        if c.shape != (self.n,):
+            raise InputError(f"plant.step: command: expected {self.n} numbers (one per joint), got "
+                             f"{command!r}")
         tau, self.saturated, limited, accepted = hold_command(c, self.command, self.hold_limit,
                                                               self.limited_periods)
         self.refused_commands += not accepted
