@@ -19,8 +19,9 @@ Prints a table, or one JSON object with --json. Also `toc-ros bench ros`.
 
 `robot_runs` (`--robot NAME [--repeats N]`): the lock-step graph of a serial arm's packaged config
 (`scripts/launch.sh --robot NAME`, preshape-friction, friction plant) beside the five-bar's
-(friction plant) and the bare round trip (the default reader, 2-joint messages), taking turns N
-times; the medians of steps per second and of their ratio to the round trip.
+(friction plant), each with the bare round trip of its own messages (the default reader,
+JointStates of its n joints), taking turns N times; the medians of steps per second and of
+their ratio to the round trip.
 
 `realtime_runs` (`toc-ros bench realtime [--runs N] [--background]`): N consecutive default
 real-time runs (full plant, preshape-friction, as `scripts/launch.sh --real-time`), each a fresh
@@ -46,10 +47,10 @@ from .graph import RUN_ENV, DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
 
 
-def _endpoint(name: str, listen: str, speak: str, as_bytes: bool):
+def _endpoint(name: str, listen: str, speak: str, as_bytes: bool, joints: int = 2):
     """A node with one JointState subscription read directly and one publisher, and a
-    function (stamp ns) -> the JointState to send: serialized by `wire` (what the looping
-    nodes do) or a message object that rclpy converts."""
+    function (stamp ns) -> the JointState of `joints` joints to send: serialized by `wire`
+    (what the looping nodes do) or a message object that rclpy converts."""
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
@@ -61,7 +62,7 @@ def _endpoint(name: str, listen: str, speak: str, as_bytes: bool):
     sub = node.create_subscription(JointState, listen, lambda m: None, topics.LOOP,
                                    callback_group=runtime.Bypass(), raw=as_bytes)
     pub = node.create_publisher(JointState, speak, topics.LOOP)
-    names, zero = ["joint1", "joint2"], [0.0, 0.0]
+    names, zero = [f"joint{j + 1}" for j in range(joints)], [0.0] * joints
     encode = JointStateEncoder(names)
     if as_bytes:
         def make(ns):
@@ -79,16 +80,16 @@ def _stamp(msg, as_bytes: bool) -> int:
     return decode_joint_state(msg).ns if as_bytes else to_ns(msg.header.stamp)
 
 
-def _pong(as_bytes: bool) -> int:
-    """Answer every joint_states message with a joint_commands message (bench helper process,
-    reading with the reader TOC_ROS_READER names)."""
+def _pong(as_bytes: bool, joints: int = 2) -> int:
+    """Answer every joint_states message with a joint_commands message of `joints` joints (bench
+    helper process, reading with the reader TOC_ROS_READER names)."""
     import rclpy
 
     from . import runtime, topics
 
     rclpy.init()
     node, sub, pub, reader, make = _endpoint("bench_pong", topics.JOINT_STATES, topics.JOINT_COMMANDS,
-                                             as_bytes)
+                                             as_bytes, joints)
     try:
         while rclpy.ok():
             if reader.wait(0.1)[0]:
@@ -102,10 +103,11 @@ def _pong(as_bytes: bool) -> int:
     return 0
 
 
-def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000, reader: str | None = None) -> dict:
-    """Round trips per second between this process and a pong process; each side decodes the
-    stamp and builds its answer, as the plant and the controller do, and reads with `reader`
-    (a `runtime.READERS` name; None: the default)."""
+def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000, reader: str | None = None,
+              joints: int = 2) -> dict:
+    """Round trips per second between this process and a pong process of JointStates of `joints`
+    joints; each side decodes the stamp and builds its answer, as the plant and the controller
+    do, and reads with `reader` (a `runtime.READERS` name; None: the default)."""
     import rclpy
 
     from . import runtime, topics
@@ -114,12 +116,13 @@ def roundtrip(domain_id: int, as_bytes: bool = True, n: int = 3000, reader: str 
     runtime.use_reader(kind)
     env = isolated_env(domain_id, TOC_ROS_READER=kind)
     pong = subprocess.Popen([sys.executable, "-m", "toc_ros.nodes.bench", "--pong",
-                             "bytes" if as_bytes else "messages"], env=env, start_new_session=True)
+                             "bytes" if as_bytes else "messages", "--pong-joints", str(joints)], env=env,
+                            start_new_session=True)
     os.environ.update({k: env[k] for k in RUN_ENV})
     rclpy.init()
     try:
         node, sub, pub, reader, make = _endpoint("bench_ping", topics.JOINT_COMMANDS, topics.JOINT_STATES,
-                                                 as_bytes)
+                                                 as_bytes, joints)
         end = time.monotonic() + 30
         while (pub.get_subscription_count() == 0 or node.count_publishers(topics.JOINT_COMMANDS) == 0) \
                 and time.monotonic() < end:
@@ -182,25 +185,32 @@ def graph_run(domain_id: int, level: str, timing: str = "lockstep", mode: str = 
 
 def robot_runs(robot: str, repeats: int = 3, domain_id: int | None = None, progress=lambda m: None) -> dict:
     """Lock-step steps per second of `robot`'s graph and of the five-bar's (friction plant both),
-    and the bare round trips per second, taking turns `repeats` times (module docstring)."""
+    and the bare round trips per second of each one's messages (JointStates of its joints),
+    taking turns `repeats` times (module docstring)."""
     claim = DomainClaim() if domain_id is None else None
     domain = claim.id if claim is not None else domain_id
     out = {"robot": robot, "cpus": os.cpu_count(), "load_average_1min": round(os.getloadavg()[0], 2)}
-    runs = {"round_trip": [], robot: [], "five_bar": []}
+    runs = {robot: [], "five_bar": []}
+    trips = {robot: [], "five_bar": []}
     try:
         for i in range(repeats):
-            progress(f"round trip, {robot} and five-bar lock-step: round {i + 1} of {repeats}")
-            runs["round_trip"].append(roundtrip(domain)["round_trips_per_s"])
-            runs[robot].append(steps_per_s(graph_run(domain, "friction", robot=robot)))
+            progress(f"{robot} and five-bar lock-step, the round trips of their messages: round {i + 1} of "
+                     f"{repeats}")
+            summary = graph_run(domain, "friction", robot=robot)
+            runs[robot].append(steps_per_s(summary))
+            trips[robot].append(roundtrip(domain, joints=len(summary["joints"]))["round_trips_per_s"])
+            trips["five_bar"].append(roundtrip(domain)["round_trips_per_s"])
             runs["five_bar"].append(steps_per_s(graph_run(domain, "friction")))
     finally:
         if claim is not None:
             claim.release()
-    ratio = lambda k: [s / r for s, r in zip(runs[k], runs["round_trip"])]  # noqa: E731
-    out.update({"round_trips_per_s": round(statistics.median(runs["round_trip"])),
-                "steps_per_s": {k: round(statistics.median(runs[k])) for k in (robot, "five_bar")},
-                "loop_to_round_trip": {k: round(statistics.median(ratio(k)), 3) for k in (robot, "five_bar")},
-                "runs": {k: [round(v) for v in vs] for k, vs in runs.items()}})
+    ratio = lambda k: [s / r for s, r in zip(runs[k], trips[k])]  # noqa: E731
+    keys = (robot, "five_bar")
+    out.update({"round_trips_per_s": {k: round(statistics.median(trips[k])) for k in keys},
+                "steps_per_s": {k: round(statistics.median(runs[k])) for k in keys},
+                "loop_to_round_trip": {k: round(statistics.median(ratio(k)), 3) for k in keys},
+                "runs": {k: [round(v) for v in vs] for k, vs in runs.items()},
+                "round_trip_runs": {k: [round(v) for v in vs] for k, vs in trips.items()}})
     out["load_average_1min_after"] = round(os.getloadavg()[0], 2)
     return out
 
@@ -610,11 +620,11 @@ def bench_ros(args, progress) -> dict:
     if getattr(args, "robot", None):
         out = robot_runs(args.robot, repeats, progress=progress)
         ratio = out["loop_to_round_trip"]
-        rows = [{"case": f"lockstep-{k}", "steps_per_s": v, "loop_to_round_trip": ratio[k]}
-                for k, v in out["steps_per_s"].items()]
-        lines = [f"round trip {out['round_trips_per_s']:>8} per s"]
-        lines += [f"{r['case']:<20}{r['steps_per_s']:>8} steps/s, loop / round trip "
-                  f"{r['loop_to_round_trip']:.3f}" for r in rows]
+        rows = [{"case": f"lockstep-{k}", "steps_per_s": v, "round_trips_per_s": out["round_trips_per_s"][k],
+                 "loop_to_round_trip": ratio[k]} for k, v in out["steps_per_s"].items()]
+        lines = [f"{r['case']:<20}{r['steps_per_s']:>8} steps/s, its messages' round trip "
+                 f"{r['round_trips_per_s']:>6} per s, loop / round trip {r['loop_to_round_trip']:.3f}"
+                 for r in rows]
         return {"rows": rows, "table": lines, **out}
     out = measure(repeats=repeats, progress=progress)
     rows = [{"case": f"lockstep-{k}", "x_real_time": v["x_real_time"],
@@ -635,9 +645,10 @@ def main(argv=None) -> int:
                     help="only the lock-step graph of this packaged serial arm (e.g. ur5) beside the "
                     "five-bar's and the bare round trip")
     ap.add_argument("--pong", choices=["bytes", "messages"], help=argparse.SUPPRESS)
+    ap.add_argument("--pong-joints", type=int, default=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.pong:
-        return _pong(args.pong == "bytes")
+        return _pong(args.pong == "bytes", args.pong_joints)
     if args.robot:
         out = robot_runs(args.robot, args.repeats, args.domain,
                          lambda m: print(f"bench: {m}", file=sys.stderr, flush=True))
