@@ -67,8 +67,11 @@ plant:
     pwm_frequency: 10000.0       # Hz [ours] as the five-bar's driver
     current_loop_bandwidth: 1000.0  # Hz [ours]
     dead_time: 2.0e-6            # s [ours]
-    counts_per_rev: 655360       # [ours] as the five-bar's encoders
-    divider: 10                  # [ours] the host reads 65,536 counts/rev
+    # [ours] a 22-bit encoder, as direct-drive motors have now (the five-bar's had 655,360 native
+    # counts and its host read a tenth: 96 urad per count, which the UR5's PD gains of 3000 N m/rad
+    # would turn into a dither of several N m at rest); the host reads every count (1.5 urad)
+    counts_per_rev: 4194304
+    divider: 1
   as_built:
     # [ours] the arm and drives as built at the full level, of the sizes the five-bar's have
     # (config/dda.yaml plant.model_error, drive_dynamics, friction_structure): the planner and the

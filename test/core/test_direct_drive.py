@@ -197,6 +197,17 @@ def test_bad_plant_config_names_the_field(change, field):
         build(SerialPlantConfig, plant, "plant")
 
 
+@pytest.mark.parametrize("frequency, why", [(12500.0, "a whole number of PWM periods per control period"),
+                                             (15000.0, "a whole number per internal step")])
+def test_a_pwm_frequency_that_does_not_fit_the_periods_names_it(arm, frequency, why):
+    """12.5 PWM periods per 1 ms period, or 15 of them over two RK4 steps: refused at the full level."""
+    cfg = arm.config.plant
+    plant = replace(cfg, direct_drive=replace(cfg.direct_drive, pwm_frequency=frequency))
+    with pytest.raises(ConfigError, match=r"plant\.direct_drive\.pwm_frequency: .*" + why):
+        SerialPlant.from_model(arm, "full", config=plant)
+    SerialPlant.from_model(arm, "friction", config=plant)  # (below full the PWM is not simulated)
+
+
 def test_a_per_joint_list_of_the_wrong_length_names_it(arm):
     cfg = arm.config
     dd = replace(cfg.plant.direct_drive, resistance=(2.5, 2.5))

@@ -99,7 +99,8 @@ class DirectDrives:
         self.state = np.zeros((n, DRIVE_STATE))
         self.motors = []
         if self.full:
-            self.n_pwm, self.motor_steps = check_timing(driver, period), c.motor_steps
+            self.n_pwm = check_timing(driver, period, "plant.direct_drive.pwm_frequency")
+            self.motor_steps = c.motor_steps
             self.motors = [Motor(true_kt[j], c.resistance[j], c.inductance[j], c.rotor_teeth[j],
                                  c.flux_harmonic[j]) for j in range(n)]
             for j, m in enumerate(self.motors):

@@ -446,10 +446,11 @@ def switching_period(p, z, i_cmd, th0, w0, acc, t_pwm, n_pwm, k, torques, col):
     return total, e_total, cu_total, limited_any, clipped_any
 
 
-def check_timing(driver: DriverConfig, period: float) -> int:
-    """PWM periods per control period; raises ConfigError unless it is a whole number."""
+def check_timing(driver: DriverConfig, period: float, where: str = "driver.pwm_frequency") -> int:
+    """PWM periods per control period; raises ConfigError naming `where` unless it is a whole
+    number."""
     n = period * driver.pwm_frequency
     if abs(n - round(n)) > 1e-9 * max(n, 1.0) or round(n) < 1:
-        raise ConfigError(f"driver.pwm_frequency: expected a whole number of PWM periods per "
+        raise ConfigError(f"{where}: expected a whole number of PWM periods per "
                           f"control period {period} s, got {driver.pwm_frequency!r} Hz")
     return int(round(n))
