@@ -121,8 +121,8 @@ DRIVE_LEVELS = {"geared": ("ideal", "friction"), "direct": SERIAL_PLANT_LEVELS}
 @dataclass(frozen=True)
 class SerialDirectDriveConfig:
     """A direct-drive motor and its driver on each joint (`plant.direct_drive`): the five-bar's
-    Dynaserv drive (`plant.driver`, `plant.motor`, `plant.encoder`) with one value per joint where
-    a list. Torque mode: the driver turns the torque command into a current command T / K_t."""
+    Dynaserv drive (`core/plant/driver.py`, `motor.py`, `encoder.py`) with one value per joint
+    where a list. Torque mode: the driver turns the torque command into a current command T / K_t."""
 
     torque_constant: tuple[float, ...] = spec(doc="torque constant K_t (= back-EMF constant) per joint",
                                               unit="N m/A", lo=0.0, lo_open=True)
@@ -204,7 +204,8 @@ class SerialPlantConfig:
                                                   "joint (default: the limits' torque_max)", unit="N m",
                                                   lo=0.0, lo_open=True)
     encoder_counts: int = spec(131072, doc="encoder counts per motor turn (the joint reads N times "
-                               "as many per joint turn)", lo=1, hi=2**40)
+                               "as many per joint turn; a direct drive's: direct_drive.counts_per_rev)",
+                               lo=1, hi=2**40)
     internal_step: float = spec(0.0005, doc="integration step of the rigid body (RK4); the "
                                 "controller period must be a whole number of them", unit="s", lo=0.0,
                                 lo_open=True, hi=MAX_STEP)
