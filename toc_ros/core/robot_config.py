@@ -154,6 +154,12 @@ class SerialDirectDriveConfig:
                                "velocity estimate)", lo=1, hi=2**40)
     divider: int = spec(10, doc="divider from the native counts to the host's position", lo=1)
 
+    def torque_limits(self) -> tuple[float, ...]:
+        """The driver's torque limit per joint (N m): the rated peak, or less where K_t times the
+        current limit is lower."""
+        return tuple(min(t, k * i) for t, k, i in zip(self.peak_torque, self.torque_constant,
+                                                      self.current_limit))
+
 
 @dataclass(frozen=True)
 class SerialAsBuiltConfig:

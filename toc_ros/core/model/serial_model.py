@@ -103,10 +103,7 @@ def resolve_sim_sections(config: RobotConfig, arm: SerialArm) -> RobotConfig:
                 for f in fields(section) if section is not None else ():
                     if isinstance(getattr(section, f.name), tuple):
                         _check_joints(f"plant.{key}.{f.name}", getattr(section, f.name), arm)
-            dd = plant.direct_drive
-            # the driver's torque: the rated peak, or less where the current limit is lower
-            plant = replace(plant, torque_limit=tuple(min(t, k * i) for t, k, i in zip(
-                dd.peak_torque, dd.torque_constant, dd.current_limit)))
+            plant = replace(plant, torque_limit=plant.direct_drive.torque_limits())
         elif plant.torque_limit is None:
             plant = replace(plant, torque_limit=tuple(abs(v) for v in config.limits.torque_max))
     if ctrl is not None:

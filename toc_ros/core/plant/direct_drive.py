@@ -77,7 +77,7 @@ class DirectDrives:
                               loop_period=period, current_limit=c.current_limit, bus_voltage=c.bus_voltage,
                               pwm_frequency=c.pwm_frequency, current_loop_bandwidth=c.current_loop_bandwidth,
                               dead_time=c.dead_time, current_gain_asymmetry=c.current_gain_asymmetry)
-        self.n, self.steps, self.level = n, steps, level
+        self.n, self.steps = n, steps
         self.full = level == "full"
         self.as_built = built = as_built if self.full and as_built is not None and as_built.enabled else None
 
@@ -90,10 +90,10 @@ class DirectDrives:
         self.queue = np.zeros((built.computation_delay if built else 0, n))  # the delayed commands' ring
         self.head = np.zeros(1, np.int64)
         self.ripple = np.stack([as_built_list("ripple"), as_built_list("ripple_cycles")], axis=1)  # (n, 2)
+        self.rippled = bool(self.ripple[:, 0].any())  # (else the plant skips `ripple_torque`)
         self.encoder = Encoder(EncoderConfig(counts_per_rev=c.counts_per_rev, divider=c.divider))
         self.driver = Driver(driver, motor, self.encoder, "torque")
-        # the limiter's torque: the rated peak, or less where the current limit is lower
-        self.torque_limit = np.array([i * k for i, k in zip(self.driver.i_max, self.driver.kt)])
+        self.torque_limit = np.array(c.torque_limits())  # the current limiter's torque
         self.n_pwm, self.motor_steps = 1, 1
         self.params = np.zeros((n, DRIVE_PARAMS))
         self.state = np.zeros((n, DRIVE_STATE))

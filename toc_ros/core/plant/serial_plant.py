@@ -215,11 +215,14 @@ class SerialPlant:
             self.limited_periods = limited
         else:
             torques, tau, self.saturated, clipped = self.drives.period(self.command, self.q, self.v, self.acc)
-            # the ripple acts against the motion, held over the period from its start (friction:
-            # its work r Δq is not the motors')
-            ripple = self.drives.ripple_torque(self.q, self.v)
             start, start_v = self.q, self.v
-            self.motor_work += self._integrate(torques - ripple) + float(ripple @ (self.q - start))
+            if self.drives.rippled:
+                # the ripple acts against the motion, held over the period from its start
+                # (friction: its work r Δq is not the motors')
+                ripple = self.drives.ripple_torque(self.q, self.v)
+                self.motor_work += self._integrate(torques - ripple) + float(ripple @ (self.q - start))
+            else:
+                self.motor_work += self._integrate(torques)
             self.acc = (self.v - start_v) / self.period  # the next period's prediction of the rotors' path
             self.limited_periods = self.limited_periods + clipped
         self.torque = tau
