@@ -21,9 +21,11 @@ WRITTEN_FOR = {"ros-rclpy": "7.1.6", "rclpy": "7.1.5"}
 
 
 def installed_rclpy() -> dict:
-    """{distribution: version} of the installed distributions that provide the rclpy package."""
+    """{distribution: version} of the distributions in WRITTEN_FOR that are installed (each
+    looked up by name: scanning every installed distribution for the rclpy package took 1.9 s
+    of each node's start-up)."""
     found = {}
-    for dist in importlib.metadata.packages_distributions().get("rclpy", []):
+    for dist in WRITTEN_FOR:
         try:
             found[dist] = importlib.metadata.version(dist)
         except importlib.metadata.PackageNotFoundError:
