@@ -76,7 +76,8 @@ def run(args) -> int:
                                                                      args.repetitions, "--repetitions")
     correction = None
     if args.correction:
-        from ..core.sim.runner import make_preshaper, nominal_plan
+        from ..core.sim.nominal import nominal_plan
+        from ..core.sim.runner import make_preshaper
 
         traj = nominal_plan(model, torque_limit=args.torque_limit).trajectory
         samples = len(make_preshaper(model, args.mode).shape(traj, cfg.runner.settle_time))

@@ -20,7 +20,7 @@ from ..core.errors import ConfigError
 from ..core.model.serial_model import SerialModel, override_limits
 from ..core.planner import METHODS, equivalent_trapezoid, limit_usage, plan
 from ..core.robot_config import SerialLimitsConfig
-from ..core.sim.runner import nominal_plan
+from ..core.sim.nominal import nominal_plan
 from .main import add_common, model_from_args, print_json
 
 

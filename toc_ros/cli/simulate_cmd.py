@@ -234,7 +234,8 @@ def bench_serial_loop(args, progress) -> dict:
     level (`serial_runner.serial_loop_cases`), and as the reference the five-bar's full plant
     (the packaged config), the cases taking turns in each of --repeats rounds after a warm-up
     round, so that a changing machine load falls on all of them alike; medians."""
-    from ..core.sim.runner import Plant, make_controller, make_preshaper, nominal_plan, run_closed_loop
+    from ..core.sim.nominal import nominal_plan
+    from ..core.sim.runner import Plant, make_controller, make_preshaper, run_closed_loop
     from ..core.sim.serial_runner import serial_loop_cases
 
     model = model_from_args(args)

@@ -10,7 +10,7 @@ from ..core.config import PLANT_LEVELS
 from ..core.errors import ConfigError
 from ..core.model.serial_model import SerialModel
 from ..core.robot_config import DRIVE_LEVELS, SERIAL_PLANT_LEVELS
-from ..core.sim.runner import nominal_plan
+from ..core.sim.nominal import nominal_plan
 from ..core.studies import tuning
 from .main import add_common, add_seed, model_from_args, print_json, seeded
 

@@ -16,7 +16,8 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.sim.metrics import evaluate
-from ..core.sim.runner import nominal_plan, simulate
+from ..core.sim.nominal import nominal_plan
+from ..core.sim.runner import simulate
 from ..core.studies.budget import BUDGET_MODES, budget_cases, budget_run, budget_shares
 from ..core.studies.identification import identify_friction
 from ..core.studies.learning import LEARNING_CASES, PAYLOAD_AT, case_rows, case_summary

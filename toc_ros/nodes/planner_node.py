@@ -1,7 +1,7 @@
 """planner: plans the motion along the configured path, or along a path it is sent, and
 publishes it on planned_trajectory.
 
-The time-optimal plan or the equivalent trapezoid, made by `core.sim.runner.nominal_plan` as
+The time-optimal plan or the equivalent trapezoid, made by `core.sim.nominal.nominal_plan` as
 for `toc-ros simulate` (a friction-aware plan needs the config's friction section). A change of a
 planning parameter (torque limits, method, grid, friction-aware, profile, config_file) is
 planned before it is accepted: an infeasible one is refused with the planner's reason and
@@ -62,7 +62,7 @@ from ..core.model.joint_path import JointPath, check_start
 from ..core.model.model import along_joint_path, build_model, reversed_model
 from ..core.model.serial_model import SerialModel, build_serial_model
 from ..core.robot_config import RobotConfig
-from ..core.sim.runner import nominal_plan
+from ..core.sim.nominal import nominal_plan
 from . import convert, runtime, topics
 from .convert import read_path, rejected, trajectory_to_msg
 from .params import NodeParameters
@@ -97,7 +97,7 @@ class Plan:
 
 
 def make_plan(model, config, settings: PlannerSettings) -> Plan:
-    """Plan with the node's parameters through `runner.nominal_plan`, as `toc-ros simulate` does.
+    """Plan with the node's parameters through `nominal.nominal_plan`, as `toc-ros simulate` does.
 
     A five-bar is planned with `config` (the node's parameters applied); a serial arm with its
     own config (its limits filled in from the URDF) on its planner's clock."""

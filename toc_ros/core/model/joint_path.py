@@ -17,9 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..errors import PathError
+from .spline import natural_spline
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class JointPath:
         self.waypoints = q
         self.knots_s = np.concatenate([[0.0], np.cumsum(chord)])
         self.length = float(self.knots_s[-1])
-        self._spline = CubicSpline(self.knots_s, q, bc_type="natural")
+        self._spline = natural_spline(self.knots_s, q)
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
         self.lower = None if lower is None else np.asarray(lower, float)

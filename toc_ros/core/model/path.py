@@ -18,11 +18,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from ..config import PathConfig
 from ..errors import KinematicsError, PathError
 from .arm import FiveBarArm
+from .spline import hermite, natural_spline
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
@@ -57,7 +57,7 @@ class TipPath:
                             f"({pts[i].tolist()} m); waypoints must be distinct")
         self.waypoints = pts
         self._u_knots = np.concatenate([[0.0], np.cumsum(chord)])
-        self._spline = CubicSpline(self._u_knots, pts, bc_type="natural")
+        self._spline = natural_spline(self._u_knots, pts)
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
         # arc-length table: knots subdivided, each sub-interval integrated by Gauss-Legendre
@@ -72,7 +72,7 @@ class TipPath:
         if np.any(np.linalg.norm(self._d1(u), axis=-1) < 1e-9):
             raise PathError("path.waypoints: the spline has a cusp (zero tip speed in u)")
         self._u_tab, self._s_tab = u, s_tab
-        self._u_of_s = CubicHermiteSpline(s_tab, u, 1.0 / np.linalg.norm(self._d1(u), axis=-1))
+        self._u_of_s = hermite(s_tab, u, 1.0 / np.linalg.norm(self._d1(u), axis=-1))
         self.length = float(s_tab[-1])
         self.knots_s = self.s_of_u(self._u_knots)
         self.knots_s[[0, -1]] = 0.0, self.length  # exact ends, not the Hermite's rounding

@@ -23,7 +23,8 @@ from ..errors import ConfigError
 from ..model.model import reversed_model
 from ..plant.plant import Plant
 from .metrics import evaluate
-from .runner import config_friction, make_controller, make_preshaper, nominal_plan, run_closed_loop
+from .nominal import config_friction, nominal_plan
+from .runner import make_controller, make_preshaper, run_closed_loop
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from ..config import PLANT_EFFECTS, with_effects
 from ..sim.metrics import evaluate
-from ..sim.runner import nominal_plan, simulate
+from ..sim.nominal import nominal_plan
+from ..sim.runner import simulate
 
 METRICS = ("mean_tracking_error_mm", "mean_geometric_error_mm")
 BUDGET_MODES = ("pd", "preshape-friction")
