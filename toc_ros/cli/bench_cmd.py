@@ -112,7 +112,9 @@ def bench_planner(args, progress) -> dict:
     inner check points, while toppra's constraint evaluates the inverse dynamics on the grid
     itself, as toppra does. For a serial arm also "fresh": each run plans a path of its own
     (a copy of the same waypoints), so that every evaluation of the path's dynamics is
-    counted in both methods. Each timing covers limits -> sampled 1 kHz trajectory.
+    counted in both methods. Each timing covers limits -> sampled 1 kHz trajectory; toppra's
+    is its own work only (`plan(check_toppra=False)`: not the check of its motion inside the
+    grid cells that `toc-ros plan` reports).
     """
     from ..core.model.serial_model import SerialModel
     from ..core.studies.scaling import fresh
@@ -140,7 +142,8 @@ def bench_planner(args, progress) -> dict:
             progress(f"N={n} ({mode}): warm-up and {args.repeats} repeats of each method in turn")
             target = model if mode == "cached" else None
             runs = {m: (lambda m=m, n=n, target=target:
-                        plan(target or fresh(base), limits, method=m, grid_points=n)) for m in METHODS}
+                        plan(target or fresh(base), limits, method=m, grid_points=n, check_toppra=False))
+                    for m in METHODS}
             results = {m: fn() for m, fn in runs.items()}  # warm-up
             wall = {m: [] for m in METHODS}
             for _ in range(max(args.repeats, 1)):  # in turn: a change of the load hits both alike

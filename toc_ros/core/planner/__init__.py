@@ -95,7 +95,7 @@ class PlanResult:
 
 
 def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, friction=None,
-         sample_period: float = 1e-3) -> PlanResult:
+         sample_period: float = 1e-3, check_toppra: bool = True) -> PlanResult:
     """Minimum-time rest-to-rest motion of `model.arm` along `model.path`.
 
     Parameters
@@ -111,6 +111,9 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
         u_d + T_f(θ̇) within the limits; `trajectory.torque` is then u_d + T_f and
         `trajectory.meta["rigid_torque"]` holds u_d.
     sample_period : s, the trajectory's clock (1e-3: 1 kHz)
+    check_toppra : with method "toppra", also the torque of its motion inside the grid cells
+        (`meta["interior_max_torque_ratio"]`, by the exact inverse dynamics at the cells' check
+        points); False leaves it None, so that a timing of toppra covers toppra's own work
 
     Returns
     -------
@@ -124,7 +127,7 @@ def plan(model, limits=None, method: str = "ni", grid_points: int = 1000, fricti
     (naming s, in the path's unit `path.s_unit` (m if absent), and the joint).
     """
     try:
-        return _plan(model, limits, method, grid_points, friction, sample_period)
+        return _plan(model, limits, method, grid_points, friction, sample_period, check_toppra)
     except TocError as exc:
         unit = getattr(model.path, "s_unit", "m")
         if unit == "m":
@@ -140,7 +143,7 @@ def in_path_units(message: str, unit: str) -> str:
     return re.sub(r"(\d) m\b", rf"\1 {unit}", message)
 
 
-def _plan(model, limits, method, grid_points, friction, sample_period) -> PlanResult:
+def _plan(model, limits, method, grid_points, friction, sample_period, check_toppra=True) -> PlanResult:
     t0 = time.perf_counter()
     if method not in METHODS:
         raise InputError(f"planner.method: expected one of {', '.join(METHODS)}, got {method!r}")
@@ -188,7 +191,8 @@ def _plan(model, limits, method, grid_points, friction, sample_period) -> PlanRe
         x_nodes, cols = solve_toppra(model, grid, tmin, tmax, friction, **extra_limits)
         motion = PathMotion.from_pieces(cols, grid.length, linear=False)
         sw, switches, extra = [], (), {}
-        inside = float(interior_usage(motion, grid, model.arm, tmin, tmax, friction).max())
+        inside = float(interior_usage(motion, grid, model.arm, tmin, tmax, friction).max()) \
+            if check_toppra else None
     motion_time = motion.duration
     meta = {"method": method, "grid_points": grid_points, "grid_intervals": grid.n_intervals,
             "motion_time_s": motion_time,

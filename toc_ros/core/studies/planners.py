@@ -43,7 +43,8 @@ def _plan(method):
     def plan_one(model, limits, grid_points):
         from ..planner import plan
 
-        return plan(model, limits=limits, method=method, grid_points=grid_points)
+        # the studies check the samples themselves: toppra is timed on its own work
+        return plan(model, limits=limits, method=method, grid_points=grid_points, check_toppra=False)
 
     return plan_one
 

@@ -119,7 +119,8 @@ def time_per_grid_point(models, methods=METHODS, N: int = 1000, repeats: int = 7
         arm = model.arm
         runs = {"coefficients": lambda arm=arm, g=grid: arm.path_coefficients(g.theta, g.dtheta, g.ddtheta)}
         for m in methods:
-            runs[m] = lambda m=m, model=model: plan(fresh(model), model.limits, method=m, grid_points=N)
+            runs[m] = lambda m=m, model=model: plan(fresh(model), model.limits, method=m, grid_points=N,
+                                                  check_toppra=False)
         for fn in runs.values():  # warm-up: imports, compiled kernels
             fn()
         times = {k: [] for k in runs}
