@@ -9,7 +9,7 @@ import numpy as np
 from ..core.config import PLANT_LEVELS
 from ..core.errors import ConfigError
 from ..core.model.serial_model import SerialModel
-from ..core.robot_config import DRIVE_LEVELS, SERIAL_PLANT_LEVELS
+from ..core.robot_config import level_refusal
 from ..core.sim.nominal import nominal_plan
 from ..core.studies import tuning
 from .main import add_common, add_seed, model_from_args, print_json, seeded
@@ -108,9 +108,9 @@ def run_serial(model, args) -> int:
         raise ConfigError("--seed: the five-bar's plant drift; a serial arm's plant has none")
     plant = model.config.plant
     level = args.plant or (plant.level if plant else "friction")
-    levels = DRIVE_LEVELS[plant.drive] if plant else SERIAL_PLANT_LEVELS
-    if level not in levels:
-        raise ConfigError(f"--plant {level}: this serial arm's plant levels are {', '.join(levels)}")
+    refused = level_refusal("--plant", level, plant.drive if plant else "geared")
+    if refused:
+        raise ConfigError(refused)
     omegas = parse_omegas(args.omegas or SERIAL_OMEGAS)
     zeta = check_zeta(1.0 if args.zeta is None else args.zeta)
     cfg = model.config

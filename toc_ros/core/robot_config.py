@@ -118,6 +118,17 @@ SERIAL_DRIVES = ("geared", "direct")  # plant.drive
 DRIVE_LEVELS = {"geared": ("ideal", "friction"), "direct": SERIAL_PLANT_LEVELS}
 
 
+def level_refusal(field: str, level: str, drive: str) -> str | None:
+    """Why `level` is not a plant level of a serial arm's `drive`, naming `field` (the config
+    key or the option it came from); None when it is one."""
+    levels = DRIVE_LEVELS.get(drive, SERIAL_PLANT_LEVELS)
+    if level in levels:
+        return None
+    why = (" (the full level models a direct drive's motors and drivers, which the geared servo does "
+           "not have: drive: direct, e.g. config/ur5_direct.yaml)" if level == "full" else "")
+    return f"{field}: expected one of {', '.join(levels)} for the {drive} drive, got {level!r}{why}"
+
+
 @dataclass(frozen=True)
 class SerialDirectDriveConfig:
     """A direct-drive motor and its driver on each joint (`plant.direct_drive`): the five-bar's
@@ -225,12 +236,9 @@ class SerialPlantConfig:
                                                 "level of direct drives (default: as nominal)")
 
     def validate(self, where):
-        levels = DRIVE_LEVELS.get(self.drive, SERIAL_PLANT_LEVELS)
-        if self.level not in levels:
-            why = (" (the full level models a direct drive's motor and driver, which the geared servo "
-                   "does not have: drive: direct)" if self.level == "full" else "")
-            raise ConfigError(f"{_field(where, 'level')}: expected one of {', '.join(levels)} for the "
-                              f"{self.drive} drive, got {self.level!r}{why}")
+        refused = level_refusal(_field(where, "level"), self.level, self.drive)
+        if refused:
+            raise ConfigError(refused)
         if self.drive == "direct":
             if self.direct_drive is None:
                 raise ConfigError(f"{_field(where, 'direct_drive')}: drive: direct needs the motors and "

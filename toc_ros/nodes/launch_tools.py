@@ -96,13 +96,12 @@ def check_robot_run(robot: str, mode: str, torque_limit, plant, repetitions: int
         return ("--torque-limit: a serial arm's torque limits are per joint, from its config "
                 "(limits.torque_max)")
     if plant is not None:
-        from ..core.robot_config import DRIVE_LEVELS, load_robot_config
+        from ..core.robot_config import level_refusal, load_robot_config
 
-        drive = load_robot_config(robot_config_file(robot)).plant.drive
-        if plant not in DRIVE_LEVELS[drive]:
-            return (f"--plant {plant}: config/{robot}.yaml's {drive} drive has the levels "
-                    f"{', '.join(DRIVE_LEVELS[drive])} (full: a direct drive's motors and drivers, "
-                    "e.g. --robot ur5_direct)")
+        refused = level_refusal(f"--plant (config/{robot}.yaml)", plant,
+                                load_robot_config(robot_config_file(robot)).plant.drive)
+        if refused:
+            return refused
     if repetitions > 1:
         return "--repeat: the repetitions learn the five-bar's reference; a serial arm runs one motion"
     return None

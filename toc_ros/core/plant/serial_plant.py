@@ -61,7 +61,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ConfigError, InputError
-from ..robot_config import DRIVE_LEVELS
+from ..robot_config import level_refusal
 from .direct_drive import DirectDrives
 from .plant import Measurement
 
@@ -91,10 +91,9 @@ class SerialPlant:
     def __init__(self, arm, config, period: float, level: str = "friction"):
         import pinocchio as pin
 
-        levels = DRIVE_LEVELS[config.drive]
-        if level not in levels:
-            raise ConfigError(f"plant level: expected one of {', '.join(levels)} for a serial arm's "
-                              f"{config.drive} drive, got {level!r}")
+        refused = level_refusal("plant.level", level, config.drive)
+        if refused:
+            raise ConfigError(refused)
         if not (np.isfinite(period) and period > 0):
             raise ConfigError(f"controller.period: expected a positive time in s, got {period!r}")
         n = arm.n
