@@ -162,3 +162,23 @@ def test_descriptions_of_paper_defaults_leave_the_source_to_the_metadata():
     doubled = [name for name, meta in walk(Config)
                if meta.get("source") == "paper" and "paper" in meta.get("doc", "")]
     assert doubled == []
+
+
+def test_load_yaml_gives_safe_loads_data_and_errors():
+    from pathlib import Path
+
+    import yaml
+
+    from toc_ros.core.config import load_yaml, yaml_error
+
+    configs = sorted((Path(__file__).resolve().parents[2] / "config").glob("*.yaml"))
+    assert len(configs) >= 3
+    for path in configs:
+        text = path.read_text(encoding="utf-8")
+        assert load_yaml(text) == yaml.safe_load(text), path.name
+    for bad in ("a: [1, 2\nb: 3", "a: 1\n  b: 2\n", "- a\n b: 1", "a: !!python/object:os.system x"):
+        with pytest.raises(yaml.YAMLError) as want:
+            yaml.safe_load(bad)
+        with pytest.raises(yaml.YAMLError) as got:
+            load_yaml(bad)
+        assert yaml_error(got.value) == yaml_error(want.value)

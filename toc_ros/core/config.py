@@ -697,9 +697,25 @@ def read_config_file(path: str | Path):
         raise ConfigError(f"config file {str(path)!r}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} "
                           f"at offset {exc.start})") from None
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"config file {str(path)!r}: {yaml_error(exc)}") from None
+
+
+_LIBYAML_LOADER = getattr(yaml, "CSafeLoader", None)  # PyYAML built with libyaml
+
+
+def load_yaml(text):
+    """`yaml.safe_load(text)`, parsed by libyaml where PyYAML has it (config/dda.yaml: 3.6 ms
+    against 37 ms, in every node's start-up): the same constructor and resolver, so the same
+    data. On a parse error the pure-Python parser runs again, so that the error, and the
+    message `yaml_error` makes of it, are safe_load's."""
+    if _LIBYAML_LOADER is not None:
+        try:
+            return yaml.load(text, Loader=_LIBYAML_LOADER)  # noqa: S506 - a safe loader
+        except yaml.YAMLError:
+            pass
+    return yaml.safe_load(text)
 
 
 def yaml_error(exc: yaml.YAMLError) -> str:

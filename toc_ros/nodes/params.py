@@ -45,7 +45,15 @@ from rcl_interfaces.msg import (
 )
 from rclpy.parameter import Parameter, parameter_dict_from_yaml_file
 
-from ..core.config import Config, build, config_from_dict, default_config_path, read_config_file, to_dict
+from ..core.config import (
+    Config,
+    build,
+    config_from_dict,
+    default_config_path,
+    load_yaml,
+    read_config_file,
+    to_dict,
+)
 from ..core.errors import ConfigError, TocError
 from ..core.robot_config import RobotConfig, is_robot_data, robot_config_from_dict
 
@@ -431,7 +439,7 @@ def given_names(argv, node_name: str, fqn: str) -> list[tuple[str, str]]:
     for path in files:
         try:
             with open(path, encoding="utf-8") as f:
-                keys = list((yaml.safe_load(f) or {}).keys())
+                keys = list((load_yaml(f.read()) or {}).keys())
         except (OSError, UnicodeDecodeError, yaml.YAMLError, AttributeError) as exc:
             raise ConfigError(f"params file {path!r}: cannot read it ({type(exc).__name__})") from None
         for key in keys:
