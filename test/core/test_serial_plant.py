@@ -215,7 +215,8 @@ def test_bad_input_names_the_field(ur5):
         SerialPlant(ur5.arm, replace(cfg, gear_ratio=(100.0,)), T)
     with pytest.raises(ConfigError, match="plant.internal_step"):
         SerialPlant(ur5.arm, replace(cfg, internal_step=0.3e-3), T)
-    with pytest.raises(ConfigError, match=r"plant\.level: expected one of ideal, friction for the geared drive, got 'full' \(the full"):
+    refused = r"plant\.level: expected one of ideal, friction for the geared drive, got 'full' \(the full"
+    with pytest.raises(ConfigError, match=refused):
         SerialPlant(ur5.arm, cfg, T, "full")
     plant.new_trial(1)  # no drift to draw: the state carries on
     with pytest.raises(InputError, match="payload_factor"):

@@ -73,6 +73,7 @@ def test_tune_gains_for_a_serial_arm(capsys):
     # the PD alone tracks better with the bandwidth
     assert high["pd_mean_tracking_error_rad"] < low["pd_mean_tracking_error_rad"]
     for extra, reason in ((["--seed", "3"], "--seed: the five-bar's plant drift"),
-                          (["--plant", "full"], "--plant: expected one of ideal, friction for the geared drive, got 'full'")):
+                          (["--plant", "full"],
+                           "--plant: expected one of ideal, friction for the geared drive, got 'full'")):
         assert main(["tune-gains", "--robot", "ur5", *extra]) != 0
         assert reason in capsys.readouterr().err

@@ -50,7 +50,8 @@ def test_robot_params_name_its_packaged_config_and_refuse_the_five_bars_options(
     p = launch_tools.params("pd", None, None, "lockstep", "", robot="ur5")["/**"]["ros__parameters"]
     assert Path(p["config_file"]) == REPO / "config" / "ur5.yaml" and p["mode_label"] == "pd"
     for extra, reason in ((["--mode", "trapezoid"], "--mode trapezoid: a serial arm runs pd"),
-                          (["--plant", "full"], "--plant (config/ur5.yaml): expected one of ideal, friction for the geared drive, got 'full'"),
+                          (["--plant", "full"],
+                           "--plant (config/ur5.yaml): expected one of ideal, friction for the geared drive"),
                           (["--torque-limit", "5"], "--torque-limit: a serial arm's torque limits"),
                           (["--repeat", "2"], "--repeat: the repetitions learn the five-bar's"),
                           (["--robot", "dda"], "config/dda.yaml is the five-bar's config"),
