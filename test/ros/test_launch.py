@@ -90,6 +90,12 @@ def test_launch_repeat_prints_a_line_per_repetition_and_the_table(launch_env, ou
     assert not leftovers(str(out / "params.yaml"))
 
 
+def _logs(out: Path) -> str:
+    """The tail of each node's log of the launch in `out`, for a failure's message."""
+    return "".join(f"\n--- {f.name}\n{f.read_text(errors='replace')[-1500:]}"
+                   for f in sorted((out / "logs").glob("*.log")))
+
+
 @pytest.mark.parametrize("when", ["starting", "running"])
 def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
     p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
@@ -100,7 +106,7 @@ def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
         log = out / "logs" / "controller.log"
         while not (leftovers(str(out / "params.yaml")) if when == "starting"  # nodes importing
                    else log.exists() and "started reference_trajectory" in log.read_text()):
-            assert time.monotonic() < end and p.poll() is None, f"no nodes {when}"
+            assert time.monotonic() < end and p.poll() is None, f"no nodes {when}" + _logs(out)
             time.sleep(0.02)
         t0 = time.monotonic()
         os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group

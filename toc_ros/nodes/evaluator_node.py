@@ -136,6 +136,9 @@ class EvaluatorNode(runtime.GraphNode):
         self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATUS)
         self.reader = runtime.DirectReader(self, [self.ctrl_sub, self.plant_sub])
+        # (also pays rclpy's first-log scan of the loaded modules here, not at a motion's start)
+        self.get_logger().info(f"scoring the motions of {n} joints ({', '.join(self.names)}); waiting for a "
+                               "plan and a reference_trajectory")
 
     # ------------------------------------------------------------------ executor thread
 
