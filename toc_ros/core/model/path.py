@@ -145,8 +145,7 @@ class TipPath:
         one x), as one matrix product.
         """
         points = np.asarray(points, float)
-        sg, pg = self._search_grid(grid)
-        g2, minus_2g = np.sum(pg * pg, axis=1), -2.0 * pg.T
+        sg, g2, minus_2g = self._search_grid(grid)
         flat = points.reshape(-1, 2)
         out = np.empty(len(flat))
         for start in range(0, len(flat), 128):  # rows of the distance matrix a few at a time:
@@ -161,14 +160,15 @@ class TipPath:
             out = np.clip(out - g / np.where(np.abs(h) > 1e-12, h, 1.0), 0.0, self.length)
         return out.reshape(points.shape[:-1])
 
-    def _search_grid(self, grid: int) -> tuple[np.ndarray, np.ndarray]:
-        """Arc lengths and tip points of the dense search grid, computed once per size (the
-        evaluator node asks for a few points at a time, where evaluating the grid was most
-        of the cost)."""
+    def _search_grid(self, grid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Arc lengths of the dense search grid, its tip points' |g|² and −2 gᵀ (2, grid),
+        computed once per size (the evaluator node asks for a few points at a time, where
+        evaluating the grid was most of the cost)."""
         cache = self.__dict__.setdefault("_grids", {})
         if grid not in cache:
             sg = np.linspace(0.0, self.length, grid)
-            cache[grid] = (sg, self.tip(sg))
+            pg = self.tip(sg)
+            cache[grid] = (sg, np.sum(pg * pg, axis=1), -2.0 * pg.T)
         return cache[grid]
 
     def distance_to_path(self, points) -> np.ndarray:
