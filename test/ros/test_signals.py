@@ -91,3 +91,21 @@ def test_after_a_signal_an_object_left_half_built_does_not_print_a_traceback():
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and p.stdout.strip() == "end", p.stderr
     assert p.stderr.count("half-built") == 1
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_an_interrupt_inside_exec_of_a_string_still_ends_the_process_with_0(sig):
+    """A signal that lands while a library runs `exec` on a string (scipy does while numba
+    loads a node's first kernel) and is caught by the node's main ends the process with 0: a
+    bare KeyboardInterrupt passing through such an exec makes CPython 3.11 end the process by
+    SIGINT (-2) after its clean end."""
+    code = (
+        "import os, signal\n"
+        "from toc_ros.nodes.runtime import SignalExit\n"
+        "s = SignalExit()\n"
+        "try:\n"
+        f"    exec('os.kill(os.getpid(), signal.{sig}); import time; time.sleep(5)')\n"
+        "except KeyboardInterrupt:\n"
+        "    print('caught')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert (p.returncode, p.stdout.strip()) == (0, "caught"), p.stderr

@@ -341,9 +341,16 @@ def _ignore_unraisable(unraisable) -> None:
     """sys.unraisablehook once a signal ends the node: nothing to report."""
 
 
+class NodeInterrupt(KeyboardInterrupt):
+    """The interrupt `SignalExit` raises. A subclass, because CPython 3.11 marks the process
+    for an exit by SIGINT (code -2, after a clean end) when a KeyboardInterrupt itself passes
+    through `exec` of a string on its way up, even one caught later; libraries exec strings
+    while they load (scipy's array API shim does, under numba's first kernel load)."""
+
+
 class SignalExit:
-    """SIGINT and SIGTERM as KeyboardInterrupt on the main thread, from `rclpy.init` to the
-    node's clean-up.
+    """SIGINT and SIGTERM as a KeyboardInterrupt (`NodeInterrupt`) on the main thread, from
+    `rclpy.init` to the node's clean-up.
 
     The Python handlers are installed before `rclpy.init`, whose own handlers (which shut the
     context down and wake every wait set) call them in turn. Python runs a handler on the main
@@ -369,7 +376,7 @@ class SignalExit:
             sys.unraisablehook = _ignore_unraisable
         if self.armed:
             self.armed = False
-            raise KeyboardInterrupt
+            raise NodeInterrupt
 
     def disarm(self) -> None:
         self.armed = False
@@ -410,9 +417,9 @@ def main(node_cls, args=None) -> int:
     parameters (the reason is one line on stderr or in the log). SIGINT or SIGTERM at any
     moment, the node's construction included, ends it with 0 and no traceback.
     """
-    signals = SignalExit()
     node, code = None, 0
     name = node_cls.__name__.removesuffix("Node").lower()
+    signals = SignalExit()  # (the last statement before the try: a signal raises inside it)
     try:
         refused = init(sys.argv if args is None else args, name)
         if refused is not None:
