@@ -105,8 +105,9 @@ start() {
   shift
   if [ "$runner" = "toc-ros-" ]; then cmd=("toc-ros-$node"); else cmd=(ros2 run toc_ros "$node"); fi
   # setsid: each node leads its own process group, so a signal to the group also reaches the
-  # child of `ros2 run` (which does not forward signals), and Ctrl-C reaches only this script
-  setsid "${cmd[@]}" --ros-args --params-file "$out/params.yaml" "$@" > "$out/logs/$node.log" 2>&1 &
+  # child of `ros2 run` (which does not forward signals), and Ctrl-C reaches only this script.
+  # TOC_ROS_LAUNCHER_PID: a node ends when this script dies, even by SIGKILL (toc_ros/nodes)
+  TOC_ROS_LAUNCHER_PID=$$ setsid "${cmd[@]}" --ros-args --params-file "$out/params.yaml" "$@" > "$out/logs/$node.log" 2>&1 &
   pids+=($!)
   names+=("$node")
 }

@@ -122,6 +122,34 @@ def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
     assert "Traceback" not in stdout + stderr
 
 
+@pytest.mark.parametrize("when", ["starting", "running"])
+def test_the_nodes_end_when_launch_sh_is_killed(launch_env, out, when):
+    """SIGKILL to the script alone runs none of its clean-up: the kernel's SIGTERM to each node
+    it started (their parent) ends them all, as fast as a Ctrl-C does."""
+    p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
+                          "--out", str(out)], env=launch_env, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+    marker = str(out / "params.yaml")
+    try:
+        end = time.monotonic() + 60
+        log = out / "logs" / "controller.log"
+        while not (len(leftovers(marker)) >= 6 if when == "starting"  # all six started
+                   else log.exists() and "started reference_trajectory" in log.read_text()):
+            assert time.monotonic() < end and p.poll() is None, f"no nodes {when}" + _logs(out)
+            time.sleep(0.02)
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait(timeout=10)
+        t0 = time.monotonic()
+        while leftovers(marker) and time.monotonic() < t0 + STOP_LIMIT + STOP_MARGIN:
+            time.sleep(0.05)
+        took, stray = time.monotonic() - t0, leftovers(marker)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert not stray, f"node processes left {took:.2f} s after launch.sh was killed: {stray}" + _logs(out)
+    assert "Traceback" not in _logs(out)
+
+
 def test_a_node_starts_through_its_ros2_run_launcher(graph, probe):
     exe = Path(get_package_prefix("toc_ros")) / "lib" / "toc_ros" / "planner"
     p = subprocess.Popen([str(exe), "--ros-args", "-p", "limits.torque_max:=[30.0, 30.0]",

@@ -19,6 +19,27 @@ def _quiet_exit(signum, frame):
     _os._exit(0)
 
 
+def _end_with_launcher() -> None:
+    # scripts/launch.sh names itself in TOC_ROS_LAUNCHER_PID: a node it started (in a session of
+    # its own, out of reach of the terminal) gets SIGTERM from the kernel when the script dies,
+    # also by SIGKILL, which runs none of its clean-up. Only for the script's own child (not
+    # under `ros2 run`, whose process would be the parent), and at once when it is gone already.
+    launcher = _os.environ.get("TOC_ROS_LAUNCHER_PID", "")
+    if not launcher.isdigit() or not _sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    pr_set_pdeathsig = 1
+    prctl(pr_set_pdeathsig, _signal.SIGTERM, 0, 0, 0)
+    if _os.getppid() != int(launcher):
+        prctl(pr_set_pdeathsig, 0, 0, 0, 0)
+        try:
+            _os.kill(int(launcher), 0)
+        except ProcessLookupError:
+            _os._exit(0)
+
+
 # A node process (`toc-ros-<node>`, `python -m toc_ros.nodes.<node>_node`) interrupted while its
 # modules load (numpy, scipy, rclpy: a second or more) ends quietly; `runtime.main` takes the
 # signals over before rclpy.init. Its cyclic garbage collector is off until the node is built
@@ -31,3 +52,4 @@ if any(_os.path.basename(a).startswith("toc-ros-") or (a.startswith("toc_ros.nod
     for _sig in (_signal.SIGINT, _signal.SIGTERM):
         _signal.signal(_sig, _quiet_exit)
     _gc.disable()
+    _end_with_launcher()
