@@ -9,8 +9,9 @@
    the plant and the controller do) and, for comparison, as message objects converted by rclpy.
 2. The lock-step loop with all five nodes in separate processes, per plant level, with the
    private reader and the default one alternated: the simulated time of the motion over its
-   wall time and the steps per wall second, from the evaluator's summary; the steps per
-   second over the round trips per second (`loop_to_round_trip`); each node's peak RSS.
+   wall time and the steps per wall second, from the evaluator's summary; each run's steps
+   per second over the bare round trips per second of the default reader measured right
+   before it, the median of those ratios (`loop_to_round_trip`); each node's peak RSS.
 3. Start-up: from starting the graph as scripts/launch.sh does to the first lock-step step.
 4. Real-time mode: the controller's and the plant's period jitter and overruns as they
    report them on /diagnostics (the evaluator puts them in its summary).
@@ -401,8 +402,12 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
     rss_runs = {}
     for level in levels:
         runs = {k: [] for k in pair}
+        trips = []  # the default reader's bare round trip right before each of its lock-step runs
         for i in range(repeats):
             for kind in pair:  # alternated
+                if kind == default:
+                    progress(f"bare rclpy round trip, {kind} reader, beside the lock-step run {i + 1}")
+                    trips.append(roundtrip(domain, as_bytes=True, reader=kind)["round_trips_per_s"])
                 progress(f"lock-step, {level} plant, {kind} reader: run {i + 1} of {repeats}")
                 rss = {}
                 runs[kind].append(graph_run(domain, level, reader=kind, rss=rss))
@@ -414,9 +419,14 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
             per[kind] = {"x_real_time": round(statistics.median(s["real_time_factor"] for s in ss), 3),
                          "steps_per_s": round(statistics.median(steps_per_s(s) for s in ss)),
                          "runs": [round(s["real_time_factor"], 3) for s in ss]}
-        out["lockstep"][level] = {**{k: per[default][k] for k in ("x_real_time", "runs")}, "readers": per}
+        # each run over the round trip measured just before it: the host's speed drifts by up
+        # to 2x within minutes, and a pair minutes apart would measure that drift
+        ratios = [steps_per_s(s) / r for s, r in zip(runs[default], trips)]
+        out["lockstep"][level] = {**{k: per[default][k] for k in ("x_real_time", "runs")}, "readers": per,
+                                  "round_trip_runs": trips,
+                                  "loop_to_round_trip_runs": [round(x, 3) for x in ratios]}
         out["lockstep_steps_per_s"][level] = per[default]["steps_per_s"]
-        out["loop_to_round_trip"][level] = round(per[default]["steps_per_s"] / best, 3)
+        out["loop_to_round_trip"][level] = round(statistics.median(ratios), 3)
     out["lockstep_peak_rss_mb"] = {kind: {k: max(v) for k, v in nodes.items()}
                                    for kind, nodes in rss_runs.items()}
     progress("start-up as scripts/launch.sh starts the graph, to the first lock-step step")
@@ -595,7 +605,9 @@ def table(out: dict) -> list[str]:
             lines.append(f"  ... {kind:<7} reader  {p['steps_per_s']} steps/s, {p['x_real_time']:.2f}x "
                          f"(runs {p['runs']})")
         if level in out.get("loop_to_round_trip", {}):
-            lines.append(f"  ... loop / round trip {out['loop_to_round_trip'][level]}")
+            lines.append(f"  ... loop / round trip {out['loop_to_round_trip'][level]}  (each run over the "
+                         f"round trip just before it: {r.get('loop_to_round_trip_runs')}, round trips "
+                         f"{r.get('round_trip_runs')} /s)")
     if "startup_s" in out:
         lines.append(f"start-up (launch.sh order) to the first lock-step step  {out['startup_s']} s "
                      f"(numba cache cold: {out.get('startup_cold_s')} s); scripts/launch.sh itself "
