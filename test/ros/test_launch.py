@@ -126,16 +126,20 @@ def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
 def test_the_nodes_end_when_launch_sh_is_killed(launch_env, out, when):
     """SIGKILL to the script alone runs none of its clean-up: the kernel's SIGTERM to each node
     it started (their parent) ends them all, as fast as a Ctrl-C does."""
-    p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
-                          "--out", str(out)], env=launch_env, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True)
+    err = out.parent / "launch.err"
+    with open(err, "w") as fh:
+        p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
+                              "--out", str(out)], env=launch_env, stdout=subprocess.DEVNULL, stderr=fh,
+                             start_new_session=True)
     marker = str(out / "params.yaml")
     try:
         end = time.monotonic() + 60
         log = out / "logs" / "controller.log"
         while not (len(leftovers(marker)) >= 6 if when == "starting"  # all six started
                    else log.exists() and "started reference_trajectory" in log.read_text()):
-            assert time.monotonic() < end and p.poll() is None, f"no nodes {when}" + _logs(out)
+            assert time.monotonic() < end and p.poll() is None, \
+                f"no nodes {when} (launch.sh: {p.poll()}, {len(leftovers(marker))} nodes)\n" \
+                f"{err.read_text()[-2000:]}" + _logs(out)
             time.sleep(0.02)
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=10)

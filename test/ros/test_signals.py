@@ -24,6 +24,7 @@ from toc_ros.core.model.model import load_model
 from toc_ros.core.planner import trapezoid
 from toc_ros.nodes import topics
 from toc_ros.nodes.convert import trajectory_to_msg
+from toc_ros.nodes.runtime import SignalExit
 
 STOP_LIMIT, STOP_MARGIN = 2.0, 1.0
 LONG_PLAN_S = 100.0  # s at 1 kHz: 100,001 points
@@ -85,7 +86,7 @@ def test_after_a_signal_an_object_left_half_built_does_not_print_a_traceback():
         "try:\n"
         "    os.kill(os.getpid(), signal.SIGINT)\n"
         "except KeyboardInterrupt:\n"
-        "    pass\n"
+        "    s.disarm()\n"  # as runtime.main does once it has the interrupt
         "Half()\n"  # after it: dropped
         "print('end')\n")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -106,6 +107,34 @@ def test_an_interrupt_inside_exec_of_a_string_still_ends_the_process_with_0(sig)
         "try:\n"
         f"    exec('os.kill(os.getpid(), signal.{sig}); import time; time.sleep(5)')\n"
         "except KeyboardInterrupt:\n"
+        "    s.disarm()\n"
         "    print('caught')\n")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert (p.returncode, p.stdout.strip()) == (0, "caught"), p.stderr
+
+
+def test_an_interrupt_lost_in_a_c_callback_comes_again():
+    """A signal that lands in Python code C calls back (a ctypes callback, as numba's object
+    cache is while a node loads its kernels) raises there, and ctypes reports and drops the
+    exception: the interrupt is sent again until the node has it, so the node still ends at
+    once rather than when it would next wait on rclpy."""
+    code = (
+        "import ctypes, os, signal, time\n"
+        "from toc_ros.nodes.runtime import SignalExit\n"
+        "s = SignalExit()\n"
+        "def callback():\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"  # raises here, and ctypes drops it
+        "    time.sleep(10)\n"
+        "t0 = time.monotonic()\n"
+        "try:\n"
+        "    ctypes.CFUNCTYPE(None)(callback)()\n"
+        "    time.sleep(10)\n"
+        "    print('not interrupted')\n"
+        "except KeyboardInterrupt:\n"
+        "    s.disarm()\n"
+        "    print(f'caught {time.monotonic() - t0:.3f}')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    words = p.stdout.split()
+    assert p.returncode == 0 and words[:1] == ["caught"], (p.stdout, p.stderr)
+    # the first repeat, SignalExit.REPEAT_S after the signal (without it: the 10 s sleep)
+    assert SignalExit.REPEAT_S <= float(words[1]) < 1.0, p.stdout

@@ -356,11 +356,18 @@ class SignalExit:
     context down and wake every wait set) call them in turn. Python runs a handler on the main
     thread between two bytecodes, so a node interrupted anywhere (its constructor, a callback
     shaping a long plan, the evaluator scoring a long motion) leaves that code at once, also on
-    SIGTERM, for which Python has no handler of its own. Only the first signal raises; one that
-    comes during the clean-up (a second Ctrl-C, launch.sh's SIGTERM) is noted and ignored.
+    SIGTERM, for which Python has no handler of its own. Every signal raises until `disarm`
+    (main's clean-up); one that comes during the clean-up (a second Ctrl-C, launch.sh's
+    SIGTERM) is noted and ignored.
+
+    Python code that C calls back (a ctypes callback: numba's object cache, as it loads a
+    kernel) reports an exception raised in it as unraisable and carries on, so the interrupt
+    can be lost there: after the first signal a thread sends it to the main thread again
+    every `REPEAT_S` until `disarm`.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    REPEAT_S = 0.05
 
     def __init__(self):
         self.received = None  # the first signal's number
@@ -374,9 +381,17 @@ class SignalExit:
             # the process ends: an object the interrupt left half-built (an executor stopped in
             # its constructor) complains from its __del__ ("Exception ignored ..."), not a fault
             sys.unraisablehook = _ignore_unraisable
+            threading.Thread(target=self._repeat, name="toc_ros_interrupt", daemon=True).start()
         if self.armed:
-            self.armed = False
             raise NodeInterrupt
+
+    def _repeat(self) -> None:
+        main = threading.main_thread().ident
+        while True:
+            time.sleep(self.REPEAT_S)
+            if not self.armed:
+                return
+            signal.pthread_kill(main, self.received)
 
     def disarm(self) -> None:
         self.armed = False
@@ -421,33 +436,36 @@ def main(node_cls, args=None) -> int:
     name = node_cls.__name__.removesuffix("Node").lower()
     signals = SignalExit()  # (the last statement before the try: a signal raises inside it)
     try:
-        refused = init(sys.argv if args is None else args, name)
-        if refused is not None:
-            print(refused, file=sys.stderr, flush=True)
-            return 2
-        node = node_cls()
-        gc.enable()  # (off while a node process loads and builds: toc_ros/nodes/__init__.py)
-        node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except TocError as exc:
-        if signals.received is None:
-            name = node.get_name() if node is not None else name
-            rclpy.logging.get_logger(name).error(f"refused to start: {exc}")
-            code = 2
-    except Exception:
-        # a signal shut the context down while the node was being built or was publishing:
-        # a normal end
-        if signals.received is None and (node is None or node.context.ok()) and rclpy.ok():
-            raise
-    finally:
-        signals.disarm()
         try:
-            if node is not None:
-                node.close()
-                node.destroy_node()
-        except (KeyboardInterrupt, Exception):
+            refused = init(sys.argv if args is None else args, name)
+            if refused is not None:
+                print(refused, file=sys.stderr, flush=True)
+                return 2
+            node = node_cls()
+            gc.enable()  # (off while a node process loads and builds: toc_ros/nodes/__init__.py)
+            node.run()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except TocError as exc:
             if signals.received is None:
+                name = node.get_name() if node is not None else name
+                rclpy.logging.get_logger(name).error(f"refused to start: {exc}")
+                code = 2
+        except Exception:
+            # a signal shut the context down while the node was being built or was publishing:
+            # a normal end
+            if signals.received is None and (node is None or node.context.ok()) and rclpy.ok():
                 raise
-        rclpy.try_shutdown()
+        finally:
+            signals.disarm()
+            try:
+                if node is not None:
+                    node.close()
+                    node.destroy_node()
+            except (KeyboardInterrupt, Exception):
+                if signals.received is None:
+                    raise
+            rclpy.try_shutdown()
+    except NodeInterrupt:  # a repeat of the signal that came while main was catching it
+        pass
     return code
