@@ -122,21 +122,21 @@ def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
     assert "Traceback" not in stdout + stderr
 
 
-@pytest.mark.parametrize("when", ["starting", "running"])
+@pytest.mark.parametrize("when", ["starting", "built"])
 def test_the_nodes_end_when_launch_sh_is_killed(launch_env, out, when):
     """SIGKILL to the script alone runs none of its clean-up: the kernel's SIGTERM to each node
-    it started (their parent) ends them all, as fast as a Ctrl-C does."""
+    it started (their parent) ends them all, as fast as a Ctrl-C does; while the nodes load,
+    and once they are built (the plant has put the arm at the path start)."""
     err = out.parent / "launch.err"
     with open(err, "w") as fh:
-        p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
-                              "--out", str(out)], env=launch_env, stdout=subprocess.DEVNULL, stderr=fh,
-                             start_new_session=True)
+        p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--out", str(out)],
+                             env=launch_env, stdout=subprocess.DEVNULL, stderr=fh, start_new_session=True)
     marker = str(out / "params.yaml")
     try:
         end = time.monotonic() + 60
-        log = out / "logs" / "controller.log"
+        log = out / "logs" / "plant.log"
         while not (len(leftovers(marker)) >= 6 if when == "starting"  # all six started
-                   else log.exists() and "started reference_trajectory" in log.read_text()):
+                   else log.exists() and "arm at the path start" in log.read_text()):
             assert time.monotonic() < end and p.poll() is None, \
                 f"no nodes {when} (launch.sh: {p.poll()}, {len(leftovers(marker))} nodes)\n" \
                 f"{err.read_text()[-2000:]}" + _logs(out)
