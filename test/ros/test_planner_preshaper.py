@@ -211,36 +211,43 @@ def controller_completed(count: int):
 def test_repetitions_alternate_motion_and_return_on_the_controllers_completions(probe, model):
     """repetitions 2: motion; after a completion the return (from the path's end back to its
     start); after the next the motion; then nothing until ~/repeat, which runs return and motion
-    again. A report that repeats the count (the controller's periodic one) moves nothing."""
+    again. A report that repeats the count (the controller's periodic one) moves nothing.
+
+    What the planner publishes is counted at its publisher: the probe's subscription to the
+    latched topic once received three plans for the two the planner had published (its log
+    named two), so the messages received say what the last plan is, not how many there were."""
     node = PlannerNode(context=probe.context, parameter_overrides=[Parameter("repetitions", value=2)])
+    sent = []  # what the planner publishes from here on (the motion went out as it was built)
+    publish = node.pub.publish
+    node.pub.publish = lambda msg: (sent.append(msg), publish(msg))
     probe.add(node)
     plans = probe.listen(JointTrajectory, topics.PLANNED, topics.LATCHED)
     diags = probe.publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
     probe.spin_until(lambda: plans, 20, "the motion")
     start, end = model.path.joint([0.0, model.path.length])
 
-    def first(i):
-        return convert.msg_to_trajectory(plans[i], NAMES).theta[0]
+    def first():  # the first point of the last plan received
+        return convert.msg_to_trajectory(plans[-1], NAMES).theta[0]
 
     def completed(count, expect):
         diags.publish(controller_completed(count))
         if expect is None:
             probe.spin_for(0.5)
             return
-        probe.spin_until(lambda: len(plans) >= expect, 10, f"plan {expect}")
+        probe.spin_until(lambda: len(sent) >= expect and plans[-1] == sent[-1], 10, f"plan {expect + 1}")
 
-    assert np.abs(first(0) - start).max() < 1e-9
-    completed(1, 2)
-    assert np.abs(first(1) - end).max() < 1e-9  # the return
+    assert np.abs(first() - start).max() < 1e-9
+    completed(1, 1)
+    assert np.abs(first() - end).max() < 1e-9  # the return
     completed(1, None)  # the same count again: nothing new
-    assert len(plans) == 2
-    completed(2, 3)
-    assert np.abs(first(2) - start).max() < 1e-9  # the second motion
+    assert len(sent) == 1
+    completed(2, 2)
+    assert np.abs(first() - start).max() < 1e-9  # the second motion
     completed(3, None)
-    assert len(plans) == 3  # two motions done
+    assert len(sent) == 2  # two motions done
     answer = probe.call(Trigger, "/planner/repeat", Trigger.Request())
     assert answer.success
-    probe.spin_until(lambda: len(plans) >= 4, 10, "the return after ~/repeat")
-    assert np.abs(first(3) - end).max() < 1e-9
-    completed(4, 5)
-    assert np.abs(first(4) - start).max() < 1e-9
+    probe.spin_until(lambda: len(sent) >= 3 and plans[-1] == sent[-1], 10, "the return after ~/repeat")
+    assert np.abs(first() - end).max() < 1e-9
+    completed(4, 4)
+    assert np.abs(first() - start).max() < 1e-9
