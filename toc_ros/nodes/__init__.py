@@ -29,13 +29,12 @@ def _end_with_launcher() -> None:
         return
     import ctypes
 
-    prctl = ctypes.CDLL(None, use_errno=True).prctl
-    pr_set_pdeathsig = 1
+    prctl, pr_set_pdeathsig, pid = ctypes.CDLL(None).prctl, 1, int(launcher)
     prctl(pr_set_pdeathsig, _signal.SIGTERM, 0, 0, 0)
-    if _os.getppid() != int(launcher):
+    if _os.getppid() != pid:
         prctl(pr_set_pdeathsig, 0, 0, 0, 0)
         try:
-            _os.kill(int(launcher), 0)
+            _os.kill(pid, 0)
         except ProcessLookupError:
             _os._exit(0)
 
