@@ -24,6 +24,9 @@ def register(sub):
                    help="output directory (default: %(default)s)")
     p.add_argument("--ros", action="store_true",
                    help="run the closed-loop cases through the ROS node graph in lock-step")
+    p.add_argument("--no-fork", action="store_true",
+                   help="with --ros: start every node as a new Python process (default: fork the nodes "
+                   "from one process that imported them, toc_ros.nodes.forker)")
     p.add_argument("--only", metavar="CASES", default=None,
                    help="comma-separated subset of the cases (with what they need): "
                    + ", ".join(c.key for c in CASES))
@@ -44,11 +47,13 @@ def run(args) -> int:
     if args.ros:
         from ..experiments.ros_loop import RosLoop
 
-        loop, backend = RosLoop(args.out, args.config), "ros"
+        loop, backend = RosLoop(args.out, args.config, fork=not args.no_fork), "ros"
     outcome = run_experiments(model, args.out, settings, only, loop, backend)
     command = " ".join(["toc-ros experiments", "--out", shlex.quote(str(args.out))]
                        + (["--config", shlex.quote(args.config)] if args.config else [])
-                       + (["--ros"] if args.ros else []) + (["--only", args.only] if args.only else [])
+                       + (["--ros"] if args.ros else [])
+                       + (["--no-fork"] if args.ros and args.no_fork else [])
+                       + (["--only", args.only] if args.only else [])
                        + (["--sweep-points", str(args.sweep_points)] if args.sweep_points else [])
                        + (["--seed", str(args.seed)] if args.seed is not None else []))
     rep = write_report(outcome, command, args.config)

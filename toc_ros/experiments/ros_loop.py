@@ -1,12 +1,14 @@
 """`--ros`: the closed-loop cases through the ROS node graph in lock-step.
 
-Each run launches the five nodes (planner, preshaper, controller, plant, evaluator) as
-processes with `nodes.graph.NodeGraph` and the parameters `scripts/launch.sh` uses
-(`nodes.launch_tools.params`), waits for the evaluator's summary (`metrics.evaluate` on the
-recorded run) and stops the nodes. The table's numbers are the graph's. The evaluator's CSV
-has no velocities, so the figures are drawn from the offline runner's run of the same inputs,
-and the offline metrics are kept beside the graph's for the report's comparison. Node logs,
-params.yaml, summary.json and run.csv of each run stay in DIR/ros/.
+Each run launches the five nodes (planner, preshaper, controller, plant, evaluator) and the
+recorder as processes with `nodes.graph.NodeGraph` and the parameters `scripts/launch.sh` uses
+(`nodes.launch_tools.params`), forked by default from one fork server that imported the nodes
+once (`nodes.forker`: a launch then costs no imports), waits for the evaluator's summary
+(`metrics.evaluate` on the recorded run) and stops the nodes. The table's numbers are the
+graph's. The evaluator's CSV has no velocities, so the figures are drawn from the offline
+runner's run of the same inputs, and the offline metrics are kept beside the graph's for the
+report's comparison. Node logs, params.yaml, summary.json and run.csv of each run stay in
+DIR/ros/.
 """
 
 from __future__ import annotations
@@ -38,13 +40,15 @@ class RosLoop:
     out_dir : the experiments' output directory (runs go into out_dir/ros/NN_mode)
     config_file : the YAML config the nodes load (None: the default)
     domain_id : ROS_DOMAIN_ID of the runs (default: one from 20..59 by process id)
+    fork : fork the nodes from a fork server (False: each node a new `python -m` process)
     """
 
     overhead_s = 12.0  # s: five node processes start, discover each other and plan
 
     def __init__(self, out_dir, config_file: str | None = None, domain_id: int | None = None,
-                 timeout: float = RUN_TIMEOUT):
+                 timeout: float = RUN_TIMEOUT, fork: bool = True):
         try:
+            from ..nodes.forker import NodeForker
             from ..nodes.graph import NodeGraph  # noqa: F401  (needs rclpy's message packages)
             from ..nodes.launch_tools import params  # noqa: F401
         except ImportError as exc:
@@ -56,6 +60,7 @@ class RosLoop:
         self.config_file = str(Path(config_file).resolve()) if config_file else None
         self.domain = domain_id if domain_id is not None else 20 + os.getpid() % 40
         self.timeout = timeout
+        self.forker = NodeForker() if fork else None
         self.count = 0
 
     def __call__(self, model, mode, plant, torque_limit, motion_time, accel) -> LoopRun:
@@ -73,7 +78,7 @@ class RosLoop:
                 p["config_file"] = self.config_file
             p["wait_for_subscribers"] = 2  # plant and controller wait for evaluator and recorder
             try:
-                with NodeGraph(run_dir, self.domain) as graph:
+                with NodeGraph(run_dir, self.domain, forker=self.forker) as graph:
                     graph.start("recorder", ros_args=["-p", f"output:={run_dir / 'run.mcap'}"])
                     graph.start_all(graph.write_params(p))
                     summary = self._wait(graph, run_dir)

@@ -19,6 +19,14 @@ def _quiet_exit(signum, frame):
     _os._exit(0)
 
 
+def set_parent_death_signal(sig: int) -> None:
+    """Have the kernel send `sig` to this process when its parent ends (0: never; Linux only)."""
+    if _sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG
+
+
 def _end_with_launcher() -> None:
     # scripts/launch.sh names itself in TOC_ROS_LAUNCHER_PID: a node it started (in a session of
     # its own, out of reach of the terminal) gets SIGTERM from the kernel when the script dies,
@@ -27,12 +35,10 @@ def _end_with_launcher() -> None:
     launcher = _os.environ.get("TOC_ROS_LAUNCHER_PID", "")
     if not launcher.isdigit() or not _sys.platform.startswith("linux"):
         return
-    import ctypes
-
-    prctl, pr_set_pdeathsig, pid = ctypes.CDLL(None).prctl, 1, int(launcher)
-    prctl(pr_set_pdeathsig, _signal.SIGTERM, 0, 0, 0)
+    pid = int(launcher)
+    set_parent_death_signal(_signal.SIGTERM)
     if _os.getppid() != pid:
-        prctl(pr_set_pdeathsig, 0, 0, 0, 0)
+        set_parent_death_signal(0)
         try:
             _os.kill(pid, 0)
         except ProcessLookupError:

@@ -119,12 +119,14 @@ class NodeGraph:
     out_dir : where node logs go (`<node>.log`) and params files are written
     domain_id : ROS_DOMAIN_ID of the run (0..101 on Linux)
     env : extra environment variables
+    forker : a `forker.NodeForker` to fork the nodes from (None: each node a new `python -m`)
     """
 
-    def __init__(self, out_dir, domain_id: int, env: dict | None = None):
+    def __init__(self, out_dir, domain_id: int, env: dict | None = None, forker=None):
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.env = isolated_env(domain_id, **(env or {}))
+        self.forker = forker
         self.procs: dict[str, subprocess.Popen] = {}
         self._logs = {}
 
@@ -147,10 +149,14 @@ class NodeGraph:
         args = [] if params_file is None else ["--params-file", str(params_file)]
         args += list(ros_args)
         # with neither, the node is started with no arguments at all, as by hand
-        cmd = [sys.executable, "-m", f"toc_ros.nodes.{node}_node"] + (["--ros-args", *args] if args else [])
-        log = open(self.out / f"{key}.log", "ab")
-        self._logs[key] = log
-        self.procs[key] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=self.env,
+        args = ["--ros-args", *args] if args else []
+        log = self.out / f"{key}.log"
+        if self.forker is not None:
+            self.procs[key] = self.forker.start(node, args, self.env, log)
+            return self.procs[key]
+        self._logs[key] = open(log, "ab")
+        self.procs[key] = subprocess.Popen([sys.executable, "-m", f"toc_ros.nodes.{node}_node", *args],
+                                           stdout=self._logs[key], stderr=subprocess.STDOUT, env=self.env,
                                            start_new_session=True)
         return self.procs[key]
 
@@ -190,7 +196,8 @@ class NodeGraph:
             os.killpg(p.pid, signal.SIGKILL)  # anything the node left in its group
         except ProcessLookupError:
             pass
-        self._logs.pop(key).close()
+        if key in self._logs:
+            self._logs.pop(key).close()
         return code
 
     def stop_all(self, sig=signal.SIGTERM, grace: float = 2.0) -> dict:

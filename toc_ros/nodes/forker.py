@@ -1,0 +1,226 @@
+"""Node processes forked from one process that has imported the nodes once.
+
+A node process spends most of its start-up importing numpy, scipy, numba, rclpy and the core:
+about 5.4 s of CPU for the six processes of one launch on the 2-core VM (`/usr/bin/time python
+-c "import toc_ros.nodes.<node>_node"`), paid again by every launch of `toc-ros experiments
+--ros`. `NodeForker` runs a fork server, `python -m toc_ros.nodes.forker`, that imports every
+node module once; each node is then forked from it (the imported memory shared copy-on-write)
+and runs its `main()` as `python -m toc_ros.nodes.<node>_node ARGS` would: in a session of its
+own, its output in a log file, with the run's environment. The server holds no thread, no
+rclpy context and no DDS participant: those exist only in the forked nodes, after `rclpy.init`.
+
+The protocol is one JSON object per line: the client writes `{"node", "argv", "env", "log"}`
+on the server's stdin, the server answers `{"started": pid}` and, when a node ends,
+`{"ended": pid, "code": exit code}` (negative: the signal that killed it). The server ends at
+the end of its stdin (the client closed it or died); each node it forked gets SIGTERM then.
+
+An environment variable read at import time (numba's NUMBA_*) takes the server's value, that
+of the process that created the forker; the run's variables read later (ROS_DOMAIN_ID, the DDS
+profile, AMENT_PREFIX_PATH) are the node's.
+"""
+
+from __future__ import annotations
+
+import gc
+import importlib
+import json
+import os
+import select
+import signal
+import subprocess
+import sys
+import threading
+import time
+import traceback
+
+NODE_NAMES = ("recorder", "evaluator", "plant", "controller", "preshaper", "planner")
+SERVER_TIMEOUT = 120.0  # s for the server to import the nodes (cold caches on a loaded host) and fork
+SESSION_TIMEOUT = 5.0  # s for a forked node to enter its own session
+
+
+# --- the server ---------------------------------------------------------------------------
+
+def _run_node(request: dict) -> int:
+    """The forked child: become `python -m toc_ros.nodes.<node>_node ARGV`; its exit code."""
+    from . import _quiet_exit, set_parent_death_signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):  # as a node process started by hand (nodes/__init__)
+        signal.signal(sig, _quiet_exit)
+    os.setsid()
+    set_parent_death_signal(signal.SIGTERM)  # the server's end (its client's) ends the node
+    for std, path, flags in ((0, os.devnull, os.O_RDONLY),
+                             (1, request["log"], os.O_WRONLY | os.O_APPEND | os.O_CREAT)):
+        fd = os.open(path, flags, 0o644)
+        os.dup2(fd, std)
+        os.close(fd)
+    os.dup2(1, 2)
+    os.environ.clear()
+    os.environ.update(request["env"])
+    # the imported heap is never garbage: out of the collector's passes (and its pages stay shared);
+    # the collector is off until runtime.main has built the node, as in a node started by hand
+    gc.freeze()
+    module = importlib.import_module(f"{__package__}.{request['node']}_node")
+    sys.argv = [module.__file__, *request["argv"]]
+    try:
+        code = module.main()
+    except SystemExit as exc:
+        code = exc.code
+    except BaseException:
+        traceback.print_exc()
+        code = 1
+    return code if isinstance(code, int) else (0 if code is None else 1)
+
+
+def serve() -> None:
+    """The server's loop (stdin: requests; stdout: answers)."""
+    gc.disable()  # (its passes over the growing heap of the imports cost some 10 % of their time)
+    for name in NODE_NAMES:
+        importlib.import_module(f"{__package__}.{name}_node")
+    out = os.fdopen(os.dup(1), "w", buffering=1)
+    wake_r, wake_w = os.pipe()
+    os.set_blocking(wake_w, False)
+    signal.set_wakeup_fd(wake_w)
+    signal.signal(signal.SIGCHLD, lambda *_: None)  # (its byte on the wakeup pipe is the news)
+    out.write(json.dumps({"ready": os.getpid()}) + "\n")
+    pending = b""
+    while True:
+        ready, _, _ = select.select([0, wake_r], [], [])
+        if wake_r in ready:
+            os.read(wake_r, 4096)
+        while True:  # reap every node that ended
+            try:
+                pid, status = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if pid == 0:
+                break
+            out.write(json.dumps({"ended": pid, "code": os.waitstatus_to_exitcode(status)}) + "\n")
+        if 0 not in ready:
+            continue
+        chunk = os.read(0, 65536)
+        if not chunk:
+            return  # the client is gone: the nodes get SIGTERM as the server ends
+        pending += chunk
+        while b"\n" in pending:
+            line, pending = pending.split(b"\n", 1)
+            pid = os.fork()
+            if pid == 0:
+                out.close()
+                os.close(wake_r)
+                os.close(wake_w)
+                signal.set_wakeup_fd(-1)
+                signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+                code = 1
+                try:
+                    code = _run_node(json.loads(line))
+                finally:
+                    sys.stdout.flush()
+                    sys.stderr.flush()
+                    os._exit(code)
+            out.write(json.dumps({"started": pid}) + "\n")
+
+
+# --- the client ---------------------------------------------------------------------------
+
+class ForkedNode:
+    """A forked node process with the part of `subprocess.Popen`'s interface `NodeGraph` uses."""
+
+    def __init__(self, forker: NodeForker, pid: int):
+        self._forker, self.pid = forker, pid
+        end = time.monotonic() + SESSION_TIMEOUT
+        # signals go to the node's process group: wait until it exists (the child's setsid)
+        while self.poll() is None and _group(pid) != pid:
+            if time.monotonic() > end:
+                raise RuntimeError(f"forked node {pid}: no session of its own after {SESSION_TIMEOUT} s")
+            time.sleep(0.001)
+
+    @property
+    def returncode(self) -> int | None:
+        return self.poll()
+
+    def poll(self) -> int | None:
+        return self._forker.exit_code(self.pid, 0.0)
+
+    def wait(self, timeout: float | None = None) -> int:
+        code = self._forker.exit_code(self.pid, timeout)
+        if code is None:
+            raise subprocess.TimeoutExpired(f"forked node {self.pid}", timeout)
+        return code
+
+
+def _group(pid: int) -> int | None:
+    try:
+        return os.getpgid(pid)
+    except ProcessLookupError:
+        return None
+
+
+class NodeForker:
+    """Starts nodes by forking them from a fork server that imported them (see the module doc).
+
+    The server starts with the first node (the imports: a few seconds of CPU, once) and lives
+    until `close()` or the end of this process.
+    """
+
+    def __init__(self):
+        self._server: subprocess.Popen | None = None
+        self._started: list[int] = []
+        self._codes: dict[int, int] = {}
+        self._news = threading.Condition()
+
+    def start(self, node: str, argv: list, env: dict, log_path) -> ForkedNode:
+        """Start `node` ("plant", ...) with the arguments `argv` (after the module's name)."""
+        if node not in NODE_NAMES:
+            raise ValueError(f"node: {node!r} is not one of {', '.join(NODE_NAMES)}")
+        if self._server is None or self._server.poll() is not None:
+            self._start_server()
+        request = {"node": node, "argv": [str(a) for a in argv], "env": dict(env), "log": str(log_path)}
+        self._server.stdin.write((json.dumps(request) + "\n").encode())
+        self._server.stdin.flush()
+        return ForkedNode(self, self._next("started"))
+
+    def exit_code(self, pid: int, timeout: float | None) -> int | None:
+        """The exit code of forked node `pid` once it ended (None: still running after `timeout` s)."""
+        with self._news:
+            self._news.wait_for(lambda: pid in self._codes or self._server.poll() is not None, timeout)
+            if pid not in self._codes and self._server.poll() is not None:
+                return -signal.SIGTERM  # the server ended (its nodes got SIGTERM): no code to tell
+            return self._codes.get(pid)
+
+    def close(self) -> None:
+        """End the server (a node it forked that still runs gets SIGTERM)."""
+        if self._server is not None and self._server.poll() is None:
+            self._server.stdin.close()
+            self._server.wait()
+
+    def _start_server(self) -> None:
+        self._started.clear()
+        self._server = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, start_new_session=True)
+        threading.Thread(target=self._read, args=(self._server,), daemon=True).start()
+        self._next("ready")
+
+    def _read(self, server: subprocess.Popen) -> None:
+        for line in server.stdout:
+            news = json.loads(line)
+            with self._news:
+                if "ended" in news:
+                    self._codes[news["ended"]] = news["code"]
+                else:
+                    self._started.append(news.get("started", news.get("ready")))
+                self._news.notify_all()
+        with self._news:
+            self._news.notify_all()
+
+    def _next(self, what: str) -> int:
+        with self._news:
+            if not self._news.wait_for(lambda: self._started or self._server.poll() is not None,
+                                       SERVER_TIMEOUT):
+                raise RuntimeError(f"the node fork server sent no '{what}' in {SERVER_TIMEOUT:g} s")
+            if not self._started:
+                raise RuntimeError(f"the node fork server ended with code {self._server.returncode}")
+            return self._started.pop(0)
+
+
+if __name__ == "__main__":
+    serve()
