@@ -85,3 +85,15 @@ def test_a_forked_node_ends_with_its_server(domain_id, tmp_path):
 def test_the_forker_starts_only_toc_ros_nodes(forker):
     with pytest.raises(ValueError, match="node: 'bash'"):
         forker.start("bash", [], {}, os.devnull)
+
+
+def test_a_node_forked_with_other_import_time_variables_imports_with_them(forked, forker):
+    # TOC_ROS_READER is read as runtime is imported: a server of its own, whose import fails
+    # as that of `python -m` would, in the node's log and with code 1
+    forked.env["TOC_ROS_READER"] = "bogus"
+    forked.start("controller")
+    assert forked.procs["controller"].wait(timeout=60) == 1
+    assert "TOC_ROS_READER='bogus': expected one of" in forked.log("controller")
+    del forked.env["TOC_ROS_READER"]
+    forked.start("controller", key="controller2")  # the first server, unchanged
+    forked.wait_for_log("controller2", "waiting for a reference_trajectory", timeout=60)

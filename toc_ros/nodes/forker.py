@@ -14,9 +14,10 @@ on the server's stdin, the server answers `{"started": pid}` and, when a node en
 `{"ended": pid, "code": exit code}` (negative: the signal that killed it). The server ends at
 the end of its stdin (the client closed it or died); each node it forked gets SIGTERM then.
 
-An environment variable read at import time (numba's NUMBA_*) takes the server's value, that
-of the process that created the forker; the run's variables read later (ROS_DOMAIN_ID, the DDS
-profile, AMENT_PREFIX_PATH) are the node's.
+The variables read while the modules are imported (`IMPORT_VARS`, numba's NUMBA_*) are fixed
+in a server: a node whose environment has other values of them is forked from a server of its
+own, started with that environment. The variables read later (ROS_DOMAIN_ID, the DDS profile,
+AMENT_PREFIX_PATH) are each node's own.
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ import time
 import traceback
 
 NODE_NAMES = ("recorder", "evaluator", "plant", "controller", "preshaper", "planner")
+# read when the modules are imported (and so fixed in a server): the reader of runtime, the
+# message classes' field checks, where Python finds toc_ros; and numba's NUMBA_* settings
+IMPORT_VARS = ("TOC_ROS_READER", "ROS_PYTHON_CHECK_FIELDS", "PYTHONPATH", "PYTHONHASHSEED")
 SERVER_TIMEOUT = 120.0  # s for the server to import the nodes (cold caches on a loaded host) and fork
 SESSION_TIMEOUT = 5.0  # s for a forked node to enter its own session
 
@@ -59,9 +63,9 @@ def _run_node(request: dict) -> int:
     # the imported heap is never garbage: out of the collector's passes (and its pages stay shared);
     # the collector is off until runtime.main has built the node, as in a node started by hand
     gc.freeze()
-    module = importlib.import_module(f"{__package__}.{request['node']}_node")
-    sys.argv = [module.__file__, *request["argv"]]
     try:
+        module = importlib.import_module(f"{__package__}.{request['node']}_node")
+        sys.argv = [module.__file__, *request["argv"]]
         code = module.main()
     except SystemExit as exc:
         code = exc.code
@@ -75,7 +79,10 @@ def serve() -> None:
     """The server's loop (stdin: requests; stdout: answers)."""
     gc.disable()  # (its passes over the growing heap of the imports cost some 10 % of their time)
     for name in NODE_NAMES:
-        importlib.import_module(f"{__package__}.{name}_node")
+        try:
+            importlib.import_module(f"{__package__}.{name}_node")
+        except Exception:  # noqa: S110  (the node forked later imports it again: its log has why)
+            pass
     out = os.fdopen(os.dup(1), "w", buffering=1)
     wake_r, wake_w = os.pipe()
     os.set_blocking(wake_w, False)
@@ -125,8 +132,8 @@ def serve() -> None:
 class ForkedNode:
     """A forked node process with the part of `subprocess.Popen`'s interface `NodeGraph` uses."""
 
-    def __init__(self, forker: NodeForker, pid: int):
-        self._forker, self.pid = forker, pid
+    def __init__(self, server: _Server, pid: int):
+        self._server, self.pid = server, pid
         end = time.monotonic() + SESSION_TIMEOUT
         # signals go to the node's process group: wait until it exists (the child's setsid)
         while self.poll() is None and _group(pid) != pid:
@@ -139,10 +146,10 @@ class ForkedNode:
         return self.poll()
 
     def poll(self) -> int | None:
-        return self._forker.exit_code(self.pid, 0.0)
+        return self._server.exit_code(self.pid, 0.0)
 
     def wait(self, timeout: float | None = None) -> int:
-        code = self._forker.exit_code(self.pid, timeout)
+        code = self._server.exit_code(self.pid, timeout)
         if code is None:
             raise subprocess.TimeoutExpired(f"forked node {self.pid}", timeout)
         return code
@@ -155,53 +162,45 @@ def _group(pid: int) -> int | None:
         return None
 
 
-class NodeForker:
-    """Starts nodes by forking them from a fork server that imported them (see the module doc).
+def import_env(env: dict) -> tuple:
+    """The variables of `env` that take effect when the nodes' modules are imported."""
+    return tuple(sorted((k, v) for k, v in env.items() if k in IMPORT_VARS or k.startswith("NUMBA_")))
 
-    The server starts with the first node (the imports: a few seconds of CPU, once) and lives
-    until `close()` or the end of this process.
-    """
 
-    def __init__(self):
-        self._server: subprocess.Popen | None = None
+class _Server:
+    """One fork server process (environment `env`) and what it has told."""
+
+    def __init__(self, env: dict):
+        self.process = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, env=env, start_new_session=True)
         self._started: list[int] = []
         self._codes: dict[int, int] = {}
         self._news = threading.Condition()
+        threading.Thread(target=self._read, daemon=True).start()
+        self._next("ready")
 
-    def start(self, node: str, argv: list, env: dict, log_path) -> ForkedNode:
-        """Start `node` ("plant", ...) with the arguments `argv` (after the module's name)."""
-        if node not in NODE_NAMES:
-            raise ValueError(f"node: {node!r} is not one of {', '.join(NODE_NAMES)}")
-        if self._server is None or self._server.poll() is not None:
-            self._start_server()
-        request = {"node": node, "argv": [str(a) for a in argv], "env": dict(env), "log": str(log_path)}
-        self._server.stdin.write((json.dumps(request) + "\n").encode())
-        self._server.stdin.flush()
-        return ForkedNode(self, self._next("started"))
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def fork(self, request: dict) -> int:
+        self.process.stdin.write((json.dumps(request) + "\n").encode())
+        self.process.stdin.flush()
+        return self._next("started")
 
     def exit_code(self, pid: int, timeout: float | None) -> int | None:
-        """The exit code of forked node `pid` once it ended (None: still running after `timeout` s)."""
         with self._news:
-            self._news.wait_for(lambda: pid in self._codes or self._server.poll() is not None, timeout)
-            if pid not in self._codes and self._server.poll() is not None:
+            self._news.wait_for(lambda: pid in self._codes or not self.alive(), timeout)
+            if pid not in self._codes and not self.alive():
                 return -signal.SIGTERM  # the server ended (its nodes got SIGTERM): no code to tell
             return self._codes.get(pid)
 
     def close(self) -> None:
-        """End the server (a node it forked that still runs gets SIGTERM)."""
-        if self._server is not None and self._server.poll() is None:
-            self._server.stdin.close()
-            self._server.wait()
+        if self.alive():
+            self.process.stdin.close()
+            self.process.wait()
 
-    def _start_server(self) -> None:
-        self._started.clear()
-        self._server = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, start_new_session=True)
-        threading.Thread(target=self._read, args=(self._server,), daemon=True).start()
-        self._next("ready")
-
-    def _read(self, server: subprocess.Popen) -> None:
-        for line in server.stdout:
+    def _read(self) -> None:
+        for line in self.process.stdout:
             news = json.loads(line)
             with self._news:
                 if "ended" in news:
@@ -214,12 +213,40 @@ class NodeForker:
 
     def _next(self, what: str) -> int:
         with self._news:
-            if not self._news.wait_for(lambda: self._started or self._server.poll() is not None,
-                                       SERVER_TIMEOUT):
+            if not self._news.wait_for(lambda: self._started or not self.alive(), SERVER_TIMEOUT):
                 raise RuntimeError(f"the node fork server sent no '{what}' in {SERVER_TIMEOUT:g} s")
             if not self._started:
-                raise RuntimeError(f"the node fork server ended with code {self._server.returncode}")
+                raise RuntimeError(f"the node fork server ended with code {self.process.returncode}")
             return self._started.pop(0)
+
+
+class NodeForker:
+    """Starts nodes by forking them from a fork server that imported them (see the module doc).
+
+    A server starts with the first node of its import-time environment (`import_env`: the
+    imports, a few seconds of CPU, once per such environment) and lives until `close()` or
+    the end of this process.
+    """
+
+    def __init__(self):
+        self._servers: dict[tuple, _Server] = {}
+
+    def start(self, node: str, argv: list, env: dict, log_path) -> ForkedNode:
+        """Start `node` ("plant", ...) with the arguments `argv` (after the module's name) and
+        the environment `env`."""
+        if node not in NODE_NAMES:
+            raise ValueError(f"node: {node!r} is not one of {', '.join(NODE_NAMES)}")
+        key = import_env(env)
+        server = self._servers.get(key)
+        if server is None or not server.alive():
+            server = self._servers[key] = _Server(dict(env))
+        request = {"node": node, "argv": [str(a) for a in argv], "env": dict(env), "log": str(log_path)}
+        return ForkedNode(server, server.fork(request))
+
+    def close(self) -> None:
+        """End the servers (a node one forked that still runs gets SIGTERM)."""
+        for server in self._servers.values():
+            server.close()
 
 
 if __name__ == "__main__":
