@@ -4,9 +4,10 @@ A node process spends most of its start-up importing numpy, scipy, numba, rclpy 
 about 5.4 s of CPU for the six processes of one launch on the 2-core VM (`/usr/bin/time python
 -c "import toc_ros.nodes.<node>_node"`), paid again by every launch of `toc-ros experiments
 --ros`. `NodeForker` runs a fork server, `python -m toc_ros.nodes.forker`, that imports every
-node module once; each node is then forked from it (the imported memory shared copy-on-write)
-and runs its `main()` as `python -m toc_ros.nodes.<node>_node ARGS` would: in a session of its
-own, its output in a log file, with the run's environment. The server holds no thread, no
+node module once and loads the five-bar's compiled kernels (`_load_kernels`); each node is
+then forked from it (the imported memory shared copy-on-write) and runs its `main()` as
+`python -m toc_ros.nodes.<node>_node ARGS` would: in a session of its own, its output in a
+log file, with the run's environment. The server holds no thread, no
 rclpy context and no DDS participant: those exist only in the forked nodes, after `rclpy.init`.
 
 The protocol is one JSON object per line: the client writes `{"node", "argv", "env", "log"}`
@@ -75,6 +76,22 @@ def _run_node(request: dict) -> int:
     return code if isinstance(code, int) else (0 if code is None else 1)
 
 
+def _load_kernels() -> None:
+    """Load the compiled kernels the five-bar's nodes call (numba loads a kernel from its disk
+    cache at its first call, some 0.3 s of a launch's start-up on the 2-core VM): one offline
+    closed loop per plant level on the default model, planned as the planner plans it."""
+    try:
+        from ..core.config import PLANT_LEVELS
+        from ..core.model.model import load_model
+        from ..core.sim.runner import simulate
+
+        model = load_model(None)
+        for level in PLANT_LEVELS:
+            simulate(model, "preshape-friction", level)
+    except Exception:  # noqa: S110  (a node then loads its kernels itself, as started by hand)
+        pass
+
+
 def serve() -> None:
     """The server's loop (stdin: requests; stdout: answers)."""
     gc.disable()  # (its passes over the growing heap of the imports cost some 10 % of their time)
@@ -83,6 +100,7 @@ def serve() -> None:
             importlib.import_module(f"{__package__}.{name}_node")
         except Exception:  # noqa: S110  (the node forked later imports it again: its log has why)
             pass
+    _load_kernels()
     out = os.fdopen(os.dup(1), "w", buffering=1)
     wake_r, wake_w = os.pipe()
     os.set_blocking(wake_w, False)
