@@ -4,7 +4,9 @@ Every test gets a ROS_DOMAIN_ID of its own (claimed with a lock file, so that co
 pytest sessions on the same host do not share one), with
 discovery limited to this machine and ROS_PYTHON_CHECK_FIELDS=1, so that a wrongly typed
 message field fails at once. Node processes are started through `NodeGraph`, whose exit
-stops all of them (process groups, SIGKILL after a grace period) even when the test failed.
+stops all of them (process groups, SIGKILL after a grace period) even when the test failed:
+forked from one fork server (`graph`), or each a new interpreter (`spawned_graph`) where the
+process's own start and end are under test.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
+from toc_ros.nodes.forker import NodeForker  # noqa: E402
 from toc_ros.nodes.graph import DDS_PROFILE_ENV, DomainClaim, NodeGraph, dds_profile_file  # noqa: E402
 from toc_ros.nodes.service_call import call_until_answered  # noqa: E402
 
@@ -129,8 +132,25 @@ def bare_node(domain_id):
     rclpy.try_shutdown(context=ctx)
 
 
+@pytest.fixture(scope="session")
+def forker():
+    f = NodeForker()
+    yield f
+    f.close()
+
+
 @pytest.fixture
-def graph(domain_id, tmp_path):
+def graph(domain_id, tmp_path, forker):
+    """Node processes forked from the session's fork server (`nodes.forker`: the same main()
+    of each node as under `python -m`, without the imports of each start)."""
+    with NodeGraph(tmp_path / "graph", domain_id, env={"ROS_PYTHON_CHECK_FIELDS": "1"}, forker=forker) as g:
+        yield g
+
+
+@pytest.fixture
+def spawned_graph(domain_id, tmp_path):
+    """Node processes started as `python -m toc_ros.nodes.<node>_node`, each a new interpreter:
+    for the tests of a node's start-up and end as a process of its own."""
     with NodeGraph(tmp_path / "graph", domain_id, env={"ROS_PYTHON_CHECK_FIELDS": "1"}) as g:
         yield g
 

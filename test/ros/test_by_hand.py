@@ -23,6 +23,12 @@ ORDERS = {"evaluator first": ("evaluator", "plant", "controller", "preshaper", "
 RUN_TIMEOUT = 180.0  # s: five interpreters starting on 2 shared cores, then the 1.5 s run
 
 
+@pytest.fixture
+def graph(spawned_graph):
+    """Each node a new interpreter here: plain processes, as a user starts them."""
+    return spawned_graph
+
+
 @pytest.fixture(scope="module")
 def expected_samples(model):
     traj = plan(model).trajectory  # the planner node's defaults are the config's

@@ -212,16 +212,16 @@ def test_plant_refuses_bad_commands_and_saturates_large_ones(graph, probe, model
     assert "holding the last valid command" in graph.log("plant")
 
 
-def test_sigint_and_sigterm_end_every_node_cleanly(graph):
-    graph.start_all(graph.write_params({"plant.level": "ideal"}))
-    graph.wait_for_log("plant", "arm at the path start", 60)
-    graph.wait_for_log("preshaper", "published reference_trajectory", 60)
-    graph.wait_for_log("controller", "reference done", 60)
+def test_sigint_and_sigterm_end_every_node_cleanly(spawned_graph):
+    spawned_graph.start_all(spawned_graph.write_params({"plant.level": "ideal"}))
+    spawned_graph.wait_for_log("plant", "arm at the path start", 60)
+    spawned_graph.wait_for_log("preshaper", "published reference_trajectory", 60)
+    spawned_graph.wait_for_log("controller", "reference done", 60)
     for node, sig in (("evaluator", signal.SIGINT), ("plant", signal.SIGINT), ("planner", signal.SIGINT),
                       ("controller", signal.SIGTERM), ("preshaper", signal.SIGTERM)):
         t0 = time.monotonic()
-        code = graph.stop(node, sig, grace=STOP_LIMIT + STOP_MARGIN)  # SIGKILL after that: code -9
+        code = spawned_graph.stop(node, sig, grace=STOP_LIMIT + STOP_MARGIN)  # SIGKILL after that: code -9
         took = time.monotonic() - t0
-        assert code == 0, f"{node} after {sig.name}: exit {code}\n{graph.log(node)}"
+        assert code == 0, f"{node} after {sig.name}: exit {code}\n{spawned_graph.log(node)}"
         assert took < STOP_LIMIT + STOP_MARGIN, f"{node} stopped after {took:.2f} s"
-        assert "Traceback" not in graph.log(node), graph.log(node)
+        assert "Traceback" not in spawned_graph.log(node), spawned_graph.log(node)

@@ -18,17 +18,10 @@ from toc_ros.nodes.graph import NodeGraph
 from toc_ros.nodes.launch_tools import params
 
 
-@pytest.fixture(scope="module")
-def forker():
-    f = NodeForker()
-    yield f
-    f.close()
-
-
 @pytest.fixture
-def forked(domain_id, tmp_path, forker):
-    with NodeGraph(tmp_path / "graph", domain_id, env={"ROS_PYTHON_CHECK_FIELDS": "1"}, forker=forker) as g:
-        yield g
+def forked(graph):
+    assert graph.forker is not None  # (conftest's graph forks its nodes)
+    return graph
 
 
 def gone(pid: int, timeout: float) -> bool:

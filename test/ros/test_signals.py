@@ -30,6 +30,12 @@ STOP_LIMIT, STOP_MARGIN = 2.0, 1.0
 LONG_PLAN_S = 100.0  # s at 1 kHz: 100,001 points
 
 
+@pytest.fixture
+def graph(spawned_graph):
+    """Each node a new interpreter here: a node's start and end as a process of its own are under test."""
+    return spawned_graph
+
+
 def stop_time(graph, key: str, sig) -> tuple[float, int]:
     """Send `sig` to the node's process group; (seconds until it ended, its exit code)."""
     p = graph.procs[key]
