@@ -61,9 +61,6 @@ def _run_node(request: dict) -> int:
     os.dup2(1, 2)
     os.environ.clear()
     os.environ.update(request["env"])
-    # the imported heap is never garbage: out of the collector's passes (and its pages stay shared);
-    # the collector is off until runtime.main has built the node, as in a node started by hand
-    gc.freeze()
     try:
         module = importlib.import_module(f"{__package__}.{request['node']}_node")
         sys.argv = [module.__file__, *request["argv"]]
@@ -88,7 +85,7 @@ def _load_kernels() -> None:
         model = load_model(None)
         for level in PLANT_LEVELS:
             simulate(model, "preshape-friction", level)
-    except Exception:  # noqa: S110  (a node then loads its kernels itself, as started by hand)
+    except Exception:  # a node then loads its kernels itself, as started by hand
         pass
 
 
@@ -98,9 +95,13 @@ def serve() -> None:
     for name in NODE_NAMES:
         try:
             importlib.import_module(f"{__package__}.{name}_node")
-        except Exception:  # noqa: S110  (the node forked later imports it again: its log has why)
+        except Exception:  # the node forked later imports it again: its log has why
             pass
     _load_kernels()
+    # what the nodes inherit is never garbage: out of the collector's passes (and its pages stay
+    # shared); the collector stays off in a node until runtime.main has built it, as by hand
+    gc.collect()
+    gc.freeze()
     out = os.fdopen(os.dup(1), "w", buffering=1)
     wake_r, wake_w = os.pipe()
     os.set_blocking(wake_w, False)
