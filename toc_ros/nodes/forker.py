@@ -195,6 +195,7 @@ class _Server:
         self._started: list[int] = []
         self._codes: dict[int, int] = {}
         self._news = threading.Condition()
+        self._forking = threading.Lock()
         threading.Thread(target=self._read, daemon=True).start()
         self._next("ready")
 
@@ -202,9 +203,10 @@ class _Server:
         return self.process.poll() is None
 
     def fork(self, request: dict) -> int:
-        self.process.stdin.write((json.dumps(request) + "\n").encode())
-        self.process.stdin.flush()
-        return self._next("started")
+        with self._forking:  # one request and its answer at a time
+            self.process.stdin.write((json.dumps(request) + "\n").encode())
+            self.process.stdin.flush()
+            return self._next("started")
 
     def exit_code(self, pid: int, timeout: float | None) -> int | None:
         with self._news:
