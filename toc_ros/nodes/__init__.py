@@ -19,6 +19,12 @@ def _quiet_exit(signum, frame):
     _os._exit(0)
 
 
+def end_quietly_on_signals() -> None:
+    """SIGINT and SIGTERM end this process at once with 0 (until `runtime.main` takes them)."""
+    for sig in (_signal.SIGINT, _signal.SIGTERM):
+        _signal.signal(sig, _quiet_exit)
+
+
 def set_parent_death_signal(sig: int) -> None:
     """Have the kernel send `sig` to this process when its parent ends (0: never; Linux only)."""
     if _sys.platform.startswith("linux"):
@@ -54,7 +60,6 @@ def _end_with_launcher() -> None:
 _argv = getattr(_sys, "orig_argv", [])[1:3]
 if any(_os.path.basename(a).startswith("toc-ros-") or (a.startswith("toc_ros.nodes.") and a.endswith("_node"))
        for a in _argv):
-    for _sig in (_signal.SIGINT, _signal.SIGTERM):
-        _signal.signal(_sig, _quiet_exit)
+    end_quietly_on_signals()
     _gc.disable()
     _end_with_launcher()

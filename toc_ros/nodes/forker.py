@@ -47,10 +47,9 @@ SESSION_TIMEOUT = 5.0  # s for a forked node to enter its own session
 
 def _run_node(request: dict) -> int:
     """The forked child: become `python -m toc_ros.nodes.<node>_node ARGV`; its exit code."""
-    from . import _quiet_exit, set_parent_death_signal
+    from . import end_quietly_on_signals, set_parent_death_signal
 
-    for sig in (signal.SIGINT, signal.SIGTERM):  # as a node process started by hand (nodes/__init__)
-        signal.signal(sig, _quiet_exit)
+    end_quietly_on_signals()  # as a node process started by hand (nodes/__init__)
     os.setsid()
     set_parent_death_signal(signal.SIGTERM)  # the server's end (its client's) ends the node
     for std, path, flags in ((0, os.devnull, os.O_RDONLY),
