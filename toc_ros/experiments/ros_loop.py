@@ -43,7 +43,9 @@ class RosLoop:
     fork : fork the nodes from a fork server (False: each node a new `python -m` process)
     """
 
-    overhead_s = 12.0  # s: five node processes start, discover each other and plan
+    # s: six node processes start, discover each other and plan; then the motion in lock-step
+    # (measured per launch on 2 cores: 2-4 s forked, 5-6 s started as `python -m`)
+    FORKED_OVERHEAD_S, SPAWNED_OVERHEAD_S = 3.0, 6.0
 
     def __init__(self, out_dir, config_file: str | None = None, domain_id: int | None = None,
                  timeout: float = RUN_TIMEOUT, fork: bool = True):
@@ -61,6 +63,7 @@ class RosLoop:
         self.domain = domain_id if domain_id is not None else 20 + os.getpid() % 40
         self.timeout = timeout
         self.forker = NodeForker() if fork else None
+        self.overhead_s = self.FORKED_OVERHEAD_S if fork else self.SPAWNED_OVERHEAD_S
         self.count = 0
 
     def __call__(self, model, mode, plant, torque_limit, motion_time, accel) -> LoopRun:
