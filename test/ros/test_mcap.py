@@ -105,3 +105,10 @@ def test_each_channel_carries_the_qos_its_publishers_offered(graph, probe, tmp_p
         for key in ("deadline", "lifespan", "liveliness_lease_duration"):
             assert sorted(p[key]) == ["nsec", "sec"] and 0 <= p[key]["nsec"] < 1_000_000_000, p[key]
         assert p["avoid_ros_namespace_conventions"] is False
+
+
+def test_a_batch_period_out_of_range_is_refused_in_one_line(graph, tmp_path):
+    p = graph.start("recorder", ros_args=["-p", f"output:={tmp_path / 'x.mcap'}", "-p", "batch_period:=0.5"])
+    assert p.wait(timeout=60) == 2
+    lines = [line for line in graph.log("recorder").splitlines() if line.strip()]
+    assert len(lines) == 1 and "batch_period: expected 0 to 0.1 s, got 0.5" in lines[0], lines

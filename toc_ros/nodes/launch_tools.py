@@ -41,6 +41,7 @@ def params(mode: str, torque_limit: float | None, plant: str | None, timing: str
               "mode_label": mode, "output_dir": out_dir})
     if timing == "realtime":
         p["realtime_priority"] = REALTIME_PRIORITY  # plant and controller; refused without privilege
+        p["batch_period"] = 0.0  # the recorder: log times are the run's times, take each as it comes
     if torque_limit is not None:
         p["limits.torque_max"] = [float(torque_limit)] * 2
         p["limits.torque_min"] = [-float(torque_limit)] * 2

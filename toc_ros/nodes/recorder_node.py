@@ -10,12 +10,16 @@ and readable by `ros2 bag`, Foxglove and PlotJuggler.
 
 The subscriptions are read on the node's main thread through `runtime.DirectReader` (the
 executor only runs discovery and parameters): taking some 3,000 messages a second through
-executor callbacks cost about a third of a core, taken from the lock-step pair. A topic found
+executor callbacks cost about a third of a core, taken from the lock-step pair. The loop takes
+what has come, then sleeps `batch_period` s: a wake-up per message (some 3,000 a second in a
+lock-step run) cost the recorder about twice the CPU and the lock-step pair some 12 % of its
+rate on 2 cores (docs/ros.md). Messages are stamped when taken, so a stamp can be up to
+`batch_period` later than the message's arrival (0: each message taken as it comes). A topic found
 by discovery is handed to the main thread, which registers it with the writer and rebuilds its
 wait set; its first messages wait in the subscription's queue until then (at most `WAIT` s).
 
 Parameters: `output` (file path), `topics` (names to record; empty: all but /rosout and
-/parameter_events), `discovery_period` (s).
+/parameter_events), `discovery_period` (s), `batch_period` (s).
 """
 
 from __future__ import annotations
@@ -52,16 +56,23 @@ class RecorderNode(runtime.GraphNode):
             read_only=True))
         self.declare_parameter("discovery_period", 0.05, ParameterDescriptor(
             description="s between looks for new topics (0.001 to 10)", read_only=True))
+        self.declare_parameter("batch_period", 0.005, ParameterDescriptor(
+            description="s the loop sleeps after taking what had come (0 to 0.1; 0: each message "
+            "as it comes; a message's log time is up to this late)", read_only=True))
         self.add_on_set_parameters_callback(
             lambda params: SetParametersResult(successful=False, reason="recorder parameters are "
                                                "read-only; restart the node to change them"))
         output = self.get_parameter("output").value
         period = self.get_parameter("discovery_period").value
+        self.batch_period = self.get_parameter("batch_period").value
         if not output:
             raise ConfigError("recorder: parameter output: expected a file path, got ''")
         if not 0.001 <= period <= 10.0:
             raise ConfigError(f"recorder: parameter discovery_period: expected 0.001 to 10 s, "
                                    f"got {period}")
+        if not 0.0 <= self.batch_period <= 0.1:
+            raise ConfigError(f"recorder: parameter batch_period: expected 0 to 0.1 s, "
+                              f"got {self.batch_period}")
         self.wanted = {t for t in self.get_parameter("topics").value if t}
         self.writer = McapWriter(output)
         self._subs = {}                  # topic -> subscription (executor thread)
@@ -101,6 +112,8 @@ class RecorderNode(runtime.GraphNode):
                     if got:
                         while (data := reader.take(sub)) is not None:
                             self.writer.write(topic, data, time.time_ns())
+                if self.batch_period and any(ready):
+                    time.sleep(self.batch_period)
                 if not self._found.empty():
                     while not self._found.empty():
                         topic, ros_type, sub, offered = self._found.get()
