@@ -27,6 +27,9 @@ def register(sub):
     p.add_argument("--no-fork", action="store_true",
                    help="with --ros: start every node as a new Python process (default: fork the nodes "
                    "from one process that imported them, toc_ros.nodes.forker)")
+    p.add_argument("--no-record", action="store_true",
+                   help="with --ros: no recorder beside the nodes (no run.mcap per run; the recorder "
+                   "costs lock-step speed)")
     p.add_argument("--only", metavar="CASES", default=None,
                    help="comma-separated subset of the cases (with what they need): "
                    + ", ".join(c.key for c in CASES))
@@ -47,12 +50,14 @@ def run(args) -> int:
     if args.ros:
         from ..experiments.ros_loop import RosLoop
 
-        loop, backend = RosLoop(args.out, args.config, fork=not args.no_fork), "ros"
+        loop = RosLoop(args.out, args.config, fork=not args.no_fork, record=not args.no_record)
+        backend = "ros"
     outcome = run_experiments(model, args.out, settings, only, loop, backend)
     command = " ".join(["toc-ros experiments", "--out", shlex.quote(str(args.out))]
                        + (["--config", shlex.quote(args.config)] if args.config else [])
                        + (["--ros"] if args.ros else [])
                        + (["--no-fork"] if args.ros and args.no_fork else [])
+                       + (["--no-record"] if args.ros and args.no_record else [])
                        + (["--only", args.only] if args.only else [])
                        + (["--sweep-points", str(args.sweep_points)] if args.sweep_points else [])
                        + (["--seed", str(args.seed)] if args.seed is not None else []))

@@ -7,8 +7,8 @@ once (`nodes.forker`: a launch then costs no imports), waits for the evaluator's
 (`metrics.evaluate` on the recorded run) and stops the nodes. The table's numbers are the
 graph's. The evaluator's CSV has no velocities, so the figures are drawn from the offline
 runner's run of the same inputs, and the offline metrics are kept beside the graph's for the
-report's comparison. Node logs, params.yaml, summary.json and run.csv of each run stay in
-DIR/ros/.
+report's comparison. Node logs, params.yaml, summary.json, run.csv and run.mcap (unless
+`record` is off) of each run stay in DIR/ros/.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ class RosLoop:
     config_file : the YAML config the nodes load (None: the default)
     domain_id : ROS_DOMAIN_ID of the runs (default: one from 20..59 by process id)
     fork : fork the nodes from a fork server (False: each node a new `python -m` process)
+    record : run the recorder beside the nodes (run.mcap in each run's directory)
     """
 
     # s: six node processes start, discover each other and plan; then the motion in lock-step
@@ -48,7 +49,7 @@ class RosLoop:
     FORKED_OVERHEAD_S, SPAWNED_OVERHEAD_S = 3.0, 6.0
 
     def __init__(self, out_dir, config_file: str | None = None, domain_id: int | None = None,
-                 timeout: float = RUN_TIMEOUT, fork: bool = True):
+                 timeout: float = RUN_TIMEOUT, fork: bool = True, record: bool = True):
         try:
             from ..nodes.forker import NodeForker
             from ..nodes.graph import NodeGraph  # noqa: F401  (needs rclpy's message packages)
@@ -64,6 +65,7 @@ class RosLoop:
         self.timeout = timeout
         self.forker = NodeForker() if fork else None
         self.overhead_s = self.FORKED_OVERHEAD_S if fork else self.SPAWNED_OVERHEAD_S
+        self.record = record
         self.count = 0
 
     def __call__(self, model, mode, plant, torque_limit, motion_time, accel) -> LoopRun:
@@ -79,10 +81,12 @@ class RosLoop:
                 p["motion_time"] = float(motion_time)
             if self.config_file:
                 p["config_file"] = self.config_file
-            p["wait_for_subscribers"] = 2  # plant and controller wait for evaluator and recorder
+            # plant and controller wait for the evaluator (and the recorder)
+            p["wait_for_subscribers"] = 2 if self.record else 1
             try:
                 with NodeGraph(run_dir, self.domain, forker=self.forker) as graph:
-                    graph.start("recorder", ros_args=["-p", f"output:={run_dir / 'run.mcap'}"])
+                    if self.record:
+                        graph.start("recorder", ros_args=["-p", f"output:={run_dir / 'run.mcap'}"])
                     graph.start_all(graph.write_params(p))
                     summary = self._wait(graph, run_dir)
             except RuntimeError as exc:  # a node died or no summary came
