@@ -1,7 +1,7 @@
 """Node processes forked from one process that has imported the nodes once.
 
 A node process spends most of its start-up importing numpy, scipy, numba, rclpy and the core:
-about 5.4 s of CPU for the six processes of one launch on the 2-core VM (`/usr/bin/time python
+about 5.6 s of CPU for the six processes of one launch on the 2-core VM (`/usr/bin/time python
 -c "import toc_ros.nodes.<node>_node"`), paid again by every launch of `toc-ros experiments
 --ros`. `NodeForker` runs a fork server, `python -m toc_ros.nodes.forker`, that imports every
 node module once and loads the five-bar's compiled kernels (`_load_kernels`); each node is
@@ -35,7 +35,9 @@ import threading
 import time
 import traceback
 
-NODE_NAMES = ("recorder", "evaluator", "plant", "controller", "preshaper", "planner")
+from .graph import NODES
+
+NODE_NAMES = ("recorder", *NODES)  # every node of a launch
 # read when the modules are imported (and so fixed in a server): the reader of runtime, the
 # message classes' field checks, where Python finds toc_ros; and numba's NUMBA_* settings
 IMPORT_VARS = ("TOC_ROS_READER", "ROS_PYTHON_CHECK_FIELDS", "PYTHONPATH", "PYTHONHASHSEED")
