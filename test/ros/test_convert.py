@@ -7,7 +7,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from toc_ros.core.errors import InputError
 from toc_ros.core.planner import plan
@@ -160,6 +162,7 @@ def test_plant_records_read_back():
     cs = convert.ControllerStateWriter(NAMES, "velocity")(
         9_000_000, 0.002, [1.0, 2.0], [0.0, 0.0], [3.0, 4.0], [0.9, 2.1], [0.1, 0.1], [5.0, 6.0],
         [True, False])
+    cs = deserialize_message(cs, JointTrajectory)
     since, ns, y, pos, vel, cmd, sat = convert.read_controller_state(cs)
     assert (since, ns) == (2_000_000, 9_000_000)
     assert y.tolist() == [1.0, 2.0] and cmd.tolist() == [5.0, 6.0] and sat.tolist() == [True, False]

@@ -119,3 +119,37 @@ def test_commands_beyond_the_limits_never_exceed_the_rated_peak_torque(graph, pr
                           "diagnostics after the run")
     limited = [int(ok[-1][f"current_limited_steps.{name}"]) for name in NAMES]
     assert all(10 < c <= n for c in limited)
+
+
+def test_each_motion_plan_starts_a_new_friction_trial_and_other_plans_do_not(graph, probe, model):
+    """The full plant counts the plans on planned_trajectory that start at the path's start
+    (a return along the reversed path, an empty or a malformed plan does not count) and, at its
+    next step, applies the friction drift of the next trial."""
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    graph.start("plant", graph.write_params({"plant.level": "full", "wait_for_subscribers": 0}))
+    states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
+    cmd = probe.publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
+    plans = probe.publisher(JointTrajectory, topics.PLANNED, topics.LATCHED)
+    probe.spin_until(lambda: states and plans.get_subscription_count() > 0, 60, "state 0, the plans' reader")
+    start = model.path.joint([0.0])[0]
+
+    def plan_from(first):
+        return JointTrajectory(joint_names=NAMES, points=[JointTrajectoryPoint(positions=list(first)),
+                                                          JointTrajectoryPoint(positions=list(first + 0.1))])
+
+    for k, msg in enumerate([plan_from(start),                               # motion 1: trial 0
+                             plan_from(start + 0.5),                          # the return: not a motion
+                             JointTrajectory(joint_names=NAMES),              # no points
+                             serialize_message(JointState(name=NAMES))[:9],   # not a trajectory
+                             plan_from(start)]):                              # motion 2: trial 1
+        plans.publish(msg)
+        probe.spin_for(0.2)
+        step = JointState(name=NAMES, velocity=[0.0, 0.0])
+        step.header.stamp = convert.stamp(k * 1_000_000)
+        cmd.publish(step)
+        probe.spin_until(answered(states, k), 20, f"state {k + 1}")
+    graph.wait_for_log("plant", "motion 2: the friction drift of trial 1", 10)
+    log = graph.log("plant")
+    assert log.count("the friction drift of trial") == 1 and "Traceback" not in log and graph.alive("plant")

@@ -4,15 +4,17 @@ import math
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Duration
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from toc_ros.core.errors import InputError
 from toc_ros.nodes import convert
 from toc_ros.nodes.wire import (
     JointStateDecoder,
     JointStateEncoder,
+    TrajectoryEncoder,
     decode_joint_state,
     decode_multiarray,
     encode_clock,
@@ -81,13 +83,53 @@ def test_clock_bytes_deserialize_to_the_time():
         assert c.sec * 10**9 + c.nanosec == ns
 
 
+@pytest.mark.parametrize("names, sizes", [
+    (["joint1", "joint2"], ((2, 2, 0, 2), (2, 2, 0, 0), (2, 0, 0, 0), (0, 0, 2, 2))),
+    (["a", "bb", "ccc"], ((3, 0, 3, 0), (0, 0, 0, 0), (1, 3, 0, 2))),
+    (["wrist_with_a_long_name"], ((1, 1, 1, 1),)), ([], ())])
+def test_trajectory_bytes_deserialize_to_the_message_built_field_by_field(names, sizes):
+    since_ns, ns = 1_234_567_891, 9_876_543_210
+    points = [_values(point, seed) for seed, point in enumerate(sizes)]
+    expected = JointTrajectory(joint_names=names)
+    expected.header.stamp.sec, expected.header.stamp.nanosec = 9, 876_543_210
+    since = Duration(sec=1, nanosec=234_567_891)
+    for p in points:
+        expected.points.append(JointTrajectoryPoint(positions=p[0], velocities=p[1], accelerations=p[2],
+                                                    effort=p[3], time_from_start=since))
+    data = TrajectoryEncoder(names, sizes)(ns, since_ns, points)
+    assert deserialize_message(data, JointTrajectory) == expected
+
+
+def test_trajectory_encoder_refuses_a_sequence_of_another_size():
+    encode = TrajectoryEncoder(["joint1"], ((1, 0, 0, 0),))
+    with pytest.raises(ValueError, match="a sequence of 2 values where the layout has 1"):
+        encode(0, 0, [([1.0, 2.0], (), (), ())])
+
+
+@pytest.mark.parametrize("mode", ["velocity", "torque"])
+def test_controller_state_bytes_hold_each_quantity_where_the_layout_says(mode):
+    w = convert.ControllerStateWriter(["joint1", "joint2"], mode)
+    msg = deserialize_message(w(9_000_000, 0.002, [1.0, 2.0], [0.5, 0.6], [3.0, 4.0], np.array([0.9, 2.1]),
+                                [0.1, 0.2], np.array([5.0, 6.0]), np.array([True, False])), JointTrajectory)
+    ref, fb, err, out = msg.points
+    assert msg.joint_names == ["joint1", "joint2"] and len(msg.points) == 4
+    assert [list(ref.positions), list(ref.velocities), list(ref.effort)] == [[1.0, 2.0], [0.5, 0.6],
+                                                                             [3.0, 4.0]]
+    assert (list(fb.positions), list(fb.velocities)) == ([0.9, 2.1], [0.1, 0.2])
+    assert np.allclose(list(err.positions), [0.1, -0.1], rtol=0, atol=1e-15)  # y - encoder
+    command = out.velocities if mode == "velocity" else out.effort
+    assert list(command) == [5.0, 6.0] and list(out.accelerations) == [1.0, 0.0]
+    assert len(out.effort if mode == "velocity" else out.velocities) == 0
+    assert all(p.time_from_start == Duration(sec=0, nanosec=2_000_000) for p in msg.points)
+
+
 def test_controller_state_times_read_from_the_bytes_as_from_the_message():
     w = convert.ControllerStateWriter(["joint1", "joint2"], "velocity")
     one = np.array([0.1, -0.2])
     for t_since, ns in ((0.0, 5_000_000), (1.234, 9_876_543_210), (0.001, 10**9)):
-        msg = w(ns, t_since, one, one, one, one, one, one, np.array([False, True]))
-        since_ns, stamp_ns = convert.read_controller_state(msg)[:2]
-        assert trajectory_times(serialize_message(msg)) == (since_ns, stamp_ns) == (round(t_since * 1e9), ns)
+        data = w(ns, t_since, one, one, one, one, one, one, np.array([False, True]))
+        since_ns, stamp_ns = convert.read_controller_state(deserialize_message(data, JointTrajectory))[:2]
+        assert trajectory_times(data) == (since_ns, stamp_ns) == (round(t_since * 1e9), ns)
     with pytest.raises(InputError, match=r"controller_state: .*JointTrajectory with a point"):
         trajectory_times(serialize_message(JointTrajectory(joint_names=["joint1"])))
 

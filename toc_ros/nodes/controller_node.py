@@ -81,7 +81,7 @@ class ControllerNode(runtime.GraphNode):
 
         self.encode_command = JointStateEncoder(self.names)
         self.decode_state = JointStateDecoder(self.names, (len(self.names),) * 3)
-        self.state_msg = ControllerStateWriter(self.names, self.mode)
+        self.encode_controller_state = ControllerStateWriter(self.names, self.mode)
         self.cmd_pub = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.LOOP)
         self.state_pub = self.create_publisher(JointTrajectory, topics.CONTROLLER_STATE, topics.RECORD)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
@@ -213,9 +213,9 @@ class ControllerNode(runtime.GraphNode):
             else:
                 self.cmd_pub.publish(self.encode_command(c.stamp_ns, effort=c.value))
         for r in out.samples:
-            self.state_pub.publish(self.state_msg(r.stamp_ns, r.time, r.reference, r.reference_velocity,
-                                                  r.reference_effort, r.position, r.velocity, r.command,
-                                                  r.saturated))
+            self.state_pub.publish(self.encode_controller_state(
+                r.stamp_ns, r.time, r.reference, r.reference_velocity, r.reference_effort, r.position,
+                r.velocity, r.command, r.saturated))
         if out.started is not None:
             self.stats.reset()  # real time: jitter over this motion (and the hold after it)
         for level, text in out.logs:

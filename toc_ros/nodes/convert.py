@@ -36,7 +36,7 @@ from ..core.config import MAX_SAMPLES
 from ..core.errors import InputError
 from ..core.model.motion_check import check_motion, check_point_count, motion_limits
 from ..core.trajectory import Trajectory
-from .wire import decode_multiarray
+from .wire import TrajectoryEncoder, decode_multiarray
 
 NS = 1_000_000_000
 FIELDS = ("positions", "velocities", "accelerations", "effort")
@@ -231,14 +231,6 @@ def joint_state(joint_names, ns: int, position=(), velocity=(), effort=()) -> Jo
     return msg
 
 
-def _set_stamp(header, ns: int) -> None:
-    header.stamp.sec, header.stamp.nanosec = divmod(int(ns), NS)
-
-
-def _values(a) -> array:
-    return array("d", a.tolist() if isinstance(a, np.ndarray) else a)
-
-
 def read_joint_state(msg, joint_names, fields, where: str, finite: bool = True) -> tuple[np.ndarray, ...]:
     """The requested fields ("position", "velocity", "effort") of a JointState (or of the
     `wire.JointStateData` of one) as (2,) arrays in the configured joint order; raises
@@ -334,28 +326,22 @@ class ControllerStateWriter:
     [reference (positions y, velocities θ̇_d, effort T_d), feedback (positions encoder,
     velocities driver estimate), error (positions y − encoder), output (velocities: velocity
     command, or effort: torque command; accelerations 1.0 where the command limit clipped)];
-    every time_from_start is the time since the reference started."""
+    every time_from_start is the time since the reference started. Returns the serialized
+    trajectory_msgs/JointTrajectory (`wire.TrajectoryEncoder`), which a publisher sends as it is."""
 
     def __init__(self, joint_names, mode: str):
-        self.msg = JointTrajectory()
-        self.msg.joint_names = list(joint_names)
-        self.points = [JointTrajectoryPoint() for _ in range(4)]
-        self.msg.points = self.points
-        self.field = "velocities" if mode == "velocity" else "effort"
+        n = len(joint_names)
+        self.velocity = mode == "velocity"
+        out = (0, n, n, 0) if self.velocity else (0, 0, n, n)
+        self.encode = TrajectoryEncoder(joint_names, ((n, n, 0, n), (n, n, 0, 0), (n, 0, 0, 0), out))
 
     def __call__(self, ns: int, t_since_start: float, y, theta_dot_d, T_d, position, velocity, command,
-                 saturated) -> JointTrajectory:
-        _set_stamp(self.msg.header, ns)
-        ref, fb, err, out = self.points
-        sec, nsec = divmod(seconds_to_ns(t_since_start), NS)
-        for p in self.points:
-            p.time_from_start.sec, p.time_from_start.nanosec = sec, nsec
-        ref.positions, ref.velocities, ref.effort = _values(y), _values(theta_dot_d), _values(T_d)
-        fb.positions, fb.velocities = _values(position), _values(velocity)
-        err.positions = _values(np.subtract(y, position))
-        setattr(out, self.field, _values(command))
-        out.accelerations = array("d", [1.0 if x else 0.0 for x in saturated])
-        return self.msg
+                 saturated) -> bytes:
+        limited = [1.0 if x else 0.0 for x in saturated]
+        out = ((), command, limited, ()) if self.velocity else ((), (), limited, command)
+        return self.encode(ns, seconds_to_ns(t_since_start),
+                           ((y, theta_dot_d, (), T_d), (position, velocity, (), ()),
+                            (np.subtract(y, position), (), (), ()), out))
 
 
 def read_controller_state(msg: JointTrajectory):

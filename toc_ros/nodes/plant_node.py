@@ -61,7 +61,7 @@ from ..core.sim.timing import PeriodStats
 from . import convert, runtime, topics
 from .convert import PlantRecord, read_joint_state
 from .params import NodeParameters, serial_model
-from .wire import JointStateDecoder, JointStateEncoder, encode_clock
+from .wire import JointStateDecoder, JointStateEncoder, encode_clock, trajectory_head
 
 SECTIONS = ("plant", "motor", "driver", "encoder")
 MAX_CATCH_UP = 50  # real time: periods a late loop integrates at once before time slips
@@ -134,7 +134,7 @@ class PlantNode(runtime.GraphNode):
         self.reader = runtime.DirectReader(self, [self.cmd_sub])
         self.motions = 0  # motion plans received: the next one is trial `motions`
         self.trials = queue.SimpleQueue()  # put by the executor thread, taken by the loop before a step
-        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED, raw=True)
         self.log = runtime.LoopLog(self, f"{self.plant.level} plant, {self.plant.mode} mode, {s.timing}; "
                                          f"arm at the path start {np.round(self.theta0, 6).tolist()} rad")
 
@@ -276,13 +276,15 @@ class PlantNode(runtime.GraphNode):
         if n <= LOG_FIRST or n % LOG_EVERY == 0:
             self.log.warning(f"{reason} ({n} {kind.replace('_', ' ')} so far)")
 
-    def _on_plan(self, msg) -> None:
-        """A motion plan (it starts at the path's start): the next repetition's trial."""
+    def _on_plan(self, data: bytes) -> None:
+        """A motion plan (it starts at the path's start): the next repetition's trial. Only the
+        first point is read, from the bytes: taking a plan as a message object holds the GIL
+        for about 10 ms (1171 points), a stall of the 1 kHz loop."""
         try:
-            first = np.array(msg.points[0].positions, float) if msg.points else None
-        except (TypeError, ValueError):
-            first = None
-        if first is None or not starts_at(first, self.theta0):
+            first = trajectory_head(data, topics.PLANNED)[2]
+        except InputError:
+            return
+        if not starts_at(first, self.theta0):
             return
         if self.motions > 0:
             self.trials.put(self.motions)

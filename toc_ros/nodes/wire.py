@@ -1,5 +1,6 @@
-"""Messages of the 1 kHz path as serialized bytes: JointState and /clock both ways, and the
-parts of the record topics (plant_state, controller_state) the evaluator reads.
+"""Messages of the 1 kHz path as serialized bytes: JointState and /clock both ways,
+controller_state as the controller writes it, and the parts of the record topics
+(plant_state, controller_state) the evaluator reads.
 
 rclpy's conversion between a JointState object and its serialized form costs about 20 µs
 to serialize and 50 µs to deserialize on a 2-core host, more than half of a lock-step round
@@ -92,6 +93,51 @@ class JointStateEncoder:
         tail = self._tails.get(sizes) or self._tail(sizes)
         return b"".join((CDR_LE, _STAMP.pack(*divmod(int(ns), NS)), self._middle,
                          tail.pack(sizes[0], *p, sizes[1], *v, sizes[2], *e)))
+
+
+class TrajectoryEncoder:
+    """Callable (ns, since_ns, points) -> the serialized trajectory_msgs/JointTrajectory of fixed
+    joint names whose points have sequences of fixed sizes, every point's time_from_start
+    `since_ns`: what the controller publishes as controller_state, on its loop's thread
+    (as a message object it costs about 11 µs to fill and 16 µs more for rclpy to serialize
+    at publication; these bytes, about 11 µs in all).
+
+    sizes : per point, the sizes of (positions, velocities, accelerations, effort)
+    points : per point, those four sequences of floats
+    """
+
+    def __init__(self, joint_names, sizes):
+        names = list(joint_names)
+        head = _strings([""], 8)  # frame_id, after the stamp
+        head += b"\0" * _pad(8 + len(head), 4) + _U32.pack(len(names))
+        head += _strings(names, 8 + len(head))
+        head += b"\0" * _pad(8 + len(head), 4) + _U32.pack(len(sizes))
+        self._head, self.sizes = head, tuple(tuple(int(n) for n in point) for point in sizes)
+        fmt, off = "<", 8 + len(head)
+        for point in self.sizes:
+            for n in point:
+                fmt += "x" * _pad(off, 4) + "I"
+                off += _pad(off, 4) + 4
+                if n:
+                    fmt += "x" * _pad(off, 8) + f"{n}d"
+                    off += _pad(off, 8) + 8 * n
+            fmt += "x" * _pad(off, 4) + "iI"  # time_from_start
+            off += _pad(off, 4) + 8
+        self._body = struct.Struct(fmt)
+
+    def __call__(self, ns: int, since_ns: int, points) -> bytes:
+        since = divmod(int(since_ns), NS)
+        args = []
+        for point, sizes in zip(points, self.sizes, strict=True):
+            for v, n in zip(point, sizes, strict=True):
+                v = _floats(v)
+                if len(v) != n:
+                    raise ValueError(f"TrajectoryEncoder: a sequence of {len(v)} values where the layout "
+                                     f"has {n}")
+                args.append(n)
+                args.extend(v)
+            args.extend(since)
+        return b"".join((CDR_LE, _STAMP.pack(*divmod(int(ns), NS)), self._head, self._body.pack(*args)))
 
 
 class JointStateDecoder:
