@@ -67,7 +67,7 @@ class EvaluatorSettings:
     timing: str = spec("lockstep", doc="lockstep: every sample must be there, one period apart; "
                        "realtime: samples as they came", choices=("lockstep", "realtime"))
     live_period: float = spec(0.1, doc="simulated time between tracking_error messages (each costs "
-                              "a closest-point search on the path, ~1.5 ms)", unit="s", lo=0.0,
+                              "a closest-point search on the path, about 1 ms)", unit="s", lo=0.0,
                               lo_open=True)
     output_dir: str = spec("", doc="directory for summary.json and run.csv of each motion ('' = none)")
     mode_label: str = spec("", doc="name of the run's mode for the summary (pd, preshape, "

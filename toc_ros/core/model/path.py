@@ -27,6 +27,11 @@ from .spline import hermite, natural_spline
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
+def _clamp(x, lo: float, hi: float):
+    """np.clip(x, lo, hi), at a third of its cost on the few points of a call here."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 @dataclass(frozen=True)
 class PathSample:
     """Path quantities at arc lengths s (n,): tip (n, 2), θ, f′, f″ (n, 2)."""
@@ -72,6 +77,7 @@ class TipPath:
         if np.any(np.linalg.norm(self._d1(u), axis=-1) < 1e-9):
             raise PathError("path.waypoints: the spline has a cusp (zero tip speed in u)")
         self._u_tab, self._s_tab = u, s_tab
+        self._u_inner = u[1:-1].copy()  # (the table entry below u: as `PiecewiseCubic` finds its piece)
         self._u_of_s = hermite(s_tab, u, 1.0 / np.linalg.norm(self._d1(u), axis=-1))
         self.length = float(s_tab[-1])
         self.knots_s = self.s_of_u(self._u_knots)
@@ -84,8 +90,8 @@ class TipPath:
         """Arc length at spline parameters u: the table entry below u plus the Gauss-Legendre
         integral of |P′| from that entry to u (exact to quadrature precision, so that ds/du is
         |P′(u)| itself and not the slope of an interpolant of the table)."""
-        u = np.clip(np.asarray(u, float), 0.0, self._u_knots[-1])
-        k = np.clip(np.searchsorted(self._u_tab, u, side="right") - 1, 0, len(self._u_tab) - 2)
+        u = _clamp(np.asarray(u, float), 0.0, self._u_knots[-1])
+        k = np.searchsorted(self._u_inner, u, side="right")
         half = 0.5 * (u - self._u_tab[k])
         nodes = (self._u_tab[k] + half)[..., None] + half[..., None] * _GL_X
         speed = np.linalg.norm(self._d1(nodes), axis=-1)
@@ -93,11 +99,11 @@ class TipPath:
 
     def u_of_s(self, s) -> np.ndarray:
         """Spline parameter at arc lengths s: Hermite guess refined by Newton on the exact s(u)."""
-        s = np.clip(np.asarray(s, float), 0.0, self.length)
+        s = _clamp(np.asarray(s, float), 0.0, self.length)
         u = self._u_of_s(s)
         for _ in range(2):
             u = u - (self.s_of_u(u) - s) / np.linalg.norm(self._d1(u), axis=-1)
-        return np.clip(u, 0.0, self._u_knots[-1])
+        return _clamp(u, 0.0, self._u_knots[-1])
 
     def tip_derivatives(self, s):
         """Tip position, dP/ds and d²P/ds² at arc lengths s, each (..., 2)."""
@@ -157,7 +163,7 @@ class TipPath:
             r = p - flat
             g = np.sum(r * d1, axis=-1)
             h = np.sum(d1 * d1, axis=-1) + np.sum(r * d2, axis=-1)
-            out = np.clip(out - g / np.where(np.abs(h) > 1e-12, h, 1.0), 0.0, self.length)
+            out = _clamp(out - g / np.where(np.abs(h) > 1e-12, h, 1.0), 0.0, self.length)
         return out.reshape(points.shape[:-1])
 
     def _search_grid(self, grid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -25,11 +25,14 @@ class PiecewiseCubic:
     def __init__(self, x, coefficients):
         self.x = np.asarray(x, float)
         self.c = np.asarray(coefficients, float)
+        # the piece of a point is the number of inner knots at or below it: the end pieces
+        # extend, with no clip (np.clip costs 5-9 µs a call, more than the search)
+        self._inner = self.x[1:-1].copy()
 
     def __call__(self, x) -> np.ndarray:
         """Values at x (any shape): (x.shape + the values' shape)."""
         x = np.asarray(x, float)
-        i = np.clip(np.searchsorted(self.x, x, side="right") - 1, 0, len(self.x) - 2)
+        i = np.searchsorted(self._inner, x, side="right")
         d = (x - self.x[i]).reshape(x.shape + (1,) * (self.c.ndim - 2))
         c3, c2, c1, c0 = self.c[:, i]
         return ((c3 * d + c2) * d + c1) * d + c0
