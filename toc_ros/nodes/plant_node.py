@@ -279,7 +279,7 @@ class PlantNode(runtime.GraphNode):
     def _on_plan(self, data: bytes) -> None:
         """A motion plan (it starts at the path's start): the next repetition's trial. Only the
         first point is read, from the bytes: taking a plan as a message object holds the GIL
-        for about 10 ms (1171 points), a stall of the 1 kHz loop."""
+        for about 11 ms (the default plan's 1171 points), a stall of the 1 kHz loop."""
         try:
             first = trajectory_head(data, topics.PLANNED)[2]
         except InputError:

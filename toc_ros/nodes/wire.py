@@ -64,6 +64,20 @@ def _strings(values, offset: int) -> bytes:
     return out
 
 
+def _double_sequences(sizes, offset: int) -> tuple[str, int]:
+    """The struct format of consecutive double sequences of the given sizes starting at
+    `offset` (each: uint32 count aligned to 4, then the values aligned to 8), and the offset
+    after them."""
+    fmt = ""
+    for n in sizes:
+        fmt += "x" * _pad(offset, 4) + "I"
+        offset += _pad(offset, 4) + 4
+        if n:
+            fmt += "x" * _pad(offset, 8) + f"{n}d"
+            offset += _pad(offset, 8) + 8 * n
+    return fmt, offset
+
+
 class JointStateEncoder:
     """Callable (ns, position, velocity, effort) -> the serialized JointState, for fixed joint
     names; the part between the stamp and the first double sequence is built once."""
@@ -78,14 +92,7 @@ class JointStateEncoder:
 
     def _tail(self, sizes) -> struct.Struct:
         """The packer of the three double sequences of the given sizes (count, padding, values)."""
-        fmt, off = "<", self._start
-        for n in sizes:
-            fmt += "x" * _pad(off, 4) + "I"
-            off += _pad(off, 4) + 4
-            if n:
-                fmt += "x" * _pad(off, 8) + f"{n}d"
-                off += _pad(off, 8) + 8 * n
-        return self._tails.setdefault(sizes, struct.Struct(fmt))
+        return self._tails.setdefault(sizes, struct.Struct("<" + _double_sequences(sizes, self._start)[0]))
 
     def __call__(self, ns: int, position=(), velocity=(), effort=()) -> bytes:
         p, v, e = (_floats(x) for x in (position, velocity, effort))
@@ -115,13 +122,8 @@ class TrajectoryEncoder:
         self._head, self.sizes = head, tuple(tuple(int(n) for n in point) for point in sizes)
         fmt, off = "<", 8 + len(head)
         for point in self.sizes:
-            for n in point:
-                fmt += "x" * _pad(off, 4) + "I"
-                off += _pad(off, 4) + 4
-                if n:
-                    fmt += "x" * _pad(off, 8) + f"{n}d"
-                    off += _pad(off, 8) + 8 * n
-            fmt += "x" * _pad(off, 4) + "iI"  # time_from_start
+            sequences, off = _double_sequences(point, off)
+            fmt += sequences + "x" * _pad(off, 4) + "iI"  # time_from_start
             off += _pad(off, 4) + 8
         self._body = struct.Struct(fmt)
 
