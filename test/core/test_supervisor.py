@@ -10,6 +10,7 @@ import pytest
 from toc_ros.core.control.controller import PDController, PDGains
 from toc_ros.core.control.supervisor import (
     PLAN_WAIT,
+    WAIT_SAY,
     ControllerSettings,
     ControlSupervisor,
     check_sample_times,
@@ -300,14 +301,38 @@ def test_realtime_starts_only_once_the_states_span_the_start_up_periods():
     assert started == [6]
 
 
-def test_start_waits_until_allowed():
+def test_start_waits_until_allowed_and_says_why_once_after_the_wait_limit():
     allowed = [False]
-    sup = supervisor(may_start=lambda: allowed[0])
+    sup = supervisor(may_start=lambda: None if allowed[0] else "no evaluator")
     y, v, e = ramp(20)
     sup.on_reference(y, v, e, 0.0)
-    assert sup.on_state(ns(0), y[0], REST, 0.001).commands == []
+    out = sup.on_state(ns(0), y[0], REST, 0.001)
+    assert out.commands == [] and out.logs == []  # not waited long enough to say
+    said = texts(sup.on_state(ns(0), y[0], REST, WAIT_SAY + 0.001))
+    assert len(said) == 1 and "not started yet: no evaluator" in said[0]
+    assert texts(sup.on_state(ns(0), y[0], REST, 2 * WAIT_SAY)) == []  # once
     allowed[0] = True
-    assert sup.on_state(ns(0), y[0], REST, 0.3).started == 0  # the resent state
+    assert sup.on_state(ns(0), y[0], REST, 2 * WAIT_SAY + 0.3).started == 0  # the resent state
+
+
+def test_a_reference_without_any_state_says_so_after_the_wait_limit():
+    sup = supervisor()
+    y, v, e = ramp(20)
+    sup.on_reference(y, v, e, 10.0)
+    assert sup.check(10.0 + 0.9 * WAIT_SAY).logs == []
+    said = texts(sup.check(10.0 + WAIT_SAY))
+    assert len(said) == 1 and "no joint_states received yet" in said[0]
+
+
+def test_realtime_start_on_stale_states_says_their_age():
+    sup = supervisor("realtime", start_after_periods=0, state_timeout_periods=10)
+    y, v, e = ramp(20)
+    sup.on_reference(y, v, e, 0.0)
+    sup.on_state(ns(0), y[0], REST, 0.0)
+    # the clock of the stamps is 50 periods past the newest state: too old to start on
+    out = sup.tick(WAIT_SAY, ns(50))
+    assert out.started is None
+    assert any("the newest state is 50.0 ms old (limit 10.0 ms)" in t for t in texts(out))
 
 
 def test_controller_state_every_publish_period_and_the_last_tick():

@@ -114,6 +114,23 @@ def test_bad_references_are_rejected_naming_the_field_and_the_run_goes_on(graph,
     assert graph.alive("controller") and graph.alive("plant")
 
 
+def test_a_reference_waiting_for_a_controller_state_listener_says_so_and_then_starts(graph, probe):
+    # the controller waits for one controller_state subscription (its default; the evaluator's),
+    # and none is there: after WAIT_SAY (2 s) it says why the reference has not started
+    params = graph.write_params({"plant.level": "ideal", "wait_for_subscribers": 0})
+    graph.start("plant", params)
+    graph.start("controller", graph.write_params({}, "controller.yaml"))
+    states = probe.listen(JointState, topics.JOINT_STATES, topics.LOOP)
+    probe.spin_until(lambda: states, 60, "state 0")
+    pos = convert.read_joint_state(states[-1], NAMES, ("position",), "joint_states")[0]
+    probe.publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED).publish(hold_msg(pos, n=200))
+    graph.wait_for_log("controller", "not started yet: controller_state has 0 of the 1 matched "
+                       "subscriptions it waits for (wait_for_subscribers)", 20)
+    assert "started reference_trajectory" not in graph.log("controller")
+    probe.listen(JointTrajectory, topics.CONTROLLER_STATE, topics.RECORD)
+    graph.wait_for_log("controller", "started reference_trajectory of 200 points", 20)
+
+
 def test_silent_joint_states_stop_the_arm_until_a_new_trajectory(graph, probe, reference_msg):
     params = graph.write_params({"plant.level": "friction", "timing": "realtime", "diagnostics_period": 0.2,
                                  "wait_for_subscribers": 0})

@@ -105,9 +105,13 @@ class ControllerNode(runtime.GraphNode):
         """What a trajectory is checked against: the five-bar's config, a serial arm's limits."""
         return self.limits if self.serial else self.params.config
 
-    def _may_start(self) -> bool:
+    def _may_start(self) -> str | None:
         need = self.params.settings.wait_for_subscribers
-        return not need or self.state_pub.get_subscription_count() >= need  # matched, not just known
+        have = self.state_pub.get_subscription_count() if need else 0  # matched, not just known
+        if have >= need:
+            return None
+        return (f"controller_state has {have} of the {need} matched subscriptions it waits for "
+                "(wait_for_subscribers)")
 
     # ------------------------------------------------------------------ executor thread
 

@@ -45,6 +45,8 @@ from .follower import ReferenceFollower
 # a (re)started controller that must rejoin a moving arm waits this long for the plan, whose
 # nominal positions time the rejoin, when the reference came first (s, on the caller's clock)
 PLAN_WAIT = 1.0
+# a reference that has waited this long to start says why (once; s, on the caller's clock)
+WAIT_SAY = 2.0
 
 INFO, WARNING, ERROR = "info", "warning", "error"
 
@@ -174,8 +176,9 @@ class ControlSupervisor:
     make_controller : callable
         Returns a fresh `PDController` (current gains) for each reference started.
     may_start : callable, optional
-        Asked just before a reference starts; False postpones the start (to the next state
-        in lock-step, the next tick in real time).
+        Asked just before a reference starts: None lets it start, a reason (str) postpones the
+        start (to the next state in lock-step, the next tick in real time) and is logged once
+        the reference has waited `WAIT_SAY` s.
     joints : int, optional
         Number of joints (the size of a zero command); default 2, the five-bar's.
     idle_zero : bool, optional
@@ -184,7 +187,7 @@ class ControlSupervisor:
     """
 
     def __init__(self, settings: ControllerSettings, period: float, make_controller: Callable,
-                 may_start: Callable[[], bool] | None = None, joints: int = 2, idle_zero: bool = True):
+                 may_start: Callable[[], str | None] | None = None, joints: int = 2, idle_zero: bool = True):
         self.settings = settings
         self.joints = int(joints)
         self.idle_zero = bool(idle_zero)
@@ -192,12 +195,13 @@ class ControlSupervisor:
         self.period = float(period)
         self.period_ns = int(round(self.period * 1e9))
         self.make_controller = make_controller
-        self.may_start = may_start or (lambda: True)
+        self.may_start = may_start or (lambda: None)
         self.follower = self._make_follower()
         self.ref = None            # _Reference being followed
         self.done = None           # the last one completed (lock-step), so a repeat is ignored
         self.pending = None        # _Reference waiting for a state to start on
         self.pending_since = 0.0   # `now` it came
+        self.said_waiting = False  # ... and why it has not started yet was logged
         self.plan = None           # (positions, velocities) of the latest plan
         self.fresh = True          # no reference followed yet: a moving arm may be rejoined
         self.stop_reason = None    # reason of the last safe stop
@@ -244,7 +248,7 @@ class ControlSupervisor:
                 # the same reference again (a restarted preshaper): keep going / stay put
                 self._log(INFO, "reference_trajectory received again, unchanged: ignored")
                 return self._flush()
-        self.pending, self.pending_since = ref, now
+        self.pending, self.pending_since, self.said_waiting = ref, now, False
         self._answer_waiting(now)
         return self._flush()
 
@@ -287,8 +291,15 @@ class ControlSupervisor:
         if st is not None:
             limit_ns = self.settings.state_timeout_periods * self.period_ns
             settled = st.ns - self.first_ns >= self.settings.start_after_periods * self.period_ns
-            if self.waiting and settled and clock_ns - st.ns < limit_ns:
-                self._try_start(st, now)
+            if self.waiting:
+                if not settled:
+                    self._say_waiting(now, f"the states received span {(st.ns - self.first_ns) / 1e9:.3f} s; "
+                                      f"it starts once they span {self.settings.start_after_periods} periods")
+                elif clock_ns - st.ns >= limit_ns:
+                    self._say_waiting(now, f"the newest state is {(clock_ns - st.ns) / 1e6:.1f} ms old "
+                                      f"(limit {limit_ns / 1e6:.1f} ms)")
+                else:
+                    self._try_start(st, now)
             if self.ref is not None:
                 self._control(st)
                 if self.follower.finished and not self.done_reported:
@@ -301,6 +312,8 @@ class ControlSupervisor:
 
     def check(self, now: float) -> Actions:
         """Watchdog: a safe stop if a reference runs and no state came for longer than the limit."""
+        if self.pending is not None and self.last is None:
+            self._say_waiting(now, "no joint_states received yet")
         if self.ref is not None and self.last is not None:
             s = self.settings
             limit = s.lockstep_timeout if self.lockstep else s.state_timeout_periods * self.period
@@ -344,7 +357,9 @@ class ControlSupervisor:
 
     def _try_start(self, st: _State, now: float) -> None:
         ref = self.pending
-        if not self.may_start():
+        reason = self.may_start()
+        if reason is not None:
+            self._say_waiting(now, reason)
             return
         rejoin = self.fresh and self.ref is None
         if (rejoin and self.plan is None and np.max(np.abs(st.velocity)) >= self.settings.rejoin_speed
@@ -368,6 +383,13 @@ class ControlSupervisor:
         self._out.started = index
         where = "its first point" if index == 0 else f"sample {index} (rejoined a moving arm)"
         self._log(INFO, f"started reference_trajectory of {len(ref.y)} points at {where}")
+
+    def _say_waiting(self, now: float, reason: str) -> None:
+        """Log once why the pending reference has not started, when it has waited WAIT_SAY s."""
+        if not self.said_waiting and now - self.pending_since >= WAIT_SAY:
+            self.said_waiting = True
+            self._log(WARNING, f"reference_trajectory received {now - self.pending_since:.1f} s ago, not "
+                      f"started yet: {reason}")
 
     def _control(self, st: _State) -> None:
         if self.lockstep:
