@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -65,9 +65,20 @@ def _set_time(msg, k, seconds):
     (lambda m: _set_time(m, 7, 0.005), r"points\[7\]\.time_from_start: expected a time after points\[6\]"),
     (lambda m: _set_time(m, 2, 0.001), r"points\[2\]\.time_from_start: .*increase strictly"),
 ])
-def test_malformed_trajectory_is_refused_naming_the_field(trajectory, edit, match):
+@pytest.mark.parametrize("form", [lambda m: m, serialize_message], ids=["message", "bytes"])
+def test_malformed_trajectory_is_refused_naming_the_field(trajectory, edit, match, form):
     with pytest.raises(InputError, match=match):
-        convert.msg_to_trajectory(_bad(trajectory, edit), NAMES, "planned_trajectory")
+        convert.msg_to_trajectory(form(_bad(trajectory, edit)), NAMES, "planned_trajectory")
+
+
+def test_trajectory_bytes_read_as_the_message_does(trajectory, model):
+    msg = convert.trajectory_to_msg(trajectory, stamp_ns=1_700_000_000_123_456_789)
+    msg.joint_names = ["joint2", "joint1"]  # (the columns are put back in the configured order)
+    a = convert.read_trajectory(msg, NAMES, "planned_trajectory", model.config)
+    b = convert.read_trajectory(serialize_message(msg), NAMES, "planned_trajectory", model.config)
+    assert b.stamp_ns == a.stamp_ns == 1_700_000_000_123_456_789
+    for f in ("t", "positions", "velocities", "accelerations", "effort"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
 
 
 def test_with_the_config_the_plan_passes_the_motion_checks(trajectory, model):

@@ -1,4 +1,4 @@
-"""JointState bytes of toc_ros.nodes.wire against rclpy's own serializer, both ways."""
+"""JointState and JointTrajectory bytes of toc_ros.nodes.wire against rclpy's own serializer."""
 
 import math
 
@@ -17,6 +17,7 @@ from toc_ros.nodes.wire import (
     TrajectoryEncoder,
     decode_joint_state,
     decode_multiarray,
+    decode_trajectory,
     encode_clock,
     trajectory_times,
 )
@@ -214,3 +215,87 @@ def test_encapsulation_options_bytes_are_not_read():
     other = data[:2] + b"\x00\x03" + data[4:]  # options: end padding count (XCDR), no meaning here
     assert repr(JointStateDecoder(["joint1", "joint2"])(other)) == repr(decode_joint_state(data))
     assert repr(decode_joint_state(other)) == repr(decode_joint_state(data))
+
+
+def _trajectory(names, frame, sizes, seed=0):
+    """A JointTrajectory whose point i has sizes[i] = (positions, velocities, accelerations,
+    effort) values, at times 0.001 i + 1e-9 i (a sec and a nanosec part)."""
+    msg = JointTrajectory(joint_names=names)
+    msg.header.frame_id = frame
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345_678_901
+    for i, point in enumerate(sizes):
+        v = _values(point, seed + i)
+        ns = 1_000_001 * i + 2_000_000_000 * (i % 3)
+        since = Duration(sec=ns // 10**9, nanosec=ns % 10**9)
+        msg.points.append(JointTrajectoryPoint(positions=v[0], velocities=v[1], accelerations=v[2],
+                                               effort=v[3], time_from_start=since))
+    return msg
+
+
+def _ns(t) -> int:
+    return t.sec * 10**9 + t.nanosec
+
+
+def _same_content(d, msg) -> bool:
+    return (d.ns == _ns(msg.header.stamp) and d.frame_id == msg.header.frame_id
+            and d.joint_names == list(msg.joint_names)
+            and all([list(map(float, v)) for v in d.fields[f]] == [list(getattr(p, f)) for p in msg.points]
+                    for f in ("positions", "velocities", "accelerations", "effort"))
+            and list(d.t_ns) == [_ns(p.time_from_start) for p in msg.points])
+
+
+# names and frame ids of odd lengths put the first point at either alignment of its doubles
+@pytest.mark.parametrize("names, frame", [(["joint1", "joint2"], ""), (["a", "bb", "ccc"], "base_link"),
+                                          (["j"], "x"), (["shoulder_pan_joint"] * 6, "tool0")])
+@pytest.mark.parametrize("points", [1, 2, 5])
+def test_uniform_trajectory_bytes_are_read_as_arrays_with_rclpys_values(names, frame, points):
+    msg = _trajectory(names, frame, [(len(names),) * 4] * points, seed=points)
+    d = decode_trajectory(serialize_message(msg))
+    assert all(isinstance(v, np.ndarray) and v.shape == (points, len(names)) for v in d.fields.values())
+    assert _same_content(d, msg)
+
+
+@pytest.mark.parametrize("sizes", [((2, 2, 0, 2), (2, 2, 2, 2)), ((2, 2, 2, 2), (2, 2, 2, 2), (2, 1, 2, 2)),
+                                   ((0, 0, 0, 0), (0, 0, 0, 0))])
+def test_trajectory_bytes_with_points_of_other_sizes_are_read_point_by_point(sizes):
+    msg = _trajectory(["joint1", "joint2"], "", sizes)
+    d = decode_trajectory(serialize_message(msg))
+    assert all(isinstance(v, list) for v in d.fields.values())
+    assert _same_content(d, msg)
+
+
+def _meaningless(data: bytes, msg_type) -> list[int]:
+    """Offsets of the bytes whose value rclpy's deserializer ignores (padding), found by
+    changing each byte in turn."""
+    original = deserialize_message(data, msg_type)
+    found = []
+    for i in range(4, len(data)):
+        other = bytearray(data)
+        other[i] ^= 0xFF
+        try:
+            if deserialize_message(bytes(other), msg_type) == original:
+                found.append(i)
+        except Exception:
+            pass
+    return found
+
+
+@pytest.mark.parametrize("fill", [0xAA, 0x01])
+def test_trajectory_padding_of_any_value_is_not_read(fill):
+    msg = _trajectory(["a", "bb", "ccc"], "base_link", [(3, 3, 3, 3)] * 4)
+    data = bytearray(serialize_message(msg))
+    pads = _meaningless(bytes(data), JointTrajectory)
+    assert len(pads) >= 4 * 4  # 4 bytes before the doubles of each field of the points after the first
+    for i in pads:
+        data[i] = fill
+    d = decode_trajectory(bytes(data))
+    assert isinstance(d.fields["positions"], np.ndarray)  # still the array path
+    assert _same_content(d, deserialize_message(bytes(data), JointTrajectory)) and _same_content(d, msg)
+
+
+def test_bytes_that_are_not_a_trajectory_are_refused_naming_the_topic():
+    data = serialize_message(_trajectory(["joint1", "joint2"], "", [(2, 2, 2, 2)] * 3))
+    for bad in (data[:40], data[:-30], b"\x00\x01\x00\x00" + b"\xff" * 40):
+        with pytest.raises(InputError, match="reference_trajectory: not a serialized "
+                                             "trajectory_msgs/JointTrajectory"):
+            decode_trajectory(bad, "reference_trajectory")

@@ -87,8 +87,11 @@ class ControllerNode(runtime.GraphNode):
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS)
         self.state_sub = self.create_subscription(JointState, topics.JOINT_STATES, lambda m: None,
                                                   topics.LOOP, callback_group=runtime.Bypass(), raw=True)
-        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
-        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
+        # plan and reference as bytes (wire.decode_trajectory): 0.7 ms for the default reference's 1471
+        # points, against 18 ms of the GIL to take them as message objects and read those
+        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED,
+                                 raw=True)
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED, raw=True)
         self.reader = runtime.DirectReader(self, [self.state_sub])
         self.log = runtime.LoopLog(self, f"{self.mode} mode, {s.timing}, {len(self.names)} joints "
                                          f"({', '.join(self.names)}); waiting for a reference_trajectory")
@@ -115,7 +118,7 @@ class ControllerNode(runtime.GraphNode):
 
     # ------------------------------------------------------------------ executor thread
 
-    def _on_reference(self, msg: JointTrajectory) -> None:
+    def _on_reference(self, msg: bytes) -> None:
         try:
             a = read_trajectory(msg, self.names, "reference_trajectory", self._limits())
             check_sample_times(a.t, self.period)
@@ -126,7 +129,7 @@ class ControllerNode(runtime.GraphNode):
             self.events.put(lambda now: self.sup.on_reference(a.positions, a.velocities, a.effort, now))
         self.reader.wake()
 
-    def _on_plan(self, msg: JointTrajectory) -> None:
+    def _on_plan(self, msg: bytes) -> None:
         try:
             a = read_trajectory(msg, self.names, "planned_trajectory", self._limits())
         except TocError:

@@ -36,10 +36,10 @@ from ..core.config import MAX_SAMPLES
 from ..core.errors import InputError
 from ..core.model.motion_check import check_motion, check_point_count, motion_limits
 from ..core.trajectory import Trajectory
-from .wire import TrajectoryEncoder, decode_multiarray
+from .wire import TRAJECTORY_FIELDS as FIELDS  # the point fields, in their order in the message
+from .wire import TrajectoryEncoder, decode_multiarray, decode_trajectory
 
 NS = 1_000_000_000
-FIELDS = ("positions", "velocities", "accelerations", "effort")
 
 
 # --------------------------------------------------------------------------------------
@@ -119,34 +119,43 @@ def rejected(topic: str, exc: Exception, keeping: str) -> str:
     return f"rejected {topic}: {reason}; {keeping}"
 
 
-def read_trajectory(msg: JointTrajectory, joint_names, where: str, limits=None) -> TrajectoryArrays:
-    """Validate a JointTrajectory against the configured joints; every point must carry all
-    four fields. With `limits` (a `Config` or `motion_check.MotionLimits`; what every node
-    passes) the motion is checked too, its count of points before any point is read. Raises
-    InputError naming `where` and the field."""
+def read_trajectory(msg, joint_names, where: str, limits=None) -> TrajectoryArrays:
+    """Validate a JointTrajectory (a message, or its serialized bytes: `wire.decode_trajectory`)
+    against the configured joints; every point must carry all four fields. With `limits` (a
+    `Config` or `motion_check.MotionLimits`; what every node passes) the motion is checked too,
+    its count of points before any point is checked. Raises InputError naming `where` and the
+    field."""
+    if isinstance(msg, bytes):
+        d = decode_trajectory(msg, where)
+        names, stamp_ns, fields, t_ns = d.joint_names, d.ns, d.fields, d.t_ns
+        m = len(t_ns)
+    else:
+        names, points = list(msg.joint_names), msg.points
+        m = len(points)
     if limits is not None:
         limits = motion_limits(limits)
-        check_point_count(len(msg.points), limits, where)
-    order = _joint_order(list(msg.joint_names), list(joint_names), f"{where}: joint_names")
-    points = msg.points
-    if len(points) < 2:
-        raise InputError(f"{where}: points: expected at least 2 points, got {len(points)}")
+        check_point_count(m, limits, where)
+    order = _joint_order(names, list(joint_names), f"{where}: joint_names")
+    if m < 2:
+        raise InputError(f"{where}: points: expected at least 2 points, got {m}")
+    if not isinstance(msg, bytes):
+        fields = {f: [getattr(p, f) for p in points] for f in FIELDS}
+        t_ns = np.array([to_ns(p.time_from_start) for p in points], np.int64)
+        stamp_ns = to_ns(msg.header.stamp)
     n_j = len(joint_names)
-    cols = {f: np.empty((len(points), n_j)) for f in FIELDS}
-    t_ns = np.empty(len(points), np.int64)
-    for k, p in enumerate(points):
-        for f in FIELDS:
-            v = getattr(p, f)
-            if len(v) != n_j:
-                raise InputError(f"{where}: points[{k}].{f}: expected {n_j} values (one per joint), "
-                                 f"got {len(v)}")
-            cols[f][k] = v
-        t_ns[k] = to_ns(p.time_from_start)
+    cols = {}
     for f in FIELDS:
-        bad = ~np.isfinite(cols[f]).all(axis=1)
+        v = fields[f]
+        if not isinstance(v, np.ndarray):  # one sequence per point: each must have n_j values
+            k = next((k for k, x in enumerate(v) if len(x) != n_j), None)
+            if k is not None:
+                raise InputError(f"{where}: points[{k}].{f}: expected {n_j} values (one per joint), "
+                                 f"got {len(v[k])}")
+            v = np.array(v, float).reshape(m, n_j)
+        bad = ~np.isfinite(v).all(axis=1)
         if bad.any():
             raise InputError(f"{where}: points[{int(np.argmax(bad))}].{f}: non-finite value")
-        cols[f] = cols[f][:, order]
+        cols[f] = v[:, order]
     steps = np.diff(t_ns)
     if (steps <= 0).any():
         k = int(np.argmax(steps <= 0)) + 1
@@ -157,7 +166,7 @@ def read_trajectory(msg: JointTrajectory, joint_names, where: str, limits=None) 
     if limits is not None:
         check_motion(limits, t, cols["positions"], cols["velocities"], where, columns=order)
     return TrajectoryArrays(t, cols["positions"], cols["velocities"], cols["accelerations"],
-                            cols["effort"], to_ns(msg.header.stamp))
+                            cols["effort"], stamp_ns)
 
 
 def read_path(msg: JointTrajectory, joint_names, where: str = "path") -> np.ndarray:

@@ -132,8 +132,9 @@ class EvaluatorNode(runtime.GraphNode):
                                                   topics.RECORD, callback_group=bypass, raw=True)
         self.ctrl_sub = self.create_subscription(JointTrajectory, topics.CONTROLLER_STATE, lambda m: None,
                                                  topics.RECORD, callback_group=bypass, raw=True)
-        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
-        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED)
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED, raw=True)
+        self.create_subscription(JointTrajectory, topics.REFERENCE, self._on_reference, topics.LATCHED,
+                                 raw=True)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATUS)
         self.reader = runtime.DirectReader(self, [self.ctrl_sub, self.plant_sub])
         # (also pays rclpy's first-log scan of the loaded modules here, not at a motion's start)

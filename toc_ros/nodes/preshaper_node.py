@@ -136,7 +136,7 @@ class PreshaperNode(runtime.GraphNode):
             self.limits = MotionLimits.from_serial_model(self.model)
         self.period_ns = int(round(cfg.controller.period * 1e9))
         self.pub = self.create_publisher(JointTrajectory, topics.REFERENCE, topics.LATCHED)
-        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED)
+        self.create_subscription(JointTrajectory, topics.PLANNED, self._on_plan, topics.LATCHED, raw=True)
         if self.params.settings.learn:
             self.create_subscription(JointTrajectory, topics.CONTROLLER_STATE, self._on_state, topics.RECORD)
         self.params.on_change(lambda names: self._publish(self.params.prepared))
@@ -167,7 +167,7 @@ class PreshaperNode(runtime.GraphNode):
                               "reference is not learned")
         return self._shape(config, settings, self._plan) if self._plan is not None else None
 
-    def _on_plan(self, msg: JointTrajectory) -> None:
+    def _on_plan(self, msg: bytes) -> None:
         try:
             traj = msg_to_trajectory(msg, self.names, "planned_trajectory", self.limits)
         except TocError as exc:

@@ -211,6 +211,80 @@ def trajectory_times(data: bytes, where: str = "controller_state") -> tuple[int,
     return trajectory_head(data, where)[:2]
 
 
+TRAJECTORY_FIELDS = ("positions", "velocities", "accelerations", "effort")
+
+
+@dataclass(slots=True)
+class TrajectoryData:
+    """What a trajectory_msgs/JointTrajectory carries: the header's stamp (ns) and frame_id,
+    the joint names, per point field (TRAJECTORY_FIELDS) the points' values, and each point's
+    time_from_start (ns). A field is an (m, k) float array when every point has k values of
+    it, else a list of m tuples (for the reader to name the point that differs)."""
+
+    ns: int
+    frame_id: str
+    joint_names: list
+    fields: dict
+    t_ns: object  # (m,) int64
+
+
+def decode_trajectory(data: bytes, where: str = "reference_trajectory") -> TrajectoryData:
+    """The content of a serialized JointTrajectory, without a Python object per point: where
+    every field of every point has one value per joint (what the planner and the preshaper
+    publish), the points after the first are read as one numpy view (about 0.2 ms for 1471
+    points against 12 ms for rclpy's deserialization); otherwise point by point."""
+    import numpy as np
+
+    def read(r: _Reader) -> TrajectoryData:
+        ns, frame_id = r.header()
+        names = [r.string() for _ in range(r.u32())]
+        m = r.u32()
+        start = r.off
+        k = len(names)
+        if m and k:
+            first = [r.doubles() for _ in TRAJECTORY_FIELDS]
+            t0 = r.stamp()
+            rest = _uniform_points(r.data, r.off, m - 1, k) if all(len(v) == k for v in first) else None
+            if rest is not None:
+                fields = {f: np.vstack([np.array(first[j])[None], rest[j]])
+                          for j, f in enumerate(TRAJECTORY_FIELDS)}
+                return TrajectoryData(ns, frame_id, names, fields, np.concatenate([[t0], rest[4]]))
+        r.off = start
+        fields = {f: [] for f in TRAJECTORY_FIELDS}
+        t_ns = np.empty(m, np.int64)
+        for i in range(m):
+            for f in TRAJECTORY_FIELDS:
+                fields[f].append(r.doubles())
+            t_ns[i] = r.stamp()
+        return TrajectoryData(ns, frame_id, names, fields, t_ns)
+
+    return _parse(data, where, "trajectory_msgs/JointTrajectory", read)
+
+
+def _uniform_points(data: bytes, offset: int, m: int, k: int):
+    """The four (m, k) value arrays and the (m,) times (ns) of `m` points from `offset` (8-aligned
+    in the payload: the end of a point of k >= 1 values per field) when every field of each has
+    k values, else None. Each field is a uint32 count, 4 bytes of padding and k doubles; then
+    time_from_start (int32 sec, uint32 nanosec): a point is 40 + 32 k bytes. Padding is not read."""
+    import numpy as np
+
+    field = 8 + 8 * k
+    stride = 4 * field + 8
+    if m == 0:
+        empty = np.empty((0, k))
+        return empty, empty, empty, empty, np.empty(0, np.int64)
+    if len(data) < offset + m * stride:
+        return None
+    rows = np.frombuffer(data, np.uint8, count=m * stride, offset=offset).reshape(m, stride)
+    words = rows.view("<u4")  # (m, stride / 4)
+    if not (words[:, [j * field // 4 for j in range(4)]] == k).all():
+        return None
+    values = [rows[:, j * field + 8:(j + 1) * field].view("<f8") for j in range(4)]
+    sec = rows[:, 4 * field:4 * field + 4].view("<i4")[:, 0].astype(np.int64)
+    nsec = words[:, (4 * field + 4) // 4].astype(np.int64)
+    return (*values, sec * NS + nsec)
+
+
 @dataclass(slots=True)
 class MultiArrayData:
     """What a std_msgs/Float64MultiArray carries: the layout's (label, size, stride) per
