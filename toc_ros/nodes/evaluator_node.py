@@ -100,6 +100,9 @@ class EvaluatorNode(runtime.GraphNode):
             self.names = list(cfg.arm.joint_names)
             self.limits = cfg
             self.limit = PDGains.from_config(cfg.controller).limit
+            # the path's closest-point search grid (15 ms) now, not at the first live tracking
+            # error, in the first motion
+            self.model.path.closest_s(self.model.path.tip([0.0]))
         n = self.n = len(self.names)
         # plant_state columns (convert.record_columns): stamps, then n each of theta, theta_dot,
         # torque, driver_limit, command

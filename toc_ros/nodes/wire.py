@@ -1,6 +1,7 @@
 """Messages of the 1 kHz path as serialized bytes: JointState and /clock both ways,
-controller_state as the controller writes it, and the parts of the record topics
-(plant_state, controller_state) the evaluator reads.
+controller_state as the controller writes it, the parts of the record topics
+(plant_state, controller_state) the evaluator reads, and whole trajectories (plans and
+references, read by the controller, the preshaper and the evaluator).
 
 rclpy's conversion between a JointState object and its serialized form costs about 20 µs
 to serialize and 50 µs to deserialize on a 2-core host, more than half of a lock-step round
