@@ -299,3 +299,21 @@ def test_bytes_that_are_not_a_trajectory_are_refused_naming_the_topic():
         with pytest.raises(InputError, match="reference_trajectory: not a serialized "
                                              "trajectory_msgs/JointTrajectory"):
             decode_trajectory(bad, "reference_trajectory")
+
+
+def test_big_endian_trajectory_bytes_are_read_through_rclpy():
+    import struct
+
+    # a JointTrajectory in big-endian CDR, written by hand: stamp 3 s 5 ns, frame "f", one
+    # joint "j1", one point with positions (1.5, -2.5), no other values, at 7 s 9 ns
+    body = (struct.pack(">iI", 3, 5) + struct.pack(">I", 2) + b"f\x00" + b"\x00" * 2
+            + struct.pack(">I", 1) + struct.pack(">I", 3) + b"j1\x00" + b"\x00"
+            + struct.pack(">I", 1) + struct.pack(">I", 2) + b"\x00" * 4 + struct.pack(">2d", 1.5, -2.5)
+            + struct.pack(">3I", 0, 0, 0) + struct.pack(">iI", 7, 9))
+    d = decode_trajectory(b"\x00\x00\x00\x00" + body)
+    assert (d.ns, d.frame_id, d.joint_names) == (3_000_000_005, "f", ["j1"])
+    assert d.fields == {"positions": [(1.5, -2.5)], "velocities": [()], "accelerations": [()], "effort": [()]}
+    assert list(d.t_ns) == [7_000_000_009]
+    with pytest.raises(InputError, match="planned_trajectory: not a serialized "
+                                         "trajectory_msgs/JointTrajectory"):
+        decode_trajectory(b"\x00\x00\x00\x00" + body[:30], "planned_trajectory")

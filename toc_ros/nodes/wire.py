@@ -233,8 +233,19 @@ def decode_trajectory(data: bytes, where: str = "reference_trajectory") -> Traje
     """The content of a serialized JointTrajectory, without a Python object per point: where
     every field of every point has one value per joint (what the planner and the preshaper
     publish), the points after the first are read as one numpy view (about 0.2 ms for 1471
-    points against 12 ms for rclpy's deserialization); otherwise point by point."""
+    points against 12 ms for rclpy's deserialization); otherwise point by point. Bytes in
+    another encapsulation (big endian) go through rclpy's deserialization."""
     import numpy as np
+
+    if data[:2] != CDR_LE[:2]:
+        from trajectory_msgs.msg import JointTrajectory
+
+        m = _deserialize(data, where, JointTrajectory)
+        return TrajectoryData(m.header.stamp.sec * NS + m.header.stamp.nanosec, m.header.frame_id,
+                              list(m.joint_names), {f: [tuple(getattr(p, f)) for p in m.points]
+                                                    for f in TRAJECTORY_FIELDS},
+                              np.array([p.time_from_start.sec * NS + p.time_from_start.nanosec
+                                        for p in m.points], np.int64))
 
     def read(r: _Reader) -> TrajectoryData:
         ns, frame_id = r.header()
@@ -386,13 +397,20 @@ def decode_joint_state(data: bytes, where: str = "joint_states") -> JointStateDa
     return _parse(data, where, "sensor_msgs/JointState", read)
 
 
-def _decode_other(data: bytes, where: str) -> JointStateData:
+def _deserialize(data: bytes, where: str, msg_type):
+    """rclpy's deserialization (bytes in another encapsulation); InputError naming `where`."""
     from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
 
     try:
-        m = deserialize_message(data, JointState)
+        return deserialize_message(data, msg_type)
     except Exception as exc:  # rclpy raises its own error types for bad bytes
-        raise InputError(f"{where}: not a serialized sensor_msgs/JointState ({exc})") from None
+        package = msg_type.__module__.split(".")[0]
+        raise InputError(f"{where}: not a serialized {package}/{msg_type.__name__} ({exc})") from None
+
+
+def _decode_other(data: bytes, where: str) -> JointStateData:
+    from sensor_msgs.msg import JointState
+
+    m = _deserialize(data, where, JointState)
     return JointStateData(m.header.stamp.sec * NS + m.header.stamp.nanosec, list(m.name), tuple(m.position),
                           tuple(m.velocity), tuple(m.effort), m.header.frame_id)
