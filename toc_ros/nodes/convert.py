@@ -194,10 +194,9 @@ def read_path(msg: JointTrajectory, joint_names, where: str = "path") -> np.ndar
     return q[:, order]
 
 
-def msg_to_trajectory(msg: JointTrajectory, joint_names, where: str = "planned_trajectory",
-                      limits=None) -> Trajectory:
-    """The plan a planned_trajectory message carries (torque = u_d); `limits` as in
-    `read_trajectory`."""
+def msg_to_trajectory(msg, joint_names, where: str = "planned_trajectory", limits=None) -> Trajectory:
+    """The plan a planned_trajectory message (or its bytes) carries (torque = u_d); `limits` as
+    in `read_trajectory`."""
     a = read_trajectory(msg, joint_names, where, limits)
     return Trajectory(a.t, a.positions, a.velocities, a.accelerations, a.effort,
                       joint_names=tuple(joint_names))
