@@ -332,7 +332,15 @@ class GraphNode(Node):
         # the executor's spin ends with the context (which wakes it); shutting the executor
         # down while its thread still waits would free the guard conditions that wait uses
         rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=1.0)
+        # the shutdown's wake-up of the executor is sometimes lost (rclpy 7.1: about 1 stop in 10
+        # of a whole graph found its executor still in rcl_wait a second later): wake it again
+        end = time.monotonic() + 1.0
+        while self._thread.is_alive() and time.monotonic() < end:
+            try:
+                self._executor.wake()
+            except Exception:  # (its guard condition went with the context)
+                pass
+            self._thread.join(timeout=0.05)
         if not self._thread.is_alive():  # (one still in a long callback ends with the process)
             self._executor.shutdown(timeout_sec=0)
 
