@@ -100,9 +100,6 @@ class EvaluatorNode(runtime.GraphNode):
             self.names = list(cfg.arm.joint_names)
             self.limits = cfg
             self.limit = PDGains.from_config(cfg.controller).limit
-            # the path's closest-point search grid (15 ms) now, not at the first live tracking
-            # error, in the first motion
-            self.model.path.closest_s(self.model.path.tip([0.0]))
         n = self.n = len(self.names)
         # plant_state columns (convert.record_columns): stamps, then n each of theta, theta_dot,
         # torque, driver_limit, command
@@ -140,6 +137,10 @@ class EvaluatorNode(runtime.GraphNode):
                                  raw=True)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATUS)
         self.reader = runtime.DirectReader(self, [self.ctrl_sub, self.plant_sub])
+        if not self.serial:  # the path's closest-point search grid (15 ms) now, not at the first
+            # live tracking error in the first motion; after the subscriptions, which the plant's
+            # and the controller's wait_for_subscribers wait for
+            self.model.path.closest_s(self.model.path.tip([0.0]))
         # (also pays rclpy's first-log scan of the loaded modules here, not at a motion's start)
         self.get_logger().info(f"scoring the motions of {n} joints ({', '.join(self.names)}); waiting for a "
                                "plan and a reference_trajectory")
