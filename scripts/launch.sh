@@ -9,7 +9,8 @@ usage() {
   cat <<'EOF'
 usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--torque-limit NM]
                          [--plant ideal|friction|full] [--real-time] [--out DIR]
-                         [--summary FILE] [--timeout S] [--repeat N] [--no-record] [--robot NAME]
+                         [--summary FILE] [--timeout S] [--repeat N] [--no-record] [--no-fork]
+                         [--robot NAME]
 
   --mode          preshaper stages / profile, as `toc-ros simulate --mode` (default preshape-friction)
   --torque-limit  planning limits +-NM (default: the config's +-10 N m)
@@ -19,6 +20,8 @@ usage: scripts/launch.sh [--mode pd|preshape|preshape-friction|trapezoid] [--tor
   --summary FILE  also write the end-of-motion summary there (JSON, `toc-ros simulate --json` keys)
   --timeout S     give up when no summary comes within S seconds (default 120)
   --no-record     do not record the run's topics to DIR/run.mcap (the recorder node costs loop speed)
+  --no-fork       start each node as its own executable (`ros2 run toc_ros <node>`, or the console
+                  script toc-ros-<node>), not forked from one process that imported them all
   --robot NAME    a serial arm instead of the five-bar: its packaged config/NAME.yaml (ur5,
                   ur5_direct, panda) as every node's config_file; modes pd, preshape,
                   preshape-friction, plant ideal or friction (direct drives also full; default:
@@ -31,6 +34,7 @@ EOF
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
 mode=preshape-friction torque="" plant="" timing=lockstep out="" summary="" timeout=120 record=1 repeat=1 robot=""
+fork=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode=${2:?--mode needs a value}; shift 2 ;;
@@ -41,6 +45,7 @@ while [ $# -gt 0 ]; do
     --summary) summary=${2:?--summary needs a value}; shift 2 ;;
     --timeout) timeout=${2:?--timeout needs a value}; shift 2 ;;
     --no-record) record=0; shift ;;
+    --no-fork) fork=0; shift ;;
     --repeat) repeat=${2:?--repeat needs a value}; shift 2 ;;
     --robot) robot=${2:?--robot needs a value}; shift 2 ;;
     -h|--help) usage; exit 0 ;;
@@ -68,6 +73,69 @@ mkdir -p "$out/logs"
 pushd "$out" >/dev/null; out=$PWD; popd >/dev/null  # (an absolute path, in this shell)
 rm -f "$out/summary.json" "$out/summaries.jsonl"
 
+pids=()
+names=()
+forker_pid=""
+start() {  # start node $1 with the extra arguments after it
+  local node=$1 cmd
+  shift
+  : > "$out/logs/$node.log"
+  if [ "$runner" = fork ]; then
+    # (each forked node leads a session of its own, as below, and ends when the server does)
+    local IFS=$'\t'
+    echo "$node	$out/logs/$node.log	--ros-args	--params-file	$out/params.yaml${*:+	$*}" >&"$forker_in"
+    forker_answer started
+    pids+=("$answer")
+    names+=("$node")
+    return 0
+  fi
+  if [ "$runner" = "toc-ros-" ]; then cmd=("toc-ros-$node"); else cmd=(ros2 run toc_ros "$node"); fi
+  # setsid: each node leads its own process group, so a signal to the group also reaches the
+  # child of `ros2 run` (which does not forward signals), and Ctrl-C reaches only this script.
+  setsid "${cmd[@]}" --ros-args --params-file "$out/params.yaml" "$@" >> "$out/logs/$node.log" 2>&1 &
+  pids+=($!)
+  names+=("$node")
+}
+
+forker_answer() {  # the fork server's next line of the kind $1 ("ready", "started"): into $answer
+  local line
+  answer=""
+  while [ -z "$answer" ]; do
+    if read -r -t 0.1 line <&"$forker_out"; then
+      if [[ $line =~ \"$1\":\ ([0-9]+)(,\ \"package\":\ \"([^\"]*)\")? ]]; then
+        answer=${BASH_REMATCH[1]} package=${BASH_REMATCH[3]}
+      fi
+    elif ! kill -0 "$forker_pid" 2>/dev/null; then
+      echo "[launch] the node fork server ended; its log ($out/logs/forker.log):" >&2
+      tail -n 20 "$out/logs/forker.log" >&2
+      exit 1
+    fi
+    quit_if_interrupted
+  done
+}
+
+alive() { kill -0 -- "-$1" 2>/dev/null; }
+
+stop_all() {
+  local p t
+  # (a node just forked may not lead its session yet: then the signal goes to it alone)
+  for p in "${pids[@]}"; do kill -TERM -- "-$p" 2>/dev/null || kill -TERM "$p" 2>/dev/null || true; done
+  for ((t = 0; t < 15 && ${#pids[@]} > 0; t++)); do
+    local any=0
+    for p in "${pids[@]}"; do alive "$p" && any=1; done
+    [ $any = 0 ] && break
+    sleep 0.1 || true  # (a Ctrl-C ends the sleep; the flag is checked next)
+  done
+  for p in "${pids[@]}"; do kill -KILL -- "-$p" 2>/dev/null || true; done
+  if [ -n "$forker_pid" ]; then  # (the nodes it forked get SIGTERM when it ends)
+    kill -TERM "$forker_pid" 2>/dev/null || true
+    forker_pid=""
+  fi
+  wait 2>/dev/null || true
+}
+
+trap stop_all EXIT  # whatever ends this script (an error included) ends the nodes too
+export TOC_ROS_LAUNCHER_PID=$$  # a node ends when this script dies, even by SIGKILL (toc_ros/nodes)
 args=(params --mode "$mode" --timing "$timing" --out "$out" --repeat "$repeat")
 # Fast DDS discovery timing of toc_ros.nodes.graph.DDS_PROFILE (participants announced every
 # 0.2 s: nodes that start seconds apart on a busy host find each other at once), unless the
@@ -79,10 +147,23 @@ fi
 [ -n "$torque" ] && args+=(--torque-limit "$torque")
 [ -n "$plant" ] && args+=(--plant "$plant")
 [ -n "$robot" ] && args+=(--robot "$robot")
+if [ $fork = 1 ]; then
+  # The nodes are forked from one process that imports numpy, numba, rclpy and the nodes once and
+  # loads their compiled kernels (toc_ros/nodes/forker.py), started here to import while the
+  # parameters are written. Its requests: node, log, arguments, tab-separated.
+  runner=fork
+  : > "$out/logs/forker.log"
+  coproc FORKER { exec setsid python -P -m toc_ros.nodes.forker 2>>"$out/logs/forker.log"; }
+  forker_pid=$FORKER_PID forker_in=${FORKER[1]} forker_out=${FORKER[0]}
+fi
+
 setsid -w python -m toc_ros.nodes.launch_tools "${args[@]}" > "$out/params.yaml"
 quit_if_interrupted
 
-if command -v ros2 >/dev/null 2>&1; then
+if [ $fork = 1 ]; then
+  forker_answer ready
+  echo "[launch] nodes forked from $package (python -m toc_ros.nodes.forker)" >&2
+elif command -v ros2 >/dev/null 2>&1; then
   runner="ros2 run toc_ros"
   # where `ros2 run` finds the package: the first prefix of AMENT_PREFIX_PATH that has it
   prefix=$(setsid -w python -c "from ament_index_python.packages import get_package_prefix as p; print(p('toc_ros'))" \
@@ -98,37 +179,6 @@ else
 fi
 quit_if_interrupted
 
-pids=()
-names=()
-start() {
-  local node=$1 cmd
-  shift
-  if [ "$runner" = "toc-ros-" ]; then cmd=("toc-ros-$node"); else cmd=(ros2 run toc_ros "$node"); fi
-  # setsid: each node leads its own process group, so a signal to the group also reaches the
-  # child of `ros2 run` (which does not forward signals), and Ctrl-C reaches only this script.
-  # TOC_ROS_LAUNCHER_PID: a node ends when this script dies, even by SIGKILL (toc_ros/nodes)
-  TOC_ROS_LAUNCHER_PID=$$ setsid "${cmd[@]}" --ros-args --params-file "$out/params.yaml" "$@" > "$out/logs/$node.log" 2>&1 &
-  pids+=($!)
-  names+=("$node")
-}
-
-alive() { kill -0 -- "-$1" 2>/dev/null; }
-
-stop_all() {
-  local p t
-  [ ${#pids[@]} = 0 ] && return 0
-  for p in "${pids[@]}"; do kill -TERM -- "-$p" 2>/dev/null || true; done
-  for ((t = 0; t < 15; t++)); do
-    local any=0
-    for p in "${pids[@]}"; do alive "$p" && any=1; done
-    [ $any = 0 ] && return 0
-    sleep 0.1 || true  # (a Ctrl-C ends the sleep; the flag is checked next)
-  done
-  for p in "${pids[@]}"; do kill -KILL -- "-$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-}
-
-trap stop_all EXIT  # whatever ends this script (an error included) ends the nodes too
 echo "[launch] logs in $out/logs" >&2
 rm -f "$out/run.mcap"
 gate=()

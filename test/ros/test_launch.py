@@ -38,13 +38,19 @@ def launch_env(domain_id):
     return env
 
 
-def leftovers(marker: str) -> list[int]:
-    """Pids of processes whose command line mentions `marker`."""
+def leftovers(out: Path, launcher: int | None = None) -> list[int]:
+    """Pids of the node processes of the launch into `out`: a command line that names its
+    params.yaml (a node started as its own executable) or, of the launch.sh process
+    `launcher`, an environment with its TOC_ROS_LAUNCHER_PID (also the fork server and the
+    nodes forked from it, whose command line is the server's)."""
+    cmdline = str(out / "params.yaml").encode()
+    environ = None if launcher is None else f"TOC_ROS_LAUNCHER_PID={launcher}\0".encode()
     found = []
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
             try:
-                if marker in (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                if cmdline in (d / "cmdline").read_bytes() or (
+                        environ is not None and environ in (d / "environ").read_bytes()):
                     found.append(int(d.name))
             except OSError:
                 pass
@@ -56,15 +62,22 @@ def out(tmp_path):
     """The launch's out dir; any node process still mentioning it afterwards is killed."""
     out = tmp_path / "run"
     yield out
-    for pid in leftovers(str(out / "params.yaml")):
+    for pid in leftovers(out):
         os.kill(pid, signal.SIGKILL)
+
+
+def run_launch(args: list, env: dict, timeout: float) -> tuple[subprocess.CompletedProcess, int]:
+    """scripts/launch.sh ARGS run to its end; and its pid (`leftovers`)."""
+    with subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), *args], env=env, stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True) as p:
+        stdout, stderr = p.communicate(timeout=timeout)
+    return subprocess.CompletedProcess(p.args, p.returncode, stdout, stderr), p.pid
 
 
 def test_launch_runs_the_motion_and_prints_the_summary(launch_env, out, tmp_path):
     summary = tmp_path / "summary.json"
-    p = subprocess.run(["bash", str(REPO / "scripts/launch.sh"), "--plant", "ideal", "--mode", "preshape",
-                        "--torque-limit", "12", "--out", str(out), "--summary", str(summary),
-                        "--timeout", "90"], env=launch_env, capture_output=True, text=True, timeout=150)
+    p, pid = run_launch(["--plant", "ideal", "--mode", "preshape", "--torque-limit", "12", "--out", str(out),
+                         "--summary", str(summary), "--timeout", "90"], launch_env, timeout=150)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "tracking error" in p.stdout and "motion time" in p.stdout
     s = json.loads(summary.read_text())
@@ -72,13 +85,13 @@ def test_launch_runs_the_motion_and_prints_the_summary(launch_env, out, tmp_path
     assert (s["mode"], s["plant"], s["torque_limit_nm"]) == ("preshape", "ideal", 12.0)
     assert s["mean_tracking_error_mm"] < 0.1  # preshaping on the ideal plant tracks closely
     assert (out / "run.csv").is_file() and (out / "params.yaml").is_file()
-    assert not leftovers(str(out / "params.yaml"))
+    assert "nodes forked from" in p.stderr
+    assert not leftovers(out, pid)  # (launch.sh has ended: its fork server too)
 
 
 def test_launch_repeat_prints_a_line_per_repetition_and_the_table(launch_env, out):
-    p = subprocess.run(["bash", str(REPO / "scripts/launch.sh"), "--repeat", "2", "--no-record",
-                        "--out", str(out), "--timeout", "90"], env=launch_env, capture_output=True, text=True,
-                       timeout=240)
+    p, pid = run_launch(["--repeat", "2", "--no-record", "--out", str(out), "--timeout", "90"], launch_env,
+                        timeout=240)
     assert p.returncode == 0, p.stdout + p.stderr
     lines = [x for x in p.stdout.splitlines() if x.startswith("repetition ")]
     assert [x.split(":")[0].split()[-1] for x in lines] == ["1", "2"]
@@ -87,7 +100,7 @@ def test_launch_repeat_prints_a_line_per_repetition_and_the_table(launch_env, ou
     assert "| 2 | " in p.stdout  # the table
     # the preshaper learned from the first repetition: the second tracks about half as far off
     assert rows[1]["mean_tracking_error_mm"] < 0.7 * rows[0]["mean_tracking_error_mm"]
-    assert not leftovers(str(out / "params.yaml"))
+    assert not leftovers(out, pid)
 
 
 def _logs(out: Path) -> str:
@@ -96,15 +109,16 @@ def _logs(out: Path) -> str:
                    for f in sorted((out / "logs").glob("*.log")))
 
 
-@pytest.mark.parametrize("when", ["starting", "running"])
-def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
+# the nodes forked from the fork server (the default), or each its own executable (--no-fork)
+@pytest.mark.parametrize("when, how", [("starting", ()), ("running", ()), ("running", ("--no-fork",))])
+def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when, how):
     p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--real-time",
-                          "--out", str(out)], env=launch_env, stdout=subprocess.PIPE,
+                          "--out", str(out), *how], env=launch_env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         end = time.monotonic() + 60
         log = out / "logs" / "controller.log"
-        while not (leftovers(str(out / "params.yaml")) if when == "starting"  # nodes importing
+        while not (leftovers(out, p.pid) if when == "starting"  # the nodes (or their server) importing
                    else log.exists() and "started reference_trajectory" in log.read_text()):
             assert time.monotonic() < end and p.poll() is None, f"no nodes {when}" + _logs(out)
             time.sleep(0.02)
@@ -115,38 +129,40 @@ def test_ctrl_c_stops_everything_within_2_s(launch_env, out, when):
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
-        stray = leftovers(str(out / "params.yaml"))
+        stray = leftovers(out, p.pid)
     assert not stray, f"orphan node processes {stray}"
     assert p.returncode == 0, stderr
     assert took < STOP_LIMIT + STOP_MARGIN, f"stopped after {took:.2f} s"
     assert "Traceback" not in stdout + stderr
 
 
-@pytest.mark.parametrize("when", ["starting", "built"])
-def test_the_nodes_end_when_launch_sh_is_killed(launch_env, out, when):
+@pytest.mark.parametrize("when, how", [("starting", ()), ("built", ()), ("built", ("--no-fork",))])
+def test_the_nodes_end_when_launch_sh_is_killed(launch_env, out, when, how):
     """SIGKILL to the script alone runs none of its clean-up: the kernel's SIGTERM to each node
-    it started (their parent) ends them all, as fast as a Ctrl-C does; while the nodes load,
-    and once they are built (the plant has put the arm at the path start)."""
+    it started, or to the fork server they were forked from (their parent), ends them all, as
+    fast as a Ctrl-C does; while the nodes load, and once they are built (the plant has put
+    the arm at the path start)."""
     err = out.parent / "launch.err"
     with open(err, "w") as fh:
-        p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--out", str(out)],
-                             env=launch_env, stdout=subprocess.DEVNULL, stderr=fh, start_new_session=True)
-    marker = str(out / "params.yaml")
+        p = subprocess.Popen(["bash", str(REPO / "scripts/launch.sh"), "--plant", "full", "--out", str(out),
+                              *how], env=launch_env, stdout=subprocess.DEVNULL, stderr=fh,
+                             start_new_session=True)
     try:
         end = time.monotonic() + 60
         log = out / "logs" / "plant.log"
-        while not (len(leftovers(marker)) >= 6 if when == "starting"  # all six started
-                   else log.exists() and "arm at the path start" in log.read_text()):
+        # "starting": all six started (the planner is the last), forked or each its own
+        while not ((out / "logs" / "planner.log").exists() and len(leftovers(out, p.pid)) >= 6
+                   if when == "starting" else log.exists() and "arm at the path start" in log.read_text()):
             assert time.monotonic() < end and p.poll() is None, \
-                f"no nodes {when} (launch.sh: {p.poll()}, {len(leftovers(marker))} nodes)\n" \
+                f"no nodes {when} (launch.sh: {p.poll()}, {len(leftovers(out, p.pid))} nodes)\n" \
                 f"{err.read_text()[-2000:]}" + _logs(out)
             time.sleep(0.02)
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=10)
         t0 = time.monotonic()
-        while leftovers(marker) and time.monotonic() < t0 + STOP_LIMIT + STOP_MARGIN:
+        while leftovers(out, p.pid) and time.monotonic() < t0 + STOP_LIMIT + STOP_MARGIN:
             time.sleep(0.05)
-        took, stray = time.monotonic() - t0, leftovers(marker)
+        took, stray = time.monotonic() - t0, leftovers(out, p.pid)
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)

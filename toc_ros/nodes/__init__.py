@@ -33,6 +33,15 @@ def set_parent_death_signal(sig: int) -> None:
         ctypes.CDLL(None).prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG
 
 
+def set_process_name(name: str) -> None:
+    """Name this process `name` (at most 15 bytes) where `ps -e`, `top` and `pgrep` look (Linux
+    only; its command line stays)."""
+    if _sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None).prctl(15, name.encode()[:15], 0, 0, 0)  # PR_SET_NAME
+
+
 def _end_with_launcher() -> None:
     # scripts/launch.sh names itself in TOC_ROS_LAUNCHER_PID: a node it started (in a session of
     # its own, out of reach of the terminal) gets SIGTERM from the kernel when the script dies,
@@ -51,15 +60,16 @@ def _end_with_launcher() -> None:
             _os._exit(0)
 
 
-# A node process (`toc-ros-<node>`, `python -m toc_ros.nodes.<node>_node`) interrupted while its
+# A node process (`toc-ros-<node>`, `python -m toc_ros.nodes.<node>_node`, and the fork server
+# `python -m toc_ros.nodes.forker` that the nodes of scripts/launch.sh come from) interrupted while its
 # modules load (numpy, scipy, rclpy: a second or more) ends quietly; `runtime.main` takes the
 # signals over before rclpy.init. Its cyclic garbage collector is off until the node is built
 # (`runtime.main` turns it on): its passes over the growing heap of imported modules cost some
 # 10 % of the imports' CPU time, and six processes start on two cores. Other programs importing
 # this package keep their handlers and their collector.
-_argv = getattr(_sys, "orig_argv", [])[1:3]
-if any(_os.path.basename(a).startswith("toc-ros-") or (a.startswith("toc_ros.nodes.") and a.endswith("_node"))
-       for a in _argv):
+_argv = getattr(_sys, "orig_argv", [])[1:4]  # (the script, or -m and the module, after an option)
+if any(_os.path.basename(a).startswith("toc-ros-") or a == "toc_ros.nodes.forker"
+       or (a.startswith("toc_ros.nodes.") and a.endswith("_node")) for a in _argv):
     end_quietly_on_signals()
     _gc.disable()
     _end_with_launcher()

@@ -44,6 +44,7 @@ import time
 from pathlib import Path
 
 from ..core.config import PLANT_LEVELS
+from .forker import NodeForker
 from .graph import RUN_ENV, DomainClaim, NodeGraph, isolated_env
 from .launch_tools import params as launch_params
 
@@ -223,14 +224,17 @@ def steps_per_s(summary: dict) -> float:
 
 
 def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction", timeout: float = 120.0,
-            record: bool = True, env: dict | None = None) -> dict:
+            record: bool = True, env: dict | None = None, fork: bool = True) -> dict:
     """Seconds from starting the graph as scripts/launch.sh does (recorder, evaluator, plant,
-    controller, preshaper, planner at once, the plant and controller gated on the recorder)
-    to the first lock-step step: the first joint_states stamped after t = 0, seen by a probe
-    in this process. Also each node's peak RSS in MB, read once the motion is complete.
-    `env`: extra environment of the nodes (NUMBA_CACHE_DIR=<empty dir>: a cold kernel cache)."""
-    with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp:
-        with NodeGraph(tmp, domain_id, env) as g:
+    controller, preshaper, planner at once, forked from a fork server started then, the plant
+    and controller gated on the recorder) to the first lock-step step: the first joint_states
+    stamped after t = 0, seen by a probe in this process. Also each node's peak RSS in MB, read
+    once the motion is complete. `env`: extra environment of the nodes (NUMBA_CACHE_DIR=<empty
+    dir>: a cold kernel cache); `fork` False: each node a new `python -m` process."""
+    forker = NodeForker() if fork else None  # (its server starts with the first node)
+    with tempfile.TemporaryDirectory(prefix="toc_ros_bench_") as tmp, \
+            NodeGraph(tmp, domain_id, env, forker) as g:
+        try:
             p = g.write_params(launch_params(mode, None, level, "lockstep", tmp)["/**"]["ros__parameters"])
             gate = ["-p", "wait_for_subscribers:=2"] if record else []
 
@@ -247,17 +251,21 @@ def startup(domain_id: int, level: str = "full", mode: str = "preshape-friction"
             seconds = _first_step(domain_id, start, dead, timeout)
             g.summary(timeout)
             rss = {k: _peak_rss_mb(proc.pid) for k, proc in g.procs.items()}
+            g.stop_all()
+        finally:
+            if forker is not None:
+                forker.close()
     return {"startup_s": seconds, "peak_rss_mb": rss}
 
 
 LAUNCH_SH = Path(__file__).resolve().parents[2] / "scripts" / "launch.sh"
 
 
-def startup_launch_sh(domain_id: int, timeout: float = 120.0) -> float | None:
-    """Seconds from running scripts/launch.sh (default lock-step run, its set-up skipped:
+def startup_launch_sh(domain_id: int, timeout: float = 120.0, args=()) -> float | None:
+    """Seconds from running scripts/launch.sh ARGS (default lock-step run, its set-up skipped:
     TOC_ROS_SKIP_SETUP=1) to the first lock-step step, seen by a probe in this process. Its
-    nodes import this copy of toc_ros (PYTHONPATH), whichever console scripts launch.sh finds.
-    None where this copy has no scripts/launch.sh (an installed package)."""
+    nodes import this copy of toc_ros (PYTHONPATH), whichever console scripts launch.sh finds
+    (with --no-fork). None where this copy has no scripts/launch.sh (an installed package)."""
     if not LAUNCH_SH.is_file():
         return None
     root = str(LAUNCH_SH.parents[1])
@@ -268,7 +276,7 @@ def startup_launch_sh(domain_id: int, timeout: float = 120.0) -> float | None:
         box = {}
 
         def start():
-            cmd = ["bash", str(LAUNCH_SH), "--out", tmp, "--timeout", str(int(timeout))]
+            cmd = ["bash", str(LAUNCH_SH), "--out", tmp, "--timeout", str(int(timeout)), *args]
             box["p"] = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                         start_new_session=True)
 
@@ -431,12 +439,15 @@ def _measure(levels, repeats, realtime, domain, progress) -> dict:
                                    for kind, nodes in rss_runs.items()}
     progress("start-up as scripts/launch.sh starts the graph, to the first lock-step step")
     out.update(startup(domain))
+    progress("start-up with each node a new interpreter (launch.sh --no-fork)")
+    out["startup_no_fork_s"] = startup(domain, fork=False)["startup_s"]
     progress("start-up with a cold numba cache (NUMBA_CACHE_DIR: an empty directory)")
     with tempfile.TemporaryDirectory(prefix="toc_ros_numba_") as cold:
         cold_run = startup(domain, env={"NUMBA_CACHE_DIR": cold})
     out["startup_cold_s"] = cold_run["startup_s"]
-    progress("start-up of scripts/launch.sh itself, to the first lock-step step")
+    progress("start-up of scripts/launch.sh itself, to the first lock-step step (and with --no-fork)")
     out["startup_launch_sh_s"] = startup_launch_sh(domain)
+    out["startup_launch_sh_no_fork_s"] = startup_launch_sh(domain, args=["--no-fork"])
     if realtime:
         progress("real time, full plant")
         s = graph_run(domain, "full", "realtime")
@@ -610,8 +621,10 @@ def table(out: dict) -> list[str]:
                          f"{r.get('round_trip_runs')} /s)")
     if "startup_s" in out:
         lines.append(f"start-up (launch.sh order) to the first lock-step step  {out['startup_s']} s "
-                     f"(numba cache cold: {out.get('startup_cold_s')} s); scripts/launch.sh itself "
-                     f"{out.get('startup_launch_sh_s')} s")
+                     f"(numba cache cold: {out.get('startup_cold_s')} s; each node a new interpreter: "
+                     f"{out.get('startup_no_fork_s')} s)")
+        lines.append(f"  ... scripts/launch.sh itself {out.get('startup_launch_sh_s')} s (--no-fork: "
+                     f"{out.get('startup_launch_sh_no_fork_s')} s)")
         lines.append("peak RSS, MB  " + ", ".join(f"{k} {v}" for k, v in out["peak_rss_mb"].items()))
     if "realtime" in out:
         r = out["realtime"]

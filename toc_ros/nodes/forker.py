@@ -12,8 +12,11 @@ rclpy context and no DDS participant: those exist only in the forked nodes, afte
 
 The protocol is one JSON object per line: the client writes `{"node", "argv", "env", "log"}`
 on the server's stdin, the server answers `{"started": pid}` and, when a node ends,
-`{"ended": pid, "code": exit code}` (negative: the signal that killed it). The server ends at
-the end of its stdin (the client closed it or died); each node it forked gets SIGTERM then.
+`{"ended": pid, "code": exit code}` (negative: the signal that killed it). A shell script
+(scripts/launch.sh) writes a request as tab-separated fields instead, `node<TAB>log<TAB>arg...`,
+and its node gets the server's own environment. The server's first line is `{"ready": pid,
+"package": the toc_ros directory it imported}`. It ends at the end of its stdin (the client
+closed it or died); each node it forked gets SIGTERM then.
 
 The variables read while the modules are imported (`IMPORT_VARS`, numba's NUMBA_*) are fixed
 in a server: a node whose environment has other values of them is forked from a server of its
@@ -47,13 +50,25 @@ SESSION_TIMEOUT = 5.0  # s for a forked node to enter its own session
 
 # --- the server ---------------------------------------------------------------------------
 
-def _run_node(request: dict) -> int:
-    """The forked child: become `python -m toc_ros.nodes.<node>_node ARGV`; its exit code."""
-    from . import end_quietly_on_signals, set_parent_death_signal
+def _request(line: bytes, env: dict) -> dict:
+    """A request line: a JSON object, or tab-separated `node, log, args...` (environment `env`)."""
+    if line.lstrip().startswith(b"{"):
+        return json.loads(line)
+    node, log, *argv = line.decode().rstrip("\r").split("\t")
+    return {"node": node, "argv": argv, "env": env, "log": log}
+
+
+def _run_node(request: dict, server: int) -> int:
+    """The forked child of `server`: become `python -m toc_ros.nodes.<node>_node ARGV`; its
+    exit code."""
+    from . import end_quietly_on_signals, set_parent_death_signal, set_process_name
 
     end_quietly_on_signals()  # as a node process started by hand (nodes/__init__)
+    set_process_name(request["node"])  # (`ps -e`, `pgrep plant`: its command line is the server's)
     os.setsid()
     set_parent_death_signal(signal.SIGTERM)  # the server's end (its client's) ends the node
+    if os.getppid() != server:
+        return 0  # the server ended before the signal was armed: so does the node
     for std, path, flags in ((0, os.devnull, os.O_RDONLY),
                              (1, request["log"], os.O_WRONLY | os.O_APPEND | os.O_CREAT)):
         fd = os.open(path, flags, 0o644)
@@ -92,6 +107,7 @@ def _load_kernels() -> None:
 
 def serve() -> None:
     """The server's loop (stdin: requests; stdout: answers)."""
+    env = dict(os.environ)  # (a tab-separated request's node gets it)
     gc.disable()  # (its passes over the growing heap of the imports cost some 10 % of their time)
     for name in NODE_NAMES:
         try:
@@ -108,7 +124,8 @@ def serve() -> None:
     os.set_blocking(wake_w, False)
     signal.set_wakeup_fd(wake_w)
     signal.signal(signal.SIGCHLD, lambda *_: None)  # (its byte on the wakeup pipe is the news)
-    out.write(json.dumps({"ready": os.getpid()}) + "\n")
+    package = os.path.dirname(os.path.dirname(__file__))
+    out.write(json.dumps({"ready": os.getpid(), "package": package}) + "\n")
     pending = b""
     while True:
         ready, _, _ = select.select([0, wake_r], [], [])
@@ -130,6 +147,7 @@ def serve() -> None:
         pending += chunk
         while b"\n" in pending:
             line, pending = pending.split(b"\n", 1)
+            server = os.getpid()
             pid = os.fork()
             if pid == 0:
                 out.close()
@@ -139,7 +157,9 @@ def serve() -> None:
                 signal.signal(signal.SIGCHLD, signal.SIG_DFL)
                 code = 1
                 try:
-                    code = _run_node(json.loads(line))
+                    code = _run_node(_request(line, env), server)
+                except BaseException:  # a request it cannot read: why, on the server's stderr
+                    traceback.print_exc()
                 finally:
                     sys.stdout.flush()
                     sys.stderr.flush()
