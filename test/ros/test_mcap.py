@@ -87,7 +87,10 @@ def test_each_channel_carries_the_qos_its_publishers_offered(graph, probe, tmp_p
     probe.spin_until(lambda: states.get_subscription_count() >= 1 and planned.get_subscription_count() >= 1,
                      timeout=30, what="the recorder to subscribe")
     states.publish(joint_state(["joint1", "joint2"], 0, position=[0.0, 0.0], velocity=[0.0, 0.0]))
-    probe.spin_for(1.5)  # the latched plan's delivery to the recorder, on a loaded machine
+    # the latched plan acknowledged is in the recorder's queue; its loop takes what is queued each
+    # time it wakes (at least every 20 ms)
+    assert planned.wait_for_all_acked(Duration(seconds=30)), "plan not acknowledged by the recorder"
+    probe.spin_for(0.5)
     assert graph.stop("recorder", sig=signal.SIGINT) == 0
 
     with open(out, "rb") as f:
