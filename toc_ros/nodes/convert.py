@@ -37,7 +37,7 @@ from ..core.errors import InputError
 from ..core.model.motion_check import check_motion, check_point_count, motion_limits
 from ..core.trajectory import Trajectory
 from .wire import TRAJECTORY_FIELDS as FIELDS  # the point fields, in their order in the message
-from .wire import TrajectoryEncoder, decode_multiarray, decode_trajectory
+from .wire import TrajectoryEncoder, decode_multiarray, decode_trajectory, to_ns
 
 NS = 1_000_000_000
 
@@ -50,11 +50,6 @@ def stamp(ns: int) -> Time:
     """builtin_interfaces/Time from integer nanoseconds."""
     ns = int(ns)
     return Time(sec=ns // NS, nanosec=ns % NS)
-
-
-def to_ns(t) -> int:
-    """Integer nanoseconds of a Time or Duration message."""
-    return t.sec * NS + t.nanosec
 
 
 def seconds_to_ns(t: float) -> int:

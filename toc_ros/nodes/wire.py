@@ -241,9 +241,9 @@ def decode_trajectory(data: bytes, where: str = "reference_trajectory") -> Traje
         from trajectory_msgs.msg import JointTrajectory
 
         m = _deserialize(data, where, JointTrajectory)
-        return TrajectoryData(_time_ns(m.header.stamp), m.header.frame_id, list(m.joint_names),
+        return TrajectoryData(to_ns(m.header.stamp), m.header.frame_id, list(m.joint_names),
                               {f: [tuple(getattr(p, f)) for p in m.points] for f in TRAJECTORY_FIELDS},
-                              np.array([_time_ns(p.time_from_start) for p in m.points], np.int64))
+                              np.array([to_ns(p.time_from_start) for p in m.points], np.int64))
 
     def read(r: _Reader) -> TrajectoryData:
         ns, frame_id = r.header()
@@ -406,8 +406,8 @@ def _deserialize(data: bytes, where: str, msg_type):
         raise InputError(f"{where}: not a serialized {package}/{msg_type.__name__} ({exc})") from None
 
 
-def _time_ns(t) -> int:
-    """A builtin_interfaces Time or Duration message, in ns."""
+def to_ns(t) -> int:
+    """Integer nanoseconds of a Time or Duration message."""
     return t.sec * NS + t.nanosec
 
 
@@ -415,5 +415,5 @@ def _decode_other(data: bytes, where: str) -> JointStateData:
     from sensor_msgs.msg import JointState
 
     m = _deserialize(data, where, JointState)
-    return JointStateData(_time_ns(m.header.stamp), list(m.name), tuple(m.position),
+    return JointStateData(to_ns(m.header.stamp), list(m.name), tuple(m.position),
                           tuple(m.velocity), tuple(m.effort), m.header.frame_id)
