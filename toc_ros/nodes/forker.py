@@ -126,7 +126,7 @@ def serve() -> None:
     signal.signal(signal.SIGCHLD, lambda *_: None)  # (its byte on the wakeup pipe is the news)
     package = os.path.dirname(os.path.dirname(__file__))
     out.write(json.dumps({"ready": os.getpid(), "package": package}) + "\n")
-    pending = b""
+    server, pending = os.getpid(), b""
     while True:
         ready, _, _ = select.select([0, wake_r], [], [])
         if wake_r in ready:
@@ -147,7 +147,6 @@ def serve() -> None:
         pending += chunk
         while b"\n" in pending:
             line, pending = pending.split(b"\n", 1)
-            server = os.getpid()
             pid = os.fork()
             if pid == 0:
                 out.close()
